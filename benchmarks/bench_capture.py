@@ -24,8 +24,13 @@ def _round_trips(mode: str, n: int) -> dict:
             times.append(time.perf_counter() - t0)
         retries = galvo.stats["retries"]
     times.sort()
-    return {"median_s": statistics.median(times), "p99_s": times[int(0.99 * (len(times) - 1))],
-            "commands_per_s": 1.0 / statistics.mean(times), "n": n, "retries": retries}
+    return {
+        "median_s": statistics.median(times),
+        "p99_s": times[int(0.99 * (len(times) - 1))],
+        "commands_per_s": 1.0 / statistics.mean(times),
+        "n": n,
+        "retries": retries,
+    }
 
 
 @benchmark("capture_galvo_roundtrip_pty")
@@ -57,8 +62,12 @@ def _(quick: bool) -> dict:
     cam = default_camera((640, 480), distortion="mild")
     out = {}
     for ss in (1, 2):
-        vc = VirtualCamera(cam, BoardScene((9, 6), 25.0, supersample=ss, use_synthetic=False),
-                           coverage_poses(cam), loop=True)
+        vc = VirtualCamera(
+            cam,
+            BoardScene((9, 6), 25.0, supersample=ss, use_synthetic=False),
+            coverage_poses(cam),
+            loop=True,
+        )
         t0 = time.perf_counter()
         vc.read()
         first = time.perf_counter() - t0
@@ -70,8 +79,12 @@ def _(quick: bool) -> dict:
     try:
         from labkit.synthetic import render_board_image  # noqa: F401
 
-        vc = VirtualCamera(cam, BoardScene((9, 6), 25.0, supersample=2, use_synthetic=True),
-                           coverage_poses(cam), loop=True)
+        vc = VirtualCamera(
+            cam,
+            BoardScene((9, 6), 25.0, supersample=2, use_synthetic=True),
+            coverage_poses(cam),
+            loop=True,
+        )
         out["fps_synthetic_ss2"] = _fps(vc, 5 if quick else 20)["fps"]
     except ImportError:
         pass
@@ -93,8 +106,11 @@ def _(quick: bool) -> dict:
     from labkit.capture import GalvoController, VirtualScanner, scan
 
     volts = np.linspace(-10, 10, 5 if quick else 21)
-    with VirtualScanner(image_size=(640, 480)) as bench, GalvoController(bench.port) as galvo, \
-            tempfile.TemporaryDirectory() as out:
+    with (
+        VirtualScanner(image_size=(640, 480)) as bench,
+        GalvoController(bench.port) as galvo,
+        tempfile.TemporaryDirectory() as out,
+    ):
         t0 = time.perf_counter()
         session = scan(galvo, bench.camera, volts, settle_s=0.0, out=out)
         dt = time.perf_counter() - t0
@@ -114,8 +130,12 @@ def _(quick: bool) -> dict:
         t0 = time.perf_counter()
         coach.update(f)
         times.append(time.perf_counter() - t0)
-    return {"median_s": statistics.median(times), "max_s": max(times),
-            "kept": len(coach.accepted), "frames": len(frames)}
+    return {
+        "median_s": statistics.median(times),
+        "max_s": max(times),
+        "kept": len(coach.accepted),
+        "frames": len(frames),
+    }
 
 
 @benchmark("capture_session_add_640x480")

@@ -41,10 +41,16 @@ def _project(quick: bool) -> dict:
     reps = 3 if quick else 15
     t_lab = _median_time(lambda: cam.project(p, T_cam_world=T), reps)
     t_cv = _median_time(lambda: _cv.project_points(p, cam.K, cam.dist_coeffs, rvec, T.t), reps)
-    diff = np.abs(cam.project(p, T_cam_world=T)
-                  - _cv.project_points(p, cam.K, cam.dist_coeffs, rvec, T.t)).max()
-    return {"n_points": n, "labkit_median_s": t_lab, "opencv_median_s": t_cv,
-            "time_ratio_labkit_over_opencv": t_lab / t_cv, "max_abs_diff_px": float(diff)}
+    diff = np.abs(
+        cam.project(p, T_cam_world=T) - _cv.project_points(p, cam.K, cam.dist_coeffs, rvec, T.t)
+    ).max()
+    return {
+        "n_points": n,
+        "labkit_median_s": t_lab,
+        "opencv_median_s": t_cv,
+        "time_ratio_labkit_over_opencv": t_lab / t_cv,
+        "max_abs_diff_px": float(diff),
+    }
 
 
 @benchmark("models_kb_project_100k_vs_opencv")
@@ -56,10 +62,16 @@ def _project_kb(quick: bool) -> dict:
     reps = 3 if quick else 15
     t_lab = _median_time(lambda: kb.project(p, T_cam_world=T), reps)
     t_cv = _median_time(lambda: _cv.fisheye_project_points(p, kb.K, kb.coeffs, rvec, T.t), reps)
-    diff = np.abs(kb.project(p, T_cam_world=T)
-                  - _cv.fisheye_project_points(p, kb.K, kb.coeffs, rvec, T.t)).max()
-    return {"n_points": n, "labkit_median_s": t_lab, "opencv_median_s": t_cv,
-            "time_ratio_labkit_over_opencv": t_lab / t_cv, "max_abs_diff_px": float(diff)}
+    diff = np.abs(
+        kb.project(p, T_cam_world=T) - _cv.fisheye_project_points(p, kb.K, kb.coeffs, rvec, T.t)
+    ).max()
+    return {
+        "n_points": n,
+        "labkit_median_s": t_lab,
+        "opencv_median_s": t_cv,
+        "time_ratio_labkit_over_opencv": t_lab / t_cv,
+        "max_abs_diff_px": float(diff),
+    }
 
 
 @benchmark("models_undistort_640x480_strong_barrel")
@@ -75,8 +87,10 @@ def _undistort(quick: bool) -> dict:
     moved = np.hypot(*(cam.pixels_from_normalized(x) - q).T).max()
     # OpenCV's fixed-point iteration: default 5 iterations, and 1000 iterations
     out: dict[str, Any] = {
-        "n_pixels": int(q.shape[0]), "labkit_median_s": t_lab,
-        "labkit_max_roundtrip_px": float(rt), "max_distortion_shift_px": float(moved),
+        "n_pixels": int(q.shape[0]),
+        "labkit_median_s": t_lab,
+        "labkit_max_roundtrip_px": float(rt),
+        "max_distortion_shift_px": float(moved),
     }
     for iters in (5, 1000):
         t0 = time.perf_counter()

@@ -24,8 +24,9 @@ def _run(path: Path) -> float:
 
     nb = nbformat.read(path, as_version=4)
     with tempfile.TemporaryDirectory() as tmp:
-        client = NotebookClient(nb, timeout=300, kernel_name="python3",
-                                resources={"metadata": {"path": tmp}})
+        client = NotebookClient(
+            nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": tmp}}
+        )
         t0 = time.perf_counter()
         try:
             client.execute()

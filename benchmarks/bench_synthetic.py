@@ -14,8 +14,9 @@ BOARD = make_chessboard((9, 6), 25.0)
 
 
 def _render_times(camera, image_size, repeats: int) -> dict:
-    poses = make_board_poses(np.random.default_rng(0), repeats, board_points=BOARD, camera=camera,
-                             image_size=image_size)
+    poses = make_board_poses(
+        np.random.default_rng(0), repeats, board_points=BOARD, camera=camera, image_size=image_size
+    )
     from labkit import synthetic
 
     synthetic._RAY_CACHE.clear()
@@ -25,11 +26,23 @@ def _render_times(camera, image_size, repeats: int) -> dict:
     times = []
     for T in poses:
         t0 = time.perf_counter()
-        render_board_image(camera, T, (9, 6), 25.0, image_size=image_size, blur_px=0.8,
-                           noise_std=2.0, rng=np.random.default_rng(1))
+        render_board_image(
+            camera,
+            T,
+            (9, 6),
+            25.0,
+            image_size=image_size,
+            blur_px=0.8,
+            noise_std=2.0,
+            rng=np.random.default_rng(1),
+        )
         times.append(time.perf_counter() - t0)
-    return {"median_s": float(np.median(times)), "max_s": float(np.max(times)),
-            "first_render_s": cold, "renders": len(times)}
+    return {
+        "median_s": float(np.median(times)),
+        "max_s": float(np.max(times)),
+        "first_render_s": cold,
+        "renders": len(times),
+    }
 
 
 @benchmark("render_board_640x480")

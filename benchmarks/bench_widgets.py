@@ -54,8 +54,9 @@ def _in_kernel(module: str, factory: str, n: int) -> dict[str, Any]:
             elif msg["msg_type"] == "error":
                 out.append("\n".join(msg["content"]["traceback"]))
 
-        kc.execute_interactive(_CODE.format(module=module, factory=factory, n=n),
-                               timeout=300, output_hook=hook)
+        kc.execute_interactive(
+            _CODE.format(module=module, factory=factory, n=n), timeout=300, output_hook=hook
+        )
     finally:
         kc.stop_channels()
         km.shutdown_kernel(now=True)
@@ -63,7 +64,7 @@ def _in_kernel(module: str, factory: str, n: int) -> dict[str, Any]:
     line = next((ln for ln in text.splitlines() if ln.startswith("RESULT")), None)
     if line is None:
         raise RuntimeError(f"widget benchmark produced no result:\n{text}")
-    return json.loads(line[len("RESULT"):])
+    return json.loads(line[len("RESULT") :])
 
 
 @benchmark("widget_update_lab00_pinhole")

@@ -27,11 +27,27 @@ from typing import Any
 __version__ = "0.1.0"
 
 _SUBMODULES = {
-    "geometry", "models", "calib", "diagnostics", "synthetic", "targets", "sky",
-    "capture", "grading", "plots", "widgets", "data", "errors", "exercises", "cli",
+    "geometry",
+    "models",
+    "calib",
+    "diagnostics",
+    "synthetic",
+    "targets",
+    "sky",
+    "capture",
+    "grading",
+    "plots",
+    "widgets",
+    "data",
+    "errors",
+    "exercises",
+    "cli",
 }
-_NOTEBOOK_API = {"check": "labkit.grading.notebook", "hint": "labkit.grading.notebook",
-                 "show_solution": "labkit.grading.notebook"}
+_NOTEBOOK_API = {
+    "check": "labkit.grading.notebook",
+    "hint": "labkit.grading.notebook",
+    "show_solution": "labkit.grading.notebook",
+}
 
 __all__ = sorted(_SUBMODULES | set(_NOTEBOOK_API) | {"__version__"})
 

@@ -43,8 +43,11 @@ def data_roots() -> list[Path]:
     True
     """
     candidates = [_PACKAGE_DIR / "_data", _PACKAGE_DIR.parent / "data"]
-    return [root for root in candidates
-            if root.is_dir() and any((d / _MARKER).is_file() for d in root.iterdir())]
+    return [
+        root
+        for root in candidates
+        if root.is_dir() and any((d / _MARKER).is_file() for d in root.iterdir())
+    ]
 
 
 def _available() -> dict[str, Path]:

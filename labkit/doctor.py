@@ -31,8 +31,16 @@ __all__ = ["Check", "add_arguments", "run", "collect"]
 PACKAGES: tuple[tuple[str, tuple[str, ...], bool], ...] = (
     ("numpy", ("numpy",), True),
     ("scipy", ("scipy",), True),
-    ("cv2", ("opencv-python-headless", "opencv-python", "opencv-contrib-python",
-             "opencv-contrib-python-headless"), True),
+    (
+        "cv2",
+        (
+            "opencv-python-headless",
+            "opencv-python",
+            "opencv-contrib-python",
+            "opencv-contrib-python-headless",
+        ),
+        True,
+    ),
     ("matplotlib", ("matplotlib",), True),
     ("astropy", ("astropy",), True),
     ("jupyterlab", ("jupyterlab",), True),
@@ -112,7 +120,9 @@ def _run_python(code: str, args: list[str], timeout: float) -> tuple[Any, str, f
     try:
         proc = subprocess.Popen(
             [sys.executable, "-c", code, *args],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
             start_new_session=True,
         )
     except OSError as exc:
@@ -171,8 +181,9 @@ def check_python() -> Check:
     v = sys.version_info
     detail = f"{platform.python_version()} ({sys.executable})"
     if v < (3, 10):
-        return Check("python", "fail", detail,
-                     "labkit needs Python >= 3.10: install a newer Python")
+        return Check(
+            "python", "fail", detail, "labkit needs Python >= 3.10: install a newer Python"
+        )
     return Check("python", "ok", detail)
 
 
@@ -185,24 +196,41 @@ def check_packages(timeout: float = 60.0) -> list[Check]:
         label = dists[0] if name != "cv2" else "opencv"
         dist_v = _dist_version(dists)
         if res is None:
-            checks.append(Check(label, "fail", f"import probe failed: {err}",
-                                "reinstall: pip install --force-reinstall labkit", secs))
+            checks.append(
+                Check(
+                    label,
+                    "fail",
+                    f"import probe failed: {err}",
+                    "reinstall: pip install --force-reinstall labkit",
+                    secs,
+                )
+            )
             continue
         info = res.get(name, {})
         if info.get("ok"):
             version = info.get("version") or dist_v or "?"
             detail = version
             if name == "cv2" and version.split(".")[0] not in ("4", "5"):
-                checks.append(Check(label, "warn",
-                                    f"{version}: labkit is tested with OpenCV 4 and 5",
-                                    "pip install 'opencv-python-headless>=4.8'"))
+                checks.append(
+                    Check(
+                        label,
+                        "warn",
+                        f"{version}: labkit is tested with OpenCV 4 and 5",
+                        "pip install 'opencv-python-headless>=4.8'",
+                    )
+                )
                 continue
             checks.append(Check(label, "ok", detail, "", float(info.get("seconds", 0.0))))
         else:
             pip_name = dists[0]
-            checks.append(Check(label, "fail" if required else "warn",
-                                f"cannot import {name}: {info.get('error', 'unknown error')}",
-                                f"pip install '{pip_name}'"))
+            checks.append(
+                Check(
+                    label,
+                    "fail" if required else "warn",
+                    f"cannot import {name}: {info.get('error', 'unknown error')}",
+                    f"pip install '{pip_name}'",
+                )
+            )
     return checks
 
 
@@ -215,16 +243,21 @@ def check_data() -> Check:
         return Check("data", "fail", f"cannot list data sets: {exc}", "reinstall labkit")
     missing = {"opencv_stereo_chessboard", "bsc5"} - set(sets)
     if missing:
-        return Check("data", "fail", f"missing data sets: {', '.join(sorted(missing))}",
-                     "reinstall labkit (pip install --force-reinstall labkit) or use a full clone")
+        return Check(
+            "data",
+            "fail",
+            f"missing data sets: {', '.join(sorted(missing))}",
+            "reinstall labkit (pip install --force-reinstall labkit) or use a full clone",
+        )
     return Check("data", "ok", ", ".join(sets))
 
 
 def check_kernel(timeout: float = 20.0) -> Check:
     """Start a Jupyter kernel, run ``1+1``, shut it down; all within ``timeout`` seconds."""
     res, err, secs = _run_python(_KERNEL_PROBE, [str(max(timeout - 2.0, 1.0))], timeout)
-    fix = ("pip install ipykernel jupyter_client && python -m ipykernel install --user "
-           "--name python3")
+    fix = (
+        "pip install ipykernel jupyter_client && python -m ipykernel install --user --name python3"
+    )
     if res is None:
         return Check("jupyter kernel", "fail", f"kernel did not start: {err}", fix, secs)
     if not res.get("ok"):
@@ -237,12 +270,22 @@ def check_kernel(timeout: float = 20.0) -> Check:
 def check_serial(timeout: float = 10.0) -> Check:
     res, err, secs = _run_python(_SERIAL_PROBE, [], timeout)
     if res is None:
-        return Check("serial ports", "warn", f"could not list ports: {err}",
-                     "pip install pyserial (only needed for the galvo hardware)", secs)
+        return Check(
+            "serial ports",
+            "warn",
+            f"could not list ports: {err}",
+            "pip install pyserial (only needed for the galvo hardware)",
+            secs,
+        )
     if not res:
-        return Check("serial ports", "warn", "none found (only needed for the galvo hardware)",
-                     "plug the device in; on Linux add yourself to the `dialout` group: "
-                     "sudo usermod -aG dialout $USER (then log out and in)", secs)
+        return Check(
+            "serial ports",
+            "warn",
+            "none found (only needed for the galvo hardware)",
+            "plug the device in; on Linux add yourself to the `dialout` group: "
+            "sudo usermod -aG dialout $USER (then log out and in)",
+            secs,
+        )
     ports = ", ".join(f"{p['device']} ({p['description']})" for p in res)
     return Check("serial ports", "ok", ports, "", secs)
 
@@ -255,19 +298,30 @@ def check_cameras() -> Check:
     """
     t0 = time.perf_counter()
     if not sys.platform.startswith("linux"):
-        return Check("cameras", "ok", "not listed on this platform; try "
-                     "`labkit capture camera --source 0`", "", time.perf_counter() - t0)
+        return Check(
+            "cameras",
+            "ok",
+            "not listed on this platform; try `labkit capture camera --source 0`",
+            "",
+            time.perf_counter() - t0,
+        )
     devices = sorted(glob.glob("/dev/video*"))
     if not devices:
-        return Check("cameras", "warn", "no /dev/video* device (only needed for a real camera)",
-                     "plug the camera in; the labs use virtual cameras and need none",
-                     time.perf_counter() - t0)
+        return Check(
+            "cameras",
+            "warn",
+            "no /dev/video* device (only needed for a real camera)",
+            "plug the camera in; the labs use virtual cameras and need none",
+            time.perf_counter() - t0,
+        )
     return Check("cameras", "ok", ", ".join(devices), "", time.perf_counter() - t0)
 
 
-_SANDBOX_FIX = ("allow unprivileged user namespaces: sudo sysctl "
-                "kernel.apparmor_restrict_unprivileged_userns=0 (Ubuntu >= 23.10) or "
-                "kernel.unprivileged_userns_clone=1 (Debian), or grade on Gradescope")
+_SANDBOX_FIX = (
+    "allow unprivileged user namespaces: sudo sysctl "
+    "kernel.apparmor_restrict_unprivileged_userns=0 (Ubuntu >= 23.10) or "
+    "kernel.unprivileged_userns_clone=1 (Debian), or grade on Gradescope"
+)
 
 
 def check_sandbox(timeout: float = 10.0) -> Check:
@@ -282,43 +336,70 @@ def check_sandbox(timeout: float = 10.0) -> Check:
         status = probe()
         ok, detail = bool(status.ok), str(status.reason)
         if ok:
-            return Check("grading sandbox", "ok", "user/pid/net/mount namespaces work", "",
-                         time.perf_counter() - t0)
-        return Check("grading sandbox", "warn", f"{detail} (only needed for `labkit grade`)",
-                     _SANDBOX_FIX, time.perf_counter() - t0)
+            return Check(
+                "grading sandbox",
+                "ok",
+                "user/pid/net/mount namespaces work",
+                "",
+                time.perf_counter() - t0,
+            )
+        return Check(
+            "grading sandbox",
+            "warn",
+            f"{detail} (only needed for `labkit grade`)",
+            _SANDBOX_FIX,
+            time.perf_counter() - t0,
+        )
     except ImportError:
         pass
     except Exception as exc:  # fall back to the plain namespace test below
         detail = f"{type(exc).__name__}: {exc}"
     unshare = shutil.which("unshare")
     if unshare is None:
-        return Check("grading sandbox", "warn",
-                     "`unshare` not found (only needed for `labkit grade`)",
-                     "sudo apt install util-linux")
+        return Check(
+            "grading sandbox",
+            "warn",
+            "`unshare` not found (only needed for `labkit grade`)",
+            "sudo apt install util-linux",
+        )
     cmd = [unshare, "--user", "--map-root-user", "--pid", "--fork", "--net", "true"]
     try:
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
-        return Check("grading sandbox", "warn", f"unshare timed out after {timeout:g} s", "",
-                     time.perf_counter() - t0)
+        return Check(
+            "grading sandbox",
+            "warn",
+            f"unshare timed out after {timeout:g} s",
+            "",
+            time.perf_counter() - t0,
+        )
     except OSError as exc:
-        return Check("grading sandbox", "warn", f"cannot run unshare: {exc}", "",
-                     time.perf_counter() - t0)
+        return Check(
+            "grading sandbox", "warn", f"cannot run unshare: {exc}", "", time.perf_counter() - t0
+        )
     if res.returncode == 0:
-        return Check("grading sandbox", "ok", "user/pid/net namespaces work", "",
-                     time.perf_counter() - t0)
+        return Check(
+            "grading sandbox", "ok", "user/pid/net namespaces work", "", time.perf_counter() - t0
+        )
     msg = (res.stderr or "").strip().splitlines()
-    return Check("grading sandbox", "warn",
-                 f"namespaces unavailable: {msg[-1] if msg else res.returncode} "
-                 "(only needed for `labkit grade`)", _SANDBOX_FIX, time.perf_counter() - t0)
+    return Check(
+        "grading sandbox",
+        "warn",
+        f"namespaces unavailable: {msg[-1] if msg else res.returncode} "
+        "(only needed for `labkit grade`)",
+        _SANDBOX_FIX,
+        time.perf_counter() - t0,
+    )
 
 
-def collect(*, kernel: bool = True, sandbox: bool = True, kernel_timeout: float = 20.0
-            ) -> list[Check]:
+def collect(
+    *, kernel: bool = True, sandbox: bool = True, kernel_timeout: float = 20.0
+) -> list[Check]:
     """Run every probe and return the checks in report order."""
     checks = [check_python(), *check_packages()]
     try:
         from labkit import __version__
+
         checks.insert(0, Check("labkit", "ok", __version__))
     except Exception as exc:  # pragma: no cover - labkit itself broken
         checks.insert(0, Check("labkit", "fail", str(exc), "pip install -e . in the clone"))
@@ -335,12 +416,19 @@ def collect(*, kernel: bool = True, sandbox: bool = True, kernel_timeout: float 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``labkit doctor``."""
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
-    parser.add_argument("--no-kernel", action="store_true",
-                        help="skip starting a Jupyter kernel (the slowest probe)")
-    parser.add_argument("--no-sandbox", action="store_true",
-                        help="skip the grading-sandbox probe")
-    parser.add_argument("--kernel-timeout", type=float, default=20.0, metavar="SECONDS",
-                        help="time limit for the kernel probe (default 20)")
+    parser.add_argument(
+        "--no-kernel",
+        action="store_true",
+        help="skip starting a Jupyter kernel (the slowest probe)",
+    )
+    parser.add_argument("--no-sandbox", action="store_true", help="skip the grading-sandbox probe")
+    parser.add_argument(
+        "--kernel-timeout",
+        type=float,
+        default=20.0,
+        metavar="SECONDS",
+        help="time limit for the kernel probe (default 20)",
+    )
 
 
 _MARK = {"ok": "ok  ", "warn": "warn", "fail": "FAIL"}
@@ -348,12 +436,21 @@ _MARK = {"ok": "ok  ", "warn": "warn", "fail": "FAIL"}
 
 def run(args: argparse.Namespace) -> int:
     """Run ``labkit doctor``; 0 if no check failed, 1 otherwise."""
-    checks = collect(kernel=not args.no_kernel, sandbox=not args.no_sandbox,
-                     kernel_timeout=args.kernel_timeout)
+    checks = collect(
+        kernel=not args.no_kernel, sandbox=not args.no_sandbox, kernel_timeout=args.kernel_timeout
+    )
     failed = [c for c in checks if c.status == "fail"]
     if args.json:
-        print(json.dumps({"ok": not failed, "platform": platform.platform(),
-                          "checks": [asdict(c) for c in checks]}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "ok": not failed,
+                    "platform": platform.platform(),
+                    "checks": [asdict(c) for c in checks],
+                },
+                indent=2,
+            )
+        )
         return 1 if failed else 0
     width = max(len(c.name) for c in checks)
     print(f"labkit doctor on {platform.platform()}")

@@ -22,8 +22,14 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["add_arguments", "run", "shipped_labs_dir", "prepare_folder", "PrepareReport",
-           "jupyter_command"]
+__all__ = [
+    "add_arguments",
+    "run",
+    "shipped_labs_dir",
+    "prepare_folder",
+    "PrepareReport",
+    "jupyter_command",
+]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _MANIFEST = ".labkit-labs.json"
@@ -83,8 +89,7 @@ def _files(src: Path, data_dirs: list[Path]) -> list[tuple[Path, str]]:
     return files
 
 
-def prepare_folder(target: Path, *, source: Path | None = None,
-                   data: bool = True) -> PrepareReport:
+def prepare_folder(target: Path, *, source: Path | None = None, data: bool = True) -> PrepareReport:
     """Copy the shipped notebooks (and data sets) into ``target`` without losing work.
 
     Parameters
@@ -151,8 +156,9 @@ def prepare_folder(target: Path, *, source: Path | None = None,
     return report
 
 
-def jupyter_command(folder: Path, *, no_browser: bool = False, port: int | None = None
-                    ) -> list[str]:
+def jupyter_command(
+    folder: Path, *, no_browser: bool = False, port: int | None = None
+) -> list[str]:
     """Return the command that opens JupyterLab on ``folder``."""
     cmd = [sys.executable, "-m", "jupyterlab", f"--ServerApp.root_dir={folder}"]
     if no_browser:
@@ -167,15 +173,22 @@ def jupyter_command(folder: Path, *, no_browser: bool = False, port: int | None 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``labkit lab``."""
-    parser.add_argument("--dir", type=Path, default=None,
-                        help="your labs folder (default: labs/ in a clone, else ./labkit-labs); "
-                             "the notebooks are copied there without overwriting your work")
-    parser.add_argument("--no-browser", action="store_true",
-                        help="do not open a browser (passed to JupyterLab)")
+    parser.add_argument(
+        "--dir",
+        type=Path,
+        default=None,
+        help="your labs folder (default: labs/ in a clone, else ./labkit-labs); "
+        "the notebooks are copied there without overwriting your work",
+    )
+    parser.add_argument(
+        "--no-browser", action="store_true", help="do not open a browser (passed to JupyterLab)"
+    )
     parser.add_argument("--port", type=int, default=None, help="port for JupyterLab")
-    parser.add_argument("--no-launch", action="store_true",
-                        help="prepare the folder and print the command, but do not start "
-                             "JupyterLab")
+    parser.add_argument(
+        "--no-launch",
+        action="store_true",
+        help="prepare the folder and print the command, but do not start JupyterLab",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -194,8 +207,10 @@ def run(args: argparse.Namespace) -> int:
         try:
             rep = prepare_folder(folder, source=src)
         except OSError as exc:
-            print(f"labkit lab: cannot prepare {folder}: {exc}; choose another folder with "
-                  "--dir", file=sys.stderr)
+            print(
+                f"labkit lab: cannot prepare {folder}: {exc}; choose another folder with --dir",
+                file=sys.stderr,
+            )
             return 1
         print(f"labkit lab: your labs folder is {folder}")
         if rep.copied:
@@ -219,7 +234,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         os.execv(cmd[0], cmd)
     except OSError as exc:
-        print(f"labkit lab: could not start JupyterLab ({exc}); install it with "
-              "pip install jupyterlab", file=sys.stderr)
+        print(
+            f"labkit lab: could not start JupyterLab ({exc}); install it with "
+            "pip install jupyterlab",
+            file=sys.stderr,
+        )
         return 1
     return 0  # pragma: no cover - execv does not return

@@ -210,8 +210,9 @@ def make_camera(
         raise ValueError(
             f"expected `distortion` None, 'mild', 'strong' or a BrownConrady, got {distortion!r}"
         )
-    return PinholeCamera(float(fx), float(fy), float(cx), float(cy), distortion=dist,
-                         image_size=(w, h))
+    return PinholeCamera(
+        float(fx), float(fy), float(cx), float(cy), distortion=dist, image_size=(w, h)
+    )
 
 
 def _focal(camera: Any) -> float:
@@ -381,8 +382,10 @@ def make_board_poses(
             q = _project(camera, p_cam)
             if not np.all(np.isfinite(q)):
                 continue
-            if (q.min(axis=0) >= margin).all() and (q[:, 0].max() <= w - 1 - margin) and (
-                q[:, 1].max() <= h - 1 - margin
+            if (
+                (q.min(axis=0) >= margin).all()
+                and (q[:, 0].max() <= w - 1 - margin)
+                and (q[:, 1].max() <= h - 1 - margin)
             ):
                 poses.append(RigidTransform(R, c_cam - R @ centre))
                 break
@@ -460,8 +463,9 @@ def synthesize_views(
 
 
 # ----------------------------------------------------------------------------- rendering
-def _cell(X: NDArray[Any], Y: NDArray[Any], cols: int, rows: int, s: float, border: float
-          ) -> NDArray[np.int32]:
+def _cell(
+    X: NDArray[Any], Y: NDArray[Any], cols: int, rows: int, s: float, border: float
+) -> NDArray[np.int32]:
     """Label the board region at board coordinates (X, Y).
 
     -2 background, -1 quiet zone, otherwise the square's index ``iy * (cols + 1) + ix``
@@ -470,8 +474,11 @@ def _cell(X: NDArray[Any], Y: NDArray[Any], cols: int, rows: int, s: float, bord
     u = np.floor(X * (1.0 / s)) + 1.0
     v = np.floor(Y * (1.0 / s)) + 1.0
     on_board = (u >= 0) & (u <= cols) & (v >= 0) & (v <= rows)
-    quiet = (X >= -s - border) & (X <= cols * s + border) & (Y >= -s - border) & (
-        Y <= rows * s + border
+    quiet = (
+        (X >= -s - border)
+        & (X <= cols * s + border)
+        & (Y >= -s - border)
+        & (Y <= rows * s + border)
     )
     label = np.where(quiet, -1, -2).astype(np.int32)
     label[on_board] = (v[on_board] * (cols + 1) + u[on_board]).astype(np.int32)
@@ -494,8 +501,11 @@ def _sample_offsets(n: int) -> list[tuple[float, float]]:
     One per cell of an n x n grid, and all ``n * n`` x (and y) values distinct ("n-rooks"),
     so an edge parallel to a pixel axis is resolved to 1 / n^2 of a pixel rather than 1 / n.
     """
-    return [((i * n + j + 0.5) / (n * n), (j * n + i + 0.5) / (n * n))
-            for i in range(n) for j in range(n)]
+    return [
+        ((i * n + j + 0.5) / (n * n), (j * n + i + 0.5) / (n * n))
+        for i in range(n)
+        for j in range(n)
+    ]
 
 
 _RAY_CACHE: dict[Any, NDArray[np.float64]] = {}
@@ -526,8 +536,9 @@ def _corner_rays(camera: Any, w: int, h: int) -> NDArray[np.float64]:
     return rays
 
 
-def _board_coords(camera: Any, T: RigidTransform, w: int, h: int, s: float
-                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+def _board_coords(
+    camera: Any, T: RigidTransform, w: int, h: int, s: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
     """Board (X, Y) at the (h + 1, w + 1) pixel-corner grid, and where rays miss the board."""
     rays = _corner_rays(camera, w, h)
     R, t = T.R, T.t
@@ -622,8 +633,10 @@ def render_board_image(
     cols, rows = check_pattern_size(pattern_size)
     s = check_positive(square_size, name="square_size")
     w, h = _image_size(camera, image_size)
-    if isinstance(supersample, bool) or not isinstance(supersample, (int, np.integer)) or not (
-        1 <= supersample <= 16
+    if (
+        isinstance(supersample, bool)
+        or not isinstance(supersample, (int, np.integer))
+        or not (1 <= supersample <= 16)
     ):
         raise ValueError(f"expected `supersample` as an int in 1..16, got {supersample!r}")
     if not isinstance(T_cam_board, RigidTransform):

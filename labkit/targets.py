@@ -80,8 +80,10 @@ class BoardDetection:
     def __repr__(self) -> str:
         c, r = self.pattern_size
         if self.found:
-            return (f"BoardDetection(found=True, {c}x{r}, method={self.method!r}, "
-                    f"sharpness={self.sharpness:.2f} px)")
+            return (
+                f"BoardDetection(found=True, {c}x{r}, method={self.method!r}, "
+                f"sharpness={self.sharpness:.2f} px)"
+            )
         return f"BoardDetection(found=False, {c}x{r}, reason={self.reason!r})"
 
 
@@ -89,10 +91,15 @@ def _to_gray_u8(image: np.ndarray) -> tuple[np.ndarray | None, str]:
     import cv2
 
     if image.dtype != np.uint8:
-        hint = ("(img / 257).astype(np.uint8)" if image.dtype == np.uint16 else
-                "np.clip(img * 255, 0, 255).astype(np.uint8) for values in [0, 1]")
-        return None, (f"the image is {image.dtype}, not 8-bit: the detectors need uint8; "
-                      f"convert it, e.g. {hint}")
+        hint = (
+            "(img / 257).astype(np.uint8)"
+            if image.dtype == np.uint16
+            else "np.clip(img * 255, 0, 255).astype(np.uint8) for values in [0, 1]"
+        )
+        return None, (
+            f"the image is {image.dtype}, not 8-bit: the detectors need uint8; "
+            f"convert it, e.g. {hint}"
+        )
     if image.ndim == 3:
         if image.shape[2] == 1:
             image = image[:, :, 0]
@@ -107,14 +114,20 @@ def _exposure_problem(gray: np.ndarray) -> str:
     sample = gray[::2, ::2]
     p1, p99 = (float(v) for v in np.percentile(sample, [1, 99]))
     if p99 < _DARK_P99:
-        return (f"too dark: the brightest part of the image is only {p99:.0f}/255; add light, "
-                "or increase the exposure time or gain")
+        return (
+            f"too dark: the brightest part of the image is only {p99:.0f}/255; add light, "
+            "or increase the exposure time or gain"
+        )
     if p1 > _BRIGHT_P1 or np.mean(sample >= 250) > 0.5:
-        return (f"overexposed: even the darkest part of the image is {p1:.0f}/255; reduce the "
-                "exposure time or gain, or the light")
+        return (
+            f"overexposed: even the darkest part of the image is {p1:.0f}/255; reduce the "
+            "exposure time or gain, or the light"
+        )
     if p99 - p1 < _MIN_RANGE:
-        return (f"too little contrast (grey levels {p1:.0f}..{p99:.0f}): light the board evenly, "
-                "avoid glare, and make sure it is in view")
+        return (
+            f"too little contrast (grey levels {p1:.0f}..{p99:.0f}): light the board evenly, "
+            "avoid glare, and make sure it is in view"
+        )
     return ""
 
 
@@ -184,7 +197,7 @@ def _square_grey(gray: np.ndarray, quad: np.ndarray) -> float:
     h, w = gray.shape[:2]
     if not (1 <= x < w - 1 and 1 <= y < h - 1):
         return float("nan")
-    return float(np.median(gray[y - 1:y + 2, x - 1:x + 2]))
+    return float(np.median(gray[y - 1 : y + 2, x - 1 : x + 2]))
 
 
 def _canonical(gray: np.ndarray, corners: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -230,8 +243,9 @@ def _sb(gray: np.ndarray, size: tuple[int, int], flags: int) -> np.ndarray | Non
     return corners.reshape(-1, 2) if ok else None
 
 
-def _classic(gray: np.ndarray, size: tuple[int, int], timeout_s: float
-             ) -> tuple[np.ndarray | None, bool]:
+def _classic(
+    gray: np.ndarray, size: tuple[int, int], timeout_s: float
+) -> tuple[np.ndarray | None, bool]:
     """Run the classic detector with a time limit; returns (corners or None, timed_out).
 
     It runs in a daemon thread (OpenCV releases the GIL), so a detector that never returns
@@ -259,8 +273,9 @@ def _classic(gray: np.ndarray, size: tuple[int, int], timeout_s: float
     return (corners.reshape(-1, 2) if ok else None), False
 
 
-def _quadrant_scores(box: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _quadrant_scores(
+    box: np.ndarray, p: np.ndarray, u: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Score how much points look like chessboard corners.
 
     At points ``p`` with local grid steps ``u``, ``v`` (all (M, 2)): the contrast between
@@ -296,8 +311,9 @@ def _continues(gray: np.ndarray, corners: np.ndarray, size: tuple[int, int]) -> 
     G = corners.reshape(r, c, 2).astype(np.float64)
     du = np.gradient(G, axis=1)  # step along a row
     dv = np.gradient(G, axis=0)  # step along a column
-    ref_contrast, _, _ = _quadrant_scores(box, G.reshape(-1, 2), du.reshape(-1, 2),
-                                          dv.reshape(-1, 2))
+    ref_contrast, _, _ = _quadrant_scores(
+        box, G.reshape(-1, 2), du.reshape(-1, 2), dv.reshape(-1, 2)
+    )
     ref = float(np.nanmedian(ref_contrast)) if np.any(np.isfinite(ref_contrast)) else 0.0
     if ref <= 0:
         return []
@@ -324,8 +340,10 @@ def _near_border(corners: np.ndarray, shape: tuple[int, ...], size: tuple[int, i
     h, w = shape[:2]
     c, r = size
     grid = corners.reshape(r, c, 2)
-    step = max(float(np.linalg.norm(np.diff(grid, axis=1), axis=2).mean()) if c > 1 else 0.0,
-               float(np.linalg.norm(np.diff(grid, axis=0), axis=2).mean()) if r > 1 else 0.0)
+    step = max(
+        float(np.linalg.norm(np.diff(grid, axis=1), axis=2).mean()) if c > 1 else 0.0,
+        float(np.linalg.norm(np.diff(grid, axis=0), axis=2).mean()) if r > 1 else 0.0,
+    )
     lim = 2.0 * step
     sides = []
     if corners[:, 0].min() < lim:
@@ -341,8 +359,20 @@ def _near_border(corners: np.ndarray, shape: tuple[int, ...], size: tuple[int, i
 
 def _probe_sizes(size: tuple[int, int]) -> list[tuple[int, int]]:
     c, r = size
-    near = [(c + 1, r), (c, r + 1), (c - 1, r), (c, r - 1), (c + 1, r + 1), (c - 1, r - 1),
-            (c + 2, r), (c, r + 2), (c - 2, r), (c, r - 2), (c + 1, r - 1), (c - 1, r + 1)]
+    near = [
+        (c + 1, r),
+        (c, r + 1),
+        (c - 1, r),
+        (c, r - 1),
+        (c + 1, r + 1),
+        (c - 1, r - 1),
+        (c + 2, r),
+        (c, r + 2),
+        (c - 2, r),
+        (c, r - 2),
+        (c + 1, r - 1),
+        (c - 1, r + 1),
+    ]
     common = [(9, 6), (8, 6), (7, 5), (7, 6), (9, 7), (10, 7), (11, 8), (6, 4), (5, 4), (8, 5)]
     out: list[tuple[int, int]] = []
     for cc, rr in near + common:
@@ -356,9 +386,11 @@ def _diagnose(gray: np.ndarray, size: tuple[int, int], timed_out: bool) -> tuple
     c, r = size
     width = estimate_edge_width(gray)
     if np.isfinite(width) and width > BLUR_LIMIT_PX:
-        return (f"too blurred: edges are about {width:.1f} px wide (sharp is about 2 px); focus "
-                "the lens, hold the board and camera still, or add light for a shorter "
-                "exposure"), width
+        return (
+            f"too blurred: edges are about {width:.1f} px wide (sharp is about 2 px); focus "
+            "the lens, hold the board and camera still, or add light for a shorter "
+            "exposure"
+        ), width
     deadline = time.monotonic() + _PROBE_BUDGET_S
     cut: tuple[tuple[int, int], str] | None = None
     for other in _probe_sizes(size):
@@ -378,18 +410,24 @@ def _diagnose(gray: np.ndarray, size: tuple[int, int], timed_out: bool) -> tuple
             if cut is None:
                 cut = (other, sides)
             continue
-        return (f"wrong pattern size: the image shows a board with {oc}x{orr} inner corners, "
-                f"not {c}x{r}; count the corners where four squares meet (not the squares) "
-                f"and pass pattern_size=({oc}, {orr})"), width
+        return (
+            f"wrong pattern size: the image shows a board with {oc}x{orr} inner corners, "
+            f"not {c}x{r}; count the corners where four squares meet (not the squares) "
+            f"and pass pattern_size=({oc}, {orr})"
+        ), width
     if cut is not None:
         (oc, orr), sides = cut
-        return (f"board cut off at the {sides} edge of the image: only about {oc}x{orr} of "
-                f"the {c}x{r} inner corners are visible; move the board (or the camera) so the "
-                "whole board, with a white margin, is inside the image"), width
-    extra = (" (the classic detector also ran out of time)" if timed_out else "")
-    return (f"no {c}x{r} chessboard found{extra}: check that pattern_size counts the INNER "
-            "corners (columns, rows), that the whole board with a white margin is in view, "
-            "flat, evenly lit and not too small in the image"), width
+        return (
+            f"board cut off at the {sides} edge of the image: only about {oc}x{orr} of "
+            f"the {c}x{r} inner corners are visible; move the board (or the camera) so the "
+            "whole board, with a white margin, is inside the image"
+        ), width
+    extra = " (the classic detector also ran out of time)" if timed_out else ""
+    return (
+        f"no {c}x{r} chessboard found{extra}: check that pattern_size counts the INNER "
+        "corners (columns, rows), that the whole board with a white margin is in view, "
+        "flat, evenly lit and not too small in the image"
+    ), width
 
 
 def detect_board(
@@ -455,10 +493,12 @@ def detect_board(
     limit = check_positive(timeout_s, name="timeout_s")
     empty = np.zeros((0, 2), dtype=np.float64)
 
-    def result(found: bool, corners: np.ndarray, reason: str, sharp: float, method: str
-               ) -> BoardDetection:
-        return BoardDetection(found, corners, reason, float(sharp), method, size,
-                              time.perf_counter() - t0)
+    def result(
+        found: bool, corners: np.ndarray, reason: str, sharp: float, method: str
+    ) -> BoardDetection:
+        return BoardDetection(
+            found, corners, reason, float(sharp), method, size, time.perf_counter() - t0
+        )
 
     gray, problem = _to_gray_u8(img)
     if gray is None:
@@ -478,9 +518,11 @@ def detect_board(
         bigger = _continues(gray, corners, size)
         if bigger:
             c, r = size
-            reason = (f"wrong pattern size: found {c}x{r} inner corners but the board continues "
-                      f"on the {' and '.join(bigger)}; count all the corners where four squares "
-                      "meet and pass that as pattern_size=(columns, rows)")
+            reason = (
+                f"wrong pattern size: found {c}x{r} inner corners but the board continues "
+                f"on the {' and '.join(bigger)}; count all the corners where four squares "
+                "meet and pass that as pattern_size=(columns, rows)"
+            )
             if diagnose:
                 better, width = _diagnose(gray, size, False)
                 if better.startswith("wrong pattern size"):

@@ -78,6 +78,7 @@ def main() -> int:
             for n in names:
                 if n.startswith("_") and not n.startswith("__") and f"{target}.{n}" not in mods:
                     private.append(f"{m} <- {target}.{n}")
+
     # package-level cycles (labkit.a.* <-> labkit.b.*), the layering that matters
     def top(m: str) -> str:
         parts = m.split(".")
@@ -89,11 +90,14 @@ def main() -> int:
             a, b = top(m), top(t)
             if a != b and a != "labkit" and b != "labkit":
                 pgraph.setdefault(a, set()).add(b)
-    cycles = sorted({tuple(sorted((a, b))) for a, bs in pgraph.items() for b in bs
-                     if a in pgraph.get(b, set())})
+    cycles = sorted(
+        {tuple(sorted((a, b))) for a, bs in pgraph.items() for b in bs if a in pgraph.get(b, set())}
+    )
     bc = []
-    pat = re.compile(r"1(\.0)?\s*\+\s*k1\s*\*\s*r2|k1\s*\*\s*r2\s*\+\s*k2\s*\*\s*r2\s*\*\*\s*2|"
-                     r"1(\.0)?\s*\+\s*r2\s*\*\s*\(\s*k1")
+    pat = re.compile(
+        r"1(\.0)?\s*\+\s*k1\s*\*\s*r2|k1\s*\*\s*r2\s*\+\s*k2\s*\*\s*r2\s*\*\*\s*2|"
+        r"1(\.0)?\s*\+\s*r2\s*\*\s*\(\s*k1"
+    )
     for m, p in paths.items():
         for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1):
             if pat.search(line.replace("d[0]", "k1")):

@@ -37,8 +37,17 @@ ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "data" / "bsc5" / "bsc5-short.json"
 DST = ROOT / "data" / "bsc5" / "bsc5.csv"
 
-COLUMNS = ["hr", "name", "bayer", "flamsteed", "constellation", "ra_deg", "dec_deg", "vmag",
-           "temp_k"]
+COLUMNS = [
+    "hr",
+    "name",
+    "bayer",
+    "flamsteed",
+    "constellation",
+    "ra_deg",
+    "dec_deg",
+    "vmag",
+    "temp_k",
+]
 
 _RA = re.compile(r"^(\d{1,2})h (\d{1,2})m (\d{1,2}(?:\.\d+)?)s$")
 _DEC = re.compile(r"^([+-])(\d{1,2})° (\d{1,2})′ (\d{1,2}(?:\.\d+)?)″$")
@@ -73,17 +82,19 @@ def convert(records: list[dict]) -> str:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(COLUMNS)
     for r in sorted(records, key=lambda r: int(r["HR"])):
-        writer.writerow([
-            int(r["HR"]),
-            r.get("N", ""),
-            r.get("B", ""),
-            r.get("F", ""),
-            r.get("C", ""),
-            f"{ra_deg_from_string(r['RA']):.6f}",
-            f"{dec_deg_from_string(r['Dec']):.6f}",
-            f"{float(r['V']):.2f}",
-            r.get("K", ""),
-        ])
+        writer.writerow(
+            [
+                int(r["HR"]),
+                r.get("N", ""),
+                r.get("B", ""),
+                r.get("F", ""),
+                r.get("C", ""),
+                f"{ra_deg_from_string(r['RA']):.6f}",
+                f"{dec_deg_from_string(r['Dec']):.6f}",
+                f"{float(r['V']):.2f}",
+                r.get("K", ""),
+            ]
+        )
     return out.getvalue()
 
 
@@ -95,8 +106,10 @@ def main(argv: list[str] | None = None) -> int:
     text = convert(records)
     if args.check:
         if not DST.exists() or DST.read_text(encoding="utf-8") != text:
-            print(f"{DST.relative_to(ROOT)} is stale: run python scripts/convert_bsc5.py",
-                  file=sys.stderr)
+            print(
+                f"{DST.relative_to(ROOT)} is stale: run python scripts/convert_bsc5.py",
+                file=sys.stderr,
+            )
             return 1
         print(f"{DST.relative_to(ROOT)} is up to date ({len(records)} stars)")
         return 0

@@ -49,8 +49,12 @@ def test_good_session_is_coached_as_expected(cam, session_frames):
     assert "first close-up" in fb[1].reason
     assert all("new cell" in f.reason for f in fb[3:10:2])
     directions = [f.tilt_direction for f in fb[11::2]]
-    assert directions == ["right edge nearer", "left edge nearer", "top edge nearer",
-                          "bottom edge nearer"]
+    assert directions == [
+        "right edge nearer",
+        "left edge nearer",
+        "top edge nearer",
+        "bottom edge nearer",
+    ]
     for f, T in zip(fb, poses, strict=True):  # with the true camera, solvePnP finds the tilt
         # near 0 deg the tilt is ill-conditioned (error ~ sqrt(corner noise)): a looser bound
         tol = 1.0 if _true_tilt(T) > 20 else 8.0
@@ -139,8 +143,11 @@ def test_panel_steps_and_saves_kept_frames(cam, session_frames, tmp_path):
     for i, f in enumerate(frames[:4]):
         cv2.imwrite(str(tmp_path / f"f{i}.png"), f)
     session = CaptureSession(tmp_path / "out")
-    panel = CoachPanel(ImageFilesCamera(sorted(tmp_path.glob("f*.png"))),
-                       CaptureCoach((9, 6), square_size=25.0), session=session)
+    panel = CoachPanel(
+        ImageFilesCamera(sorted(tmp_path.glob("f*.png"))),
+        CaptureCoach((9, 6), square_size=25.0),
+        session=session,
+    )
     assert PANEL_CLASS in panel.widget._dom_classes
     results = [panel.step() for _ in range(5)]
     assert [r.accepted for r in results[:4]] == [False, True, False, True]
@@ -158,8 +165,22 @@ def test_cli_camera_on_an_image_folder(session_frames, tmp_path, capsys):
     for i, f in enumerate(frames[:4] + frames[10:12]):  # centre, a corner, one tilt
         cv2.imwrite(str(src / f"shot{i:02d}.png"), f)
     out = tmp_path / "out"
-    rc = labkit_main(["capture", "camera", "--source", str(src), "--board", "9x6",
-                      "--square-size", "25", "--out", str(out), "--target-frames", "3"])
+    rc = labkit_main(
+        [
+            "capture",
+            "camera",
+            "--source",
+            str(src),
+            "--board",
+            "9x6",
+            "--square-size",
+            "25",
+            "--out",
+            str(out),
+            "--target-frames",
+            "3",
+        ]
+    )
     text = capsys.readouterr().out
     assert rc == 0 and "kept #3" in text and "hold the board still" in text
     assert "still missing: cover the top-right corner of the image" in text
@@ -176,8 +197,20 @@ def test_cli_camera_resume_remembers_kept_views(session_frames, tmp_path, capsys
         src.mkdir()
         for i, k in enumerate(picks):
             cv2.imwrite(str(src / f"s{i}.png"), frames[k])
-        rc = labkit_main(["capture", "camera", "--source", str(src), "--board", "9x6",
-                          "--out", str(out), "--target-frames", "2"])
+        rc = labkit_main(
+            [
+                "capture",
+                "camera",
+                "--source",
+                str(src),
+                "--board",
+                "9x6",
+                "--out",
+                str(out),
+                "--target-frames",
+                "2",
+            ]
+        )
         assert rc == 0
     first, second = capsys.readouterr().out.split("capturing into")[1:]
     assert "kept #1" in first and "adds nothing new" not in first

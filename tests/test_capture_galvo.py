@@ -59,8 +59,15 @@ def test_device_model_replies_and_error_codes():
     idn = parse_line(dev.handle(b"*IDN?\n"), require_checksum=True)
     assert idn.startswith("OK *IDN? labkit-galvo,")
     assert parse_line(dev.handle(b"RANGE?"), require_checksum=True) == "OK RANGE? -10.0000 10.0000"
-    for raw, code in [(b"FOO\n", 1), (b"V abc\n", 2), (b"V\n", 2), (b"V 10.5\n", 3),
-                      (b"V nan\n", 3), (b"V 1*00\n", 4), (b"V " + b"1" * 70 + b"\n", 5)]:
+    for raw, code in [
+        (b"FOO\n", 1),
+        (b"V abc\n", 2),
+        (b"V\n", 2),
+        (b"V 10.5\n", 3),
+        (b"V nan\n", 3),
+        (b"V 1*00\n", 4),
+        (b"V " + b"1" * 70 + b"\n", 5),
+    ]:
         assert parse_line(dev.handle(raw), require_checksum=True).startswith(f"ERR {code} "), raw
     # a 12-bit DAC over 20 V: steps of 20/4095 V, applied value within half a step
     step = 20.0 / 4095
@@ -131,6 +138,7 @@ def test_persistent_timeout_raises_within_bound(galvo, sim):
     assert info.value.kind == "timeout"
     assert elapsed < 3 * FAST + 0.5  # bounded retries, nothing hangs
     assert len(sim.received) == 1 + 3  # RANGE? then exactly 3 attempts: retries are bounded
+
 
 def test_persistent_garble_raises(galvo, sim):
     galvo.get_range()
@@ -302,11 +310,35 @@ def _firmware_sim(tmp_path_factory):
     root = Path(__file__).resolve().parents[1] / "firmware"
     out = tmp_path_factory.mktemp("firmware")
     elf, sim = str(out / "galvo.elf"), str(out / "galvo_sim")
-    subprocess.run(["avr-gcc", "-mmcu=atmega328p", "-DF_CPU=16000000UL", "-Os", "-std=c11",
-                    "-o", elf, str(root / "galvo" / "galvo.c")], check=True)
-    subprocess.run(["gcc", "-O2", "-I/usr/include/simavr", "-o", sim,
-                    str(root / "sim" / "galvo_sim.c"), "-lsimavrparts", "-lsimavr", "-lelf",
-                    "-lpthread", "-lutil"], check=True)
+    subprocess.run(
+        [
+            "avr-gcc",
+            "-mmcu=atmega328p",
+            "-DF_CPU=16000000UL",
+            "-Os",
+            "-std=c11",
+            "-o",
+            elf,
+            str(root / "galvo" / "galvo.c"),
+        ],
+        check=True,
+    )
+    subprocess.run(
+        [
+            "gcc",
+            "-O2",
+            "-I/usr/include/simavr",
+            "-o",
+            sim,
+            str(root / "sim" / "galvo_sim.c"),
+            "-lsimavrparts",
+            "-lsimavr",
+            "-lelf",
+            "-lpthread",
+            "-lutil",
+        ],
+        check=True,
+    )
     return elf, sim
 
 
@@ -368,8 +400,14 @@ def test_firmware_in_simavr_speaks_the_protocol(firmware_port):
         with pytest.raises(GalvoRangeError):
             g.set_voltage(10.5)
         ser = g._ser
-        for raw, code in [(b"FOO\n", 1), (b"V abc\n", 2), (b"V\n", 2), (b"V 11\n", 3),
-                          (b"V 1*00\n", 4), (b"X" * 70 + b"\n", 5)]:
+        for raw, code in [
+            (b"FOO\n", 1),
+            (b"V abc\n", 2),
+            (b"V\n", 2),
+            (b"V 11\n", 3),
+            (b"V 1*00\n", 4),
+            (b"X" * 70 + b"\n", 5),
+        ]:
             ser.write(raw)
             reply = parse_line(ser.readline(), require_checksum=True)
             assert reply.startswith(f"ERR {code} "), (raw, reply)

@@ -47,8 +47,10 @@ def test_session_round_trip_and_manifest(tmp_path):
     out = tmp_path / "s"
     s = CaptureSession(out, camera={"kind": "test", "model": {"fx": 500.0}}, meta={"note": "hi"})
     rng = np.random.default_rng(0)
-    imgs = [rng.integers(0, 256, (10, 12), dtype=np.uint8),
-            rng.integers(0, 256, (10, 12, 3), dtype=np.uint8)]
+    imgs = [
+        rng.integers(0, 256, (10, 12), dtype=np.uint8),
+        rng.integers(0, 256, (10, 12, 3), dtype=np.uint8),
+    ]
     for i, im in enumerate(imgs):
         pts = np.arange(60.0).reshape(20, 3)
         s.add(im, voltage=float(i), truth={"angle": np.float64(1.5), "pts": pts})
@@ -151,8 +153,11 @@ def test_stripe_image_matches_ground_truth(bench, galvo):
     px = t["stripe_px"]
     checked = 0
     for v in range(int(px[:, 1].min()) + 3, int(px[:, 1].max()) - 3, 7):
-        u_true = np.interp(v, px[:, 1], px[:, 0]) if px[0, 1] < px[-1, 1] else \
-            np.interp(v, px[::-1, 1], px[::-1, 0])
+        u_true = (
+            np.interp(v, px[:, 1], px[:, 0])
+            if px[0, 1] < px[-1, 1]
+            else np.interp(v, px[::-1, 1], px[::-1, 0])
+        )
         assert abs(int(np.argmax(img[v])) - u_true) <= 1.0
         checked += 1
     assert checked >= 5
@@ -161,8 +166,16 @@ def test_stripe_image_matches_ground_truth(bench, galvo):
 # -- scans ---------------------------------------------------------------------------------
 def test_scan_grid_with_stage(bench, galvo, tmp_path):
     out = tmp_path / "scan"
-    session = scan(galvo, bench.camera, VOLTS, settle_s=0.0, out=out, stage=bench.stage,
-                   positions=POS, meta={"truth": bench.truth()})
+    session = scan(
+        galvo,
+        bench.camera,
+        VOLTS,
+        settle_s=0.0,
+        out=out,
+        stage=bench.stage,
+        positions=POS,
+        meta={"truth": bench.truth()},
+    )
     m = _manifest(out)
     assert m["complete"] and len(m["frames"]) == len(VOLTS) * len(POS) == len(session)
     assert m["plan"]["voltages"] == VOLTS and m["plan"]["positions"] == POS
@@ -203,8 +216,9 @@ def test_interrupted_scan_resumes_without_losing_anything(bench, galvo, tmp_path
     # a fresh camera (replugged) and the same call: only the missing frames are captured
     bench.camera.fail_after = None
     bench.camera.frame_index = -1
-    session = scan(galvo, bench.camera, VOLTS, settle_s=0.0, out=out, stage=bench.stage,
-                   positions=POS)
+    session = scan(
+        galvo, bench.camera, VOLTS, settle_s=0.0, out=out, stage=bench.stage, positions=POS
+    )
     m = _manifest(out)
     assert m["complete"] and len(session) == 8 and len(m["resumed_at"]) == 1
     for f in m["frames"]:
@@ -216,8 +230,9 @@ def test_interrupted_scan_resumes_without_losing_anything(bench, galvo, tmp_path
     assert pairs == [(p, v) for p in range(2) for v in range(4)]  # each exactly once
     assert [f["index"] for f in m["frames"]] == list(range(8))
     # resuming a finished scan captures nothing new
-    again = scan(galvo, bench.camera, VOLTS, settle_s=0.0, out=out, stage=bench.stage,
-                 positions=POS)
+    again = scan(
+        galvo, bench.camera, VOLTS, settle_s=0.0, out=out, stage=bench.stage, positions=POS
+    )
     assert len(again) == 8
 
 
@@ -258,9 +273,24 @@ def test_parse_range():
 # -- the command line ----------------------------------------------------------------------
 def test_cli_scan_on_the_virtual_bench(tmp_path, capsys):
     out = tmp_path / "cli"
-    rc = labkit_main(["capture", "scan", "--port", "sim", "--source", "virtual",
-                      "--voltages", "-10:10:3", "--out", str(out), "--settle", "0",
-                      "--width", "160"])
+    rc = labkit_main(
+        [
+            "capture",
+            "scan",
+            "--port",
+            "sim",
+            "--source",
+            "virtual",
+            "--voltages",
+            "-10:10:3",
+            "--out",
+            str(out),
+            "--settle",
+            "0",
+            "--width",
+            "160",
+        ]
+    )
     assert rc == 0
     assert "scan complete: 3 frame(s)" in capsys.readouterr().out
     m = _manifest(out)
@@ -269,7 +299,19 @@ def test_cli_scan_on_the_virtual_bench(tmp_path, capsys):
 
 
 def test_cli_scan_reports_a_missing_port(tmp_path, capsys):
-    rc = labkit_main(["capture", "scan", "--port", "/dev/labkit-no-such-port", "--source",
-                      "virtual", "--voltages", "0,1", "--out", str(tmp_path / "o")])
+    rc = labkit_main(
+        [
+            "capture",
+            "scan",
+            "--port",
+            "/dev/labkit-no-such-port",
+            "--source",
+            "virtual",
+            "--voltages",
+            "0,1",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
     assert rc == 1
     assert "cannot open galvo port" in capsys.readouterr().err

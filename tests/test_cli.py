@@ -12,8 +12,12 @@ def test_help_lists_every_subcommand(capsys):
 
 
 def test_console_script_version():
-    out = subprocess.run([sys.executable, "-m", "labkit.cli", "--version"],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "labkit.cli", "--version"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert out.stdout.startswith("labkit ")
 
 

@@ -53,8 +53,17 @@ def test_bsc5_csv():
     with path.open(encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 9096
-    assert list(rows[0]) == ["hr", "name", "bayer", "flamsteed", "constellation", "ra_deg",
-                             "dec_deg", "vmag", "temp_k"]
+    assert list(rows[0]) == [
+        "hr",
+        "name",
+        "bayer",
+        "flamsteed",
+        "constellation",
+        "ra_deg",
+        "dec_deg",
+        "vmag",
+        "temp_k",
+    ]
     sirius = next(r for r in rows if r["name"] == "Sirius")
     # "06h 45m 08.9s", "-16° 42′ 58″" in the source
     assert float(sirius["ra_deg"]) == pytest.approx(15 * (6 + 45 / 60 + 8.9 / 3600), abs=1e-6)
@@ -90,8 +99,9 @@ def test_wheel_ships_data_and_labs(tmp_path):
     """Build a wheel, install it into a fresh venv and find the data from there."""
     pip = [sys.executable, "-m", "pip"]
     wheel_dir = tmp_path / "wheel"
-    subprocess.run([*pip, "wheel", "--no-deps", "-q", "-w", str(wheel_dir),
-                    str(ROOT)], check=True, timeout=600)
+    subprocess.run(
+        [*pip, "wheel", "--no-deps", "-q", "-w", str(wheel_dir), str(ROOT)], check=True, timeout=600
+    )
     (wheel,) = wheel_dir.glob("labkit-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert "labkit/_data/bsc5/bsc5.csv" in names
@@ -101,20 +111,25 @@ def test_wheel_ships_data_and_labs(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / ("Scripts" if sys.platform == "win32" else "bin") / "python"
-    subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True,
-                   timeout=300)
-    code = ("from labkit.data import dataset_path, list_datasets; import json; "
-            "print(json.dumps([list_datasets(), str(dataset_path('bsc5'))]))")
-    out = subprocess.run([str(py), "-c", code], check=True, capture_output=True, text=True,
-                         cwd=tmp_path, timeout=120).stdout
+    subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True, timeout=300
+    )
+    code = (
+        "from labkit.data import dataset_path, list_datasets; import json; "
+        "print(json.dumps([list_datasets(), str(dataset_path('bsc5'))]))"
+    )
+    out = subprocess.run(
+        [str(py), "-c", code], check=True, capture_output=True, text=True, cwd=tmp_path, timeout=120
+    ).stdout
     sets, bsc5 = json.loads(out)
     assert {"bsc5", "opencv_stereo_chessboard"} <= set(sets)
     assert Path(bsc5).is_relative_to(venv) and (Path(bsc5) / "bsc5.csv").is_file()
     # `labkit lab` from the wheel copies the notebooks and data into the student's folder
     labs = tmp_path / "my-labs"
     cmd = [str(py), "-m", "labkit.cli", "lab", "--dir", str(labs), "--no-launch"]
-    out = subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=tmp_path,
-                         timeout=120).stdout
+    out = subprocess.run(
+        cmd, check=True, capture_output=True, text=True, cwd=tmp_path, timeout=120
+    ).stdout
     assert "jupyterlab" in out and str(labs) in out
     assert list(labs.glob("*.ipynb")) and (labs / "data" / "bsc5" / "bsc5.csv").is_file()
     shutil.rmtree(venv)

@@ -54,8 +54,11 @@ def test_run_python_reports_errors():
 
 
 def test_missing_package_is_a_problem_with_a_fix(monkeypatch):
-    monkeypatch.setattr(doctor, "PACKAGES", (("json", ("json-not-a-dist",), True),
-                                             ("labkit_no_such_module", ("no-such-dist",), True)))
+    monkeypatch.setattr(
+        doctor,
+        "PACKAGES",
+        (("json", ("json-not-a-dist",), True), ("labkit_no_such_module", ("no-such-dist",), True)),
+    )
     ok, missing = doctor.check_packages(timeout=30)
     assert ok.status == "ok"
     assert missing.status == "fail" and "cannot import" in missing.detail
@@ -89,8 +92,11 @@ def test_sandbox_probe_reports(monkeypatch):
 
 
 def test_exit_code_and_json(monkeypatch, capsys):
-    checks = [Check("python", "ok", "3.x"), Check("serial ports", "warn", "none", "plug it in"),
-              Check("opencv", "fail", "cannot import cv2", "pip install 'opencv-python-headless'")]
+    checks = [
+        Check("python", "ok", "3.x"),
+        Check("serial ports", "warn", "none", "plug it in"),
+        Check("opencv", "fail", "cannot import cv2", "pip install 'opencv-python-headless'"),
+    ]
     monkeypatch.setattr(doctor, "collect", lambda **kw: checks)
     assert doctor.run(_args(no_kernel=True)) == 1
     out = capsys.readouterr().out
@@ -116,13 +122,28 @@ def test_cli_help(capsys):
 def test_doctor_end_to_end():
     """The real thing: versions, a real kernel running 1+1, serial ports, sandbox."""
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "labkit.cli", "doctor", "--json"],
-                          capture_output=True, text=True, timeout=180)
+    proc = subprocess.run(
+        [sys.executable, "-m", "labkit.cli", "doctor", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     report = json.loads(proc.stdout)
     by_name = {c["name"]: c for c in report["checks"]}
     assert proc.returncode == (0 if report["ok"] else 1)
-    for name in ("numpy", "scipy", "opencv", "astropy", "jupyterlab", "ipywidgets", "nbclient",
-                 "pyserial", "jupyter kernel", "serial ports", "grading sandbox"):
+    for name in (
+        "numpy",
+        "scipy",
+        "opencv",
+        "astropy",
+        "jupyterlab",
+        "ipywidgets",
+        "nbclient",
+        "pyserial",
+        "jupyter kernel",
+        "serial ports",
+        "grading sandbox",
+    ):
         assert name in by_name, name
     assert by_name["jupyter kernel"]["status"] == "ok", by_name["jupyter kernel"]
     assert "1+1 = 2" in by_name["jupyter kernel"]["detail"]

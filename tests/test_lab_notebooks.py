@@ -24,8 +24,9 @@ def _execute(path: Path, tmp_path: Path):
     from nbclient import NotebookClient
 
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=180, kernel_name="python3",
-                            resources={"metadata": {"path": str(tmp_path)}})
+    client = NotebookClient(
+        nb, timeout=180, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    )
     t0 = time.perf_counter()
     try:
         client.execute()
@@ -36,8 +37,9 @@ def _execute(path: Path, tmp_path: Path):
 
 def test_there_are_notebooks():
     assert MASTERS, "no master notebooks in instructor/source"
-    assert {p.name for p in STUDENTS} == {p.name for p in MASTERS}, \
+    assert {p.name for p in STUDENTS} == {p.name for p in MASTERS}, (
         "labs/ and instructor/source/ hold different labs: run `labkit release`"
+    )
 
 
 @pytest.mark.parametrize("path", MASTERS, ids=[p.stem for p in MASTERS])
@@ -60,8 +62,9 @@ def test_student_notebook_runs_to_first_stub(path, tmp_path):
     nb, exc, seconds = _execute(path, tmp_path)
     print(f"{path.name}: {seconds:.1f} s to the first stub")
     if exc is None:
-        stubs = sum("raise NotImplementedError" in c.source for c in nb.cells
-                    if c.cell_type == "code")
+        stubs = sum(
+            "raise NotImplementedError" in c.source for c in nb.cells if c.cell_type == "code"
+        )
         assert stubs, f"{path.name} ran to the end and holds no exercise stub"
         return
     assert isinstance(exc, CellExecutionError), exc

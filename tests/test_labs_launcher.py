@@ -61,7 +61,8 @@ def test_dir_option_prepares_a_folder(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "--port=8999" in out and str(target) in out
     assert sorted(p.name for p in target.glob("*.ipynb")) == sorted(
-        p.name for p in L.shipped_labs_dir().glob("*.ipynb"))
+        p.name for p in L.shipped_labs_dir().glob("*.ipynb")
+    )
 
 
 def test_command():
@@ -83,12 +84,29 @@ def test_really_starts_jupyterlab(tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    env = dict(os.environ, JUPYTER_TOKEN="labkit-test", JUPYTER_CONFIG_DIR=str(tmp_path / "cfg"),
-               JUPYTER_RUNTIME_DIR=str(tmp_path / "rt"))
+    env = dict(
+        os.environ,
+        JUPYTER_TOKEN="labkit-test",
+        JUPYTER_CONFIG_DIR=str(tmp_path / "cfg"),
+        JUPYTER_RUNTIME_DIR=str(tmp_path / "rt"),
+    )
     proc = subprocess.Popen(
-        [sys.executable, "-m", "labkit.cli", "lab", "--dir", str(tmp_path / "labs"), "--no-browser",
-         "--port", str(port)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, start_new_session=True)
+        [
+            sys.executable,
+            "-m",
+            "labkit.cli",
+            "lab",
+            "--dir",
+            str(tmp_path / "labs"),
+            "--no-browser",
+            "--port",
+            str(port),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+        start_new_session=True,
+    )
     try:
         deadline = time.time() + 90
         listing = None

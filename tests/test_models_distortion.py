@@ -89,7 +89,7 @@ def test_jacobians_match_finite_differences(rng) -> None:
         cp, cm = c.copy(), c.copy()
         cp[j] += h
         cm[j] -= h
-        fd = (BrownConrady.from_coeffs(cp).distort(x) - BrownConrady.from_coeffs(cm).distort(x))
+        fd = BrownConrady.from_coeffs(cp).distort(x) - BrownConrady.from_coeffs(cm).distort(x)
         np.testing.assert_allclose(J_c[:, :, j], fd / (2 * h), rtol=1e-8, atol=1e-9)
 
 
@@ -234,8 +234,12 @@ def test_fold_and_rise_profile_never_returns_the_outer_branch(rng) -> None:
 def test_random_coefficients_invert_over_whole_disc(seed: int) -> None:
     rng = np.random.default_rng(seed)
     for _ in range(25):
-        d = BrownConrady(rng.uniform(-0.8, 0.5), rng.uniform(-0.3, 0.4),
-                         *rng.uniform(-0.003, 0.003, 2), rng.uniform(-0.1, 0.1))
+        d = BrownConrady(
+            rng.uniform(-0.8, 0.5),
+            rng.uniform(-0.3, 0.4),
+            *rng.uniform(-0.003, 0.003, 2),
+            rng.uniform(-0.1, 0.1),
+        )
         rd_max = min(d.max_distorted_radius, 2.0) * 0.97
         r = np.sqrt(rng.uniform(0, 1, 1000)) * rd_max
         a = rng.uniform(-np.pi, np.pi, 1000)

@@ -39,8 +39,9 @@ def _directions(rng: np.random.Generator, n: int, max_theta: float) -> np.ndarra
     """Random unit directions with incidence angle in [0, max_theta]."""
     theta = np.arccos(rng.uniform(np.cos(max_theta), 1.0, n))
     phi = rng.uniform(-np.pi, np.pi, n)
-    return np.column_stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi),
-                            np.cos(theta)])
+    return np.column_stack(
+        [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)]
+    )
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -68,8 +69,9 @@ def test_radial_equation_and_inverse(name: str) -> None:
     # the pixel lands r from the principal point along the azimuth
     t, phi = 0.8, 2.1
     q = m.project([np.sin(t) * np.cos(phi), np.sin(t) * np.sin(phi), np.cos(t)])[0]
-    np.testing.assert_allclose(q, [CX + r_true(t) * np.cos(phi), CY + r_true(t) * np.sin(phi)],
-                               atol=1e-11)
+    np.testing.assert_allclose(
+        q, [CX + r_true(t) * np.cos(phi), CY + r_true(t) * np.sin(phi)], atol=1e-11
+    )
 
 
 def test_image_circle_radii() -> None:
@@ -190,8 +192,12 @@ def test_unproject_outside_image_circle() -> None:
     [
         (Equisolid, {"f": -1.0, "cx": 0, "cy": 0}, ValueError, "expected `f` > 0"),
         (Equisolid, {"f": 1.0, "cx": None, "cy": 0}, TypeError, "`cx` to be a real number"),
-        (KannalaBrandt, {"fx": 1, "fy": 1, "cx": 0, "cy": 0, "k": (0, 0, 0)}, ValueError,
-         r"expected `k` with shape \(4,\)"),
+        (
+            KannalaBrandt,
+            {"fx": 1, "fy": 1, "cx": 0, "cy": 0, "k": (0, 0, 0)},
+            ValueError,
+            r"expected `k` with shape \(4,\)",
+        ),
         (KannalaBrandt, {"fx": 1, "fy": 0, "cx": 0, "cy": 0}, ValueError, "`fy` > 0"),
     ],
 )

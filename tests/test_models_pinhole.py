@@ -88,8 +88,10 @@ def test_frozen_repr_and_replace(cam: PinholeCamera) -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         cam.fx = 1.0  # type: ignore[misc]
     r = repr(PinholeCamera(np.float64(500), 500, 320, 240, image_size=(640, 480)))
-    assert r == ("PinholeCamera(fx=500.0, fy=500.0, cx=320.0, cy=240.0, skew=0.0, "
-                 "distortion=None, image_size=(640, 480))")
+    assert r == (
+        "PinholeCamera(fx=500.0, fy=500.0, cx=320.0, cy=240.0, skew=0.0, "
+        "distortion=None, image_size=(640, 480))"
+    )
     cam2 = dataclasses.replace(cam, fx=600.0)
     assert cam2.fx == 600.0 and cam.fx == 520.0
     assert cam2 != cam and dataclasses.replace(cam2, fx=520.0) == cam

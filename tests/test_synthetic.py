@@ -137,15 +137,19 @@ def test_board_poses_inputs_unchanged():
 
 def test_board_poses_impossible_raises():
     with pytest.raises(DegenerateConfigurationError, match="could not place.*larger distance"):
-        make_board_poses(0, 1, board_points=BOARD, camera=make_camera(), distance=(10, 20),
-                         max_tries=50)
+        make_board_poses(
+            0, 1, board_points=BOARD, camera=make_camera(), distance=(10, 20), max_tries=50
+        )
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"tilt_deg": (40, 10)}, "tilt_deg"),
-    ({"roll_deg": (-100, 0)}, "roll_deg"),
-    ({"distance": (-1, 5)}, "distance"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"tilt_deg": (40, 10)}, "tilt_deg"),
+        ({"roll_deg": (-100, 0)}, "roll_deg"),
+        ({"distance": (-1, 5)}, "distance"),
+    ],
+)
 def test_board_poses_bad_ranges(kwargs, match):
     with pytest.raises(ValueError, match=match):
         make_board_poses(0, 1, board_points=BOARD, camera=make_camera(), **kwargs)
@@ -205,11 +209,14 @@ def _checker_at_truth(img, corners, pattern=(9, 6)):
     return np.abs((a + b) - (cc + d)) / 2, np.abs(a - b), np.abs(cc - d)
 
 
-@pytest.mark.parametrize("camera, size", [
-    (make_camera(distortion="strong"), None),
-    (Equisolid(f=220.0, cx=320.0, cy=240.0), (640, 480)),
-    (KannalaBrandt(300.0, 300.0, 320.0, 240.0, k=(0.05, -0.01, 0.0, 0.0)), (640, 480)),
-])
+@pytest.mark.parametrize(
+    "camera, size",
+    [
+        (make_camera(distortion="strong"), None),
+        (Equisolid(f=220.0, cx=320.0, cy=240.0), (640, 480)),
+        (KannalaBrandt(300.0, 300.0, 320.0, 240.0, k=(0.05, -0.01, 0.0, 0.0)), (640, 480)),
+    ],
+)
 def test_render_any_model(camera, size):
     poses = make_board_poses(4, 2, board_points=BOARD, camera=camera, image_size=size)
     for T in poses:
@@ -293,12 +300,15 @@ def test_render_board_behind_camera_is_background():
     assert np.all(np.isnan(corners))
 
 
-@pytest.mark.parametrize("kwargs, exc, match", [
-    ({"supersample": 0}, ValueError, "supersample"),
-    ({"noise_std": 2.0}, ValueError, "needs `rng`"),
-    ({"vignetting": 1.0}, ValueError, "vignetting"),
-    ({"blur_px": -1.0}, ValueError, "blur_px"),
-])
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        ({"supersample": 0}, ValueError, "supersample"),
+        ({"noise_std": 2.0}, ValueError, "needs `rng`"),
+        ({"vignetting": 1.0}, ValueError, "vignetting"),
+        ({"blur_px": -1.0}, ValueError, "blur_px"),
+    ],
+)
 def test_render_bad_options(kwargs, exc, match):
     cam = make_camera()
     with pytest.raises(exc, match=match):

@@ -32,19 +32,27 @@ def rms(a, b):
 
 def test_opencv_functions_exist():
     # OpenCV 5 moved calib3d into modules but still exposes these under cv2
-    for name in ("findChessboardCornersSB", "findChessboardCorners", "cornerSubPix",
-                 "estimateChessboardSharpness", "CALIB_CB_EXHAUSTIVE", "CALIB_CB_FAST_CHECK"):
+    for name in (
+        "findChessboardCornersSB",
+        "findChessboardCorners",
+        "cornerSubPix",
+        "estimateChessboardSharpness",
+        "CALIB_CB_EXHAUSTIVE",
+        "CALIB_CB_FAST_CHECK",
+    ):
         assert hasattr(cv2, name), name
 
 
-@pytest.mark.parametrize("distortion, blur, noise", [(None, 0.0, 0.0), ("mild", 1.0, 2.0),
-                                                     ("strong", 0.7, 1.0)])
+@pytest.mark.parametrize(
+    "distortion, blur, noise", [(None, 0.0, 0.0), ("mild", 1.0, 2.0), ("strong", 0.7, 1.0)]
+)
 def test_rendered_corners_within_a_tenth_of_a_pixel(distortion, blur, noise):
     cam = make_camera(np.random.default_rng(7), distortion=distortion)
     poses = make_board_poses(np.random.default_rng(8), 3, board_points=BOARD, camera=cam)
     for k, T in enumerate(poses):
-        img, truth = render_board_image(cam, T, (9, 6), 25.0, blur_px=blur, noise_std=noise,
-                                        rng=np.random.default_rng(k))
+        img, truth = render_board_image(
+            cam, T, (9, 6), 25.0, blur_px=blur, noise_std=noise, rng=np.random.default_rng(k)
+        )
         det = detect_board(img, (9, 6))
         assert det.found, det.reason
         assert det.corners.shape == (54, 2) and det.corners.dtype == np.float64
@@ -55,8 +63,9 @@ def test_rendered_corners_within_a_tenth_of_a_pixel(distortion, blur, noise):
 
 def test_fisheye_render_detected():
     cam = Equisolid(f=260.0, cx=320.0, cy=240.0)
-    T = make_board_poses(3, 1, board_points=BOARD, camera=cam, image_size=(640, 480),
-                         tilt_deg=(10, 25))[0]
+    T = make_board_poses(
+        3, 1, board_points=BOARD, camera=cam, image_size=(640, 480), tilt_deg=(10, 25)
+    )[0]
     img, truth = render_board_image(cam, T, (9, 6), 25.0, image_size=(640, 480))
     det = detect_board(img, (9, 6))
     assert det.found, det.reason
@@ -93,8 +102,9 @@ def test_real_opencv_images(name):
     # agrees with OpenCV's classic detector refined with a window that fits the squares
     ok, ref = cv2.findChessboardCorners(img, (9, 6))
     assert ok
-    ref = cv2.cornerSubPix(img, ref, (5, 5), (-1, -1),
-                           (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4))
+    ref = cv2.cornerSubPix(
+        img, ref, (5, 5), (-1, -1), (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
+    )
     ref = ref.reshape(-1, 2).astype(np.float64)
     if ref[0].sum() > ref[-1].sum():
         ref = ref[::-1]
@@ -223,8 +233,9 @@ def test_symmetric_board_falls_back_to_the_top_left_corner():
     cam = make_camera(np.random.default_rng(7))
     centre = board.mean(axis=0)
     R = RigidTransform.from_rvec_tvec([0.0, 0.0, np.pi], [0.0, 0.0, 0.0]).R
-    img, truth = render_board_image(cam, RigidTransform(R, R @ -centre + [0, 0, 520.0]),
-                                    (8, 6), 25.0)
+    img, truth = render_board_image(
+        cam, RigidTransform(R, R @ -centre + [0, 0, 520.0]), (8, 6), 25.0
+    )
     det = detect_board(img, (8, 6))
     assert det.found, det.reason
     assert det.corners[0].sum() < det.corners[-1].sum()

@@ -307,8 +307,9 @@ class VideoFileCamera(Camera):
         if not os.path.isfile(self.source):
             self._closed = True
             raise CameraError(f"video file {self.source!r} does not exist")
-        cap = call_with_timeout(lambda: cv2.VideoCapture(self.source), self.timeout_s,
-                                f"opening video {self.source!r}")
+        cap = call_with_timeout(
+            lambda: cv2.VideoCapture(self.source), self.timeout_s, f"opening video {self.source!r}"
+        )
         if not cap.isOpened():
             cap.release()
             self._closed = True
@@ -321,8 +322,9 @@ class VideoFileCamera(Camera):
         self.fps = float(cap.get(cv2.CAP_PROP_FPS)) or None
 
     def _read(self) -> np.ndarray:
-        ok, frame = call_with_timeout(self._cap.read, self.timeout_s,
-                                      f"reading video {self.source!r}")
+        ok, frame = call_with_timeout(
+            self._cap.read, self.timeout_s, f"reading video {self.source!r}"
+        )
         if not ok or frame is None:
             raise EndOfStream(f"end of video {self.source!r} after {self.frame_index + 1} frame(s)")
         return _fit(frame, self._w, self._h)
@@ -368,12 +370,15 @@ class ImageFilesCamera(Camera):
         timeout_s: float = 5.0,
     ) -> None:
         files = [str(p) for p in paths]
-        super().__init__(source if source is not None else f"{len(files)} image files",
-                         timeout_s=timeout_s)
+        super().__init__(
+            source if source is not None else f"{len(files)} image files", timeout_s=timeout_s
+        )
         if not files:
             self._closed = True
-            raise CameraError(f"no image files found for {self.source!r} "
-                              f"(looked for {', '.join(IMAGE_EXTENSIONS)})")
+            raise CameraError(
+                f"no image files found for {self.source!r} "
+                f"(looked for {', '.join(IMAGE_EXTENSIONS)})"
+            )
         self.paths = files
         self.loop = bool(loop)
         self._w, self._h = _check_dim(width, "width"), _check_dim(height, "height")
@@ -413,8 +418,11 @@ class ImageFilesCamera(Camera):
 
 
 def _image_files_in(folder: str) -> list[str]:
-    files = [os.path.join(folder, f) for f in os.listdir(folder)
-             if f.lower().endswith(IMAGE_EXTENSIONS) and not f.startswith(".")]
+    files = [
+        os.path.join(folder, f)
+        for f in os.listdir(folder)
+        if f.lower().endswith(IMAGE_EXTENSIONS) and not f.startswith(".")
+    ]
     return sorted(files, key=_natural_key)
 
 
@@ -486,18 +494,22 @@ def open_camera(
     if s.startswith("/dev/") or "://" in s:
         return DeviceCamera(s, width=width, height=height, timeout_s=timeout_s)
     if os.path.isdir(s):
-        return ImageFilesCamera(_image_files_in(s), source=s, width=width, height=height,
-                                loop=loop, timeout_s=timeout_s)
+        return ImageFilesCamera(
+            _image_files_in(s), source=s, width=width, height=height, loop=loop, timeout_s=timeout_s
+        )
     if os.path.isfile(s):
         if s.lower().endswith(IMAGE_EXTENSIONS):
-            return ImageFilesCamera([s], source=s, width=width, height=height, loop=loop,
-                                    timeout_s=timeout_s)
+            return ImageFilesCamera(
+                [s], source=s, width=width, height=height, loop=loop, timeout_s=timeout_s
+            )
         return VideoFileCamera(s, width=width, height=height, timeout_s=timeout_s)
     if any(c in s for c in "*?["):
-        files = sorted((f for f in _glob.glob(s) if f.lower().endswith(IMAGE_EXTENSIONS)),
-                       key=_natural_key)
-        return ImageFilesCamera(files, source=s, width=width, height=height, loop=loop,
-                                timeout_s=timeout_s)
+        files = sorted(
+            (f for f in _glob.glob(s) if f.lower().endswith(IMAGE_EXTENSIONS)), key=_natural_key
+        )
+        return ImageFilesCamera(
+            files, source=s, width=width, height=height, loop=loop, timeout_s=timeout_s
+        )
     raise CameraError(
         f"no camera, video file, image folder or images match {source!r}: give a device "
         "index (0), a device path (/dev/video0), a video file, a folder, a glob pattern "

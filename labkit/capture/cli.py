@@ -27,8 +27,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``camera`` and ``scan`` sub-subcommands."""
     sub = parser.add_subparsers(dest="mode", metavar="MODE", required=True)
     cam = sub.add_parser("camera", help="coached capture of chessboard views for a calibration")
-    cam.add_argument("--source", required=True,
-                     help="device index, /dev/video*, video file, image folder, glob or 'virtual'")
+    cam.add_argument(
+        "--source",
+        required=True,
+        help="device index, /dev/video*, video file, image folder, glob or 'virtual'",
+    )
     cam.add_argument("--board", required=True, help="inner corners, e.g. 9x6")
     cam.add_argument("--out", required=True, help="session folder (resumed if it exists)")
     cam.add_argument("--square-size", type=float, default=1.0, help="square side (e.g. mm)")
@@ -45,11 +48,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sc.add_argument("--voltages", required=True, help="start:stop:count (inclusive) or a,b,c")
     sc.add_argument("--out", required=True, help="session folder (resumed if it exists)")
     sc.add_argument("--settle", type=float, default=0.05, help="wait after each step (s)")
-    sc.add_argument("--positions", default=None,
-                    help="stage positions start:stop:count (mm); needs --manual-stage "
-                         "or the virtual bench")
-    sc.add_argument("--manual-stage", action="store_true",
-                    help="prompt to move the stage by hand at each position")
+    sc.add_argument(
+        "--positions",
+        default=None,
+        help="stage positions start:stop:count (mm); needs --manual-stage or the virtual bench",
+    )
+    sc.add_argument(
+        "--manual-stage",
+        action="store_true",
+        help="prompt to move the stage by hand at each position",
+    )
     sc.add_argument("--baud", type=int, default=115200)
     sc.add_argument("--timeout", type=float, default=1.0, help="galvo reply timeout (s)")
     sc.add_argument("--discard", type=int, default=0, help="frames to drop after settling")
@@ -83,13 +91,19 @@ def _run_camera(args: argparse.Namespace) -> int:
     from labkit.capture.coach import CaptureCoach
     from labkit.capture.session import CaptureSession
 
-    coach = CaptureCoach(args.board, square_size=args.square_size,
-                         target_frames=args.target_frames)
-    with open_camera(args.source, width=args.width, height=args.height,
-                     timeout_s=args.timeout) as cam:
-        session = CaptureSession(args.out, camera=cam.info(),
-                                 meta={"kind": "board-capture", "board": list(coach.pattern_size),
-                                       "square_size": args.square_size})
+    coach = CaptureCoach(args.board, square_size=args.square_size, target_frames=args.target_frames)
+    with open_camera(
+        args.source, width=args.width, height=args.height, timeout_s=args.timeout
+    ) as cam:
+        session = CaptureSession(
+            args.out,
+            camera=cam.info(),
+            meta={
+                "kind": "board-capture",
+                "board": list(coach.pattern_size),
+                "square_size": args.square_size,
+            },
+        )
         for rec in session.frames:  # resuming: the coach remembers what is already there
             if rec.get("corners_px") and rec.get("shape"):
                 coach.remember(rec["corners_px"], (rec["shape"][1], rec["shape"][0]))
@@ -101,12 +115,18 @@ def _run_camera(args: argparse.Namespace) -> int:
                 n_read += 1
                 fb = coach.update(image)
                 if fb.accepted:
-                    session.add(image, coach={"reason": fb.reason, "tilt_deg": fb.tilt_deg,
-                                              "tilt_direction": fb.tilt_direction,
-                                              "distance": fb.distance,
-                                              "area_fraction": fb.area_fraction,
-                                              "edge_width_px": fb.edge_width_px},
-                                corners_px=fb.corners)
+                    session.add(
+                        image,
+                        coach={
+                            "reason": fb.reason,
+                            "tilt_deg": fb.tilt_deg,
+                            "tilt_direction": fb.tilt_direction,
+                            "distance": fb.distance,
+                            "area_fraction": fb.area_fraction,
+                            "edge_width_px": fb.edge_width_px,
+                        },
+                        corners_px=fb.corners,
+                    )
                     print(f"[{n_read:5d}] kept #{len(session)}: {fb.reason}")
                 elif not args.quiet and fb.reason != last_reason:
                     print(f"[{n_read:5d}] {fb.reason}")
@@ -157,26 +177,40 @@ def _run_scan(args: argparse.Namespace) -> int:
                 port = stack.enter_context(SimulatedGalvo()).port
             else:
                 port = args.port
-            camera = stack.enter_context(open_camera(args.source, width=args.width,
-                                                     height=args.height))
+            camera = stack.enter_context(
+                open_camera(args.source, width=args.width, height=args.height)
+            )
             if positions is not None:
                 if not args.manual_stage:
-                    print("--positions needs --manual-stage (no stage driver) or "
-                          "--port sim --source virtual", file=sys.stderr)
+                    print(
+                        "--positions needs --manual-stage (no stage driver) or "
+                        "--port sim --source virtual",
+                        file=sys.stderr,
+                    )
                     return 2
                 stage = ManualStage()
         try:
-            galvo = stack.enter_context(GalvoController(port, baudrate=args.baud,
-                                                        timeout_s=args.timeout))
+            galvo = stack.enter_context(
+                GalvoController(port, baudrate=args.baud, timeout_s=args.timeout)
+            )
             n_total = len(voltages) * (len(positions) if positions else 1)
 
             def progress(rec: dict[str, Any]) -> None:
                 pos = "" if rec["position"] is None else f" at {rec['position']:g} mm"
                 print(f"frame {rec['index'] + 1}/{n_total}: {rec['voltage']:+.3f} V{pos}")
 
-            session = scan(galvo, camera, voltages, settle_s=args.settle, out=args.out,
-                           stage=stage, positions=positions, discard_frames=args.discard,
-                           meta=meta, progress=progress)
+            session = scan(
+                galvo,
+                camera,
+                voltages,
+                settle_s=args.settle,
+                out=args.out,
+                stage=stage,
+                positions=positions,
+                discard_frames=args.discard,
+                meta=meta,
+                progress=progress,
+            )
         except (GalvoError, CameraError, ValueError) as exc:
             print(f"scan failed: {exc}", file=sys.stderr)
             for note in getattr(exc, "__notes__", []):

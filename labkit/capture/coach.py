@@ -35,8 +35,11 @@ TILT_DIRECTIONS = ("left edge nearer", "right edge nearer", "top edge nearer", "
 def _gray(image: np.ndarray) -> NDArray[np.uint8]:
     img = check_image(image)
     if img.ndim == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY) \
-            if img.shape[2] in (3, 4) else img[..., 0]
+        img = (
+            cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY if img.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
+            if img.shape[2] in (3, 4)
+            else img[..., 0]
+        )
     if img.dtype != np.uint8:
         img = cv2.convertScaleAbs(img, alpha=255.0 / max(1.0, float(img.max())))
     return img
@@ -59,8 +62,9 @@ def detect_corners(
         if not det.found:
             return None, det.reason
         return np.asarray(det.corners, dtype=np.float64).reshape(-1, 2), ""
-    ok, corners = cv2.findChessboardCornersSB(gray, tuple(pattern_size),
-                                              flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+    ok, corners = cv2.findChessboardCornersSB(
+        gray, tuple(pattern_size), flags=cv2.CALIB_CB_NORMALIZE_IMAGE
+    )
     if not ok:
         c, r = pattern_size
         return None, f"no {c}x{r} chessboard found"
@@ -101,8 +105,11 @@ class CoachFeedback:
             bits.append(f"tilt_deg={self.tilt_deg:.1f} ({self.tilt_direction})")
         if self.edge_width_px is not None:
             bits.append(f"edge_width_px={self.edge_width_px:.2f}")
-        bits += [f"coverage={self.coverage:.0%}", f"n_accepted={self.n_accepted}",
-                 f"missing={len(self.missing)}"]
+        bits += [
+            f"coverage={self.coverage:.0%}",
+            f"n_accepted={self.n_accepted}",
+            f"missing={len(self.missing)}",
+        ]
         return f"CoachFeedback({', '.join(bits)})"
 
     @property
@@ -183,8 +190,9 @@ class CaptureCoach:
         self.target_coverage = float(target_coverage)
         cols, rows = self.pattern_size
         jj, ii = np.mgrid[0:rows, 0:cols]
-        self.board_points = np.column_stack(
-            [ii.ravel(), jj.ravel(), np.zeros(ii.size)]) * self.square_size
+        self.board_points = (
+            np.column_stack([ii.ravel(), jj.ravel(), np.zeros(ii.size)]) * self.square_size
+        )
         self.counts = np.zeros((gy, gx), dtype=np.int64)
         self.tilts_seen: set[str] = set()
         self.n_close_ups = 0
@@ -196,7 +204,8 @@ class CaptureCoach:
     def _K(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if self.camera is not None:
             return np.asarray(self.camera.K, dtype=np.float64), np.asarray(
-                getattr(self.camera, "dist_coeffs", np.zeros(5)), dtype=np.float64)
+                getattr(self.camera, "dist_coeffs", np.zeros(5)), dtype=np.float64
+            )
         w, h = self.image_size  # type: ignore[misc]
         f = (w / 2) / math.tan(math.radians(30.0))
         return np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1.0]]), np.zeros(5)
@@ -209,7 +218,8 @@ class CaptureCoach:
         # ITERATIVE starts from the homography for planar targets; SQPnP as a fallback.
         # (IPPE is avoided: OpenCV 5.1 returns NaN for some well-posed tilted boards.)
         methods = [cv2.SOLVEPNP_ITERATIVE] + (
-            [cv2.SOLVEPNP_SQPNP] if hasattr(cv2, "SOLVEPNP_SQPNP") else [])
+            [cv2.SOLVEPNP_SQPNP] if hasattr(cv2, "SOLVEPNP_SQPNP") else []
+        )
         for flags in methods:
             ok, rvec, tvec = cv2.solvePnP(obj, img, K, dist, flags=flags)[:3]
             if ok and np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec)):
@@ -252,20 +262,28 @@ class CaptureCoach:
         """Say what the collection still lacks, most important first."""
         out: list[str] = []
         gy, gx = self.counts.shape
-        names = {(0, 0): "top-left", (0, gx - 1): "top-right", (gy - 1, 0): "bottom-left",
-                 (gy - 1, gx - 1): "bottom-right"}
+        names = {
+            (0, 0): "top-left",
+            (0, gx - 1): "top-right",
+            (gy - 1, 0): "bottom-left",
+            (gy - 1, gx - 1): "bottom-right",
+        }
         for cell, name in names.items():
             if self.counts[cell] == 0:
                 out.append(f"cover the {name} corner of the image")
         if self.coverage < self.target_coverage:
-            out.append(f"cover more of the image ({self.coverage:.0%} of it so far, aim for "
-                       f"{self.target_coverage:.0%}): move the board into the empty cells")
+            out.append(
+                f"cover more of the image ({self.coverage:.0%} of it so far, aim for "
+                f"{self.target_coverage:.0%}): move the board into the empty cells"
+            )
         for d in TILT_DIRECTIONS:
             if d not in self.tilts_seen:
                 out.append(f"tilt the board about 45 degrees with its {d}")
         if self.n_close_ups == 0:
-            out.append(f"a close-up: bring the board near so it fills at least "
-                       f"{self.close_up_fraction:.0%} of the image")
+            out.append(
+                f"a close-up: bring the board near so it fills at least "
+                f"{self.close_up_fraction:.0%} of the image"
+            )
         n = len(self.accepted)
         if n < self.target_frames:
             out.append(f"{self.target_frames - n} more good frame(s) ({n} of {self.target_frames})")
@@ -278,10 +296,15 @@ class CaptureCoach:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready state for a capture manifest."""
-        return {"pattern_size": list(self.pattern_size), "n_accepted": len(self.accepted),
-                "coverage": self.coverage, "heatmap": self.counts.tolist(),
-                "tilts_seen": sorted(self.tilts_seen), "close_ups": self.n_close_ups,
-                "missing": list(self.missing())}
+        return {
+            "pattern_size": list(self.pattern_size),
+            "n_accepted": len(self.accepted),
+            "coverage": self.coverage,
+            "heatmap": self.counts.tolist(),
+            "tilts_seen": sorted(self.tilts_seen),
+            "close_ups": self.n_close_ups,
+            "missing": list(self.missing()),
+        }
 
     # -- the decision --------------------------------------------------------------------
     def update(self, image: np.ndarray) -> CoachFeedback:
@@ -295,30 +318,50 @@ class CaptureCoach:
         corners, why = detect_corners(gray, self.pattern_size)
 
         def fb(accepted: bool, reason: str, **kw: Any) -> CoachFeedback:
-            return CoachFeedback(found=corners is not None, accepted=accepted, reason=reason,
-                                 missing=self.missing(), n_accepted=len(self.accepted),
-                                 coverage=self.coverage, corners=corners, **kw)
+            return CoachFeedback(
+                found=corners is not None,
+                accepted=accepted,
+                reason=reason,
+                missing=self.missing(),
+                n_accepted=len(self.accepted),
+                coverage=self.coverage,
+                corners=corners,
+                **kw,
+            )
 
         prev, self._prev = self._prev, corners
         if corners is None:
-            return fb(False, f"no board found ({why}): show the whole board, evenly lit, "
-                             "no glare")
-        sharp = cv2.estimateChessboardSharpness(gray, self.pattern_size,
-                                                corners.reshape(-1, 1, 2).astype(np.float32))
+            return fb(False, f"no board found ({why}): show the whole board, evenly lit, no glare")
+        sharp = cv2.estimateChessboardSharpness(
+            gray, self.pattern_size, corners.reshape(-1, 1, 2).astype(np.float32)
+        )
         edge = float(sharp[0][0])  # OpenCV reports 9999 when it cannot measure
         motion = None if prev is None else float(np.linalg.norm(corners - prev, axis=1).mean())
         tilt, direction, distance = self.board_pose(corners)
         hull = cv2.convexHull(corners.astype(np.float32))
         area = float(cv2.contourArea(hull)) / (size[0] * size[1])
-        kw = dict(edge_width_px=edge, motion_px=motion, tilt_deg=tilt, tilt_direction=direction,
-                  distance=distance, area_fraction=area)
+        kw = dict(
+            edge_width_px=edge,
+            motion_px=motion,
+            tilt_deg=tilt,
+            tilt_direction=direction,
+            distance=distance,
+            area_fraction=area,
+        )
         if not edge < 1000:
-            return fb(False, "cannot measure sharpness (board too small or very blurry): "
-                             "bring it closer and focus", **kw)
+            return fb(
+                False,
+                "cannot measure sharpness (board too small or very blurry): "
+                "bring it closer and focus",
+                **kw,
+            )
         if not edge <= self.max_edge_width_px:
-            return fb(False, f"blurry (edges {edge:.1f} px wide, need <= "
-                             f"{self.max_edge_width_px:g}): focus, more light, shorter exposure",
-                      **kw)
+            return fb(
+                False,
+                f"blurry (edges {edge:.1f} px wide, need <= "
+                f"{self.max_edge_width_px:g}): focus, more light, shorter exposure",
+                **kw,
+            )
         if motion is None or motion > self.still_px:
             return fb(False, "hold the board still", **kw)
         cells = self._cells(corners)
@@ -331,13 +374,17 @@ class CaptureCoach:
         if area >= self.close_up_fraction and self.n_close_ups == 0:
             gains.append("first close-up")
         if not gains:
-            return fb(False, "adds nothing new: move to an uncovered part of the image or tilt "
-                             "the board differently", new_cells=new_cells, **kw)
+            return fb(
+                False,
+                "adds nothing new: move to an uncovered part of the image or tilt "
+                "the board differently",
+                new_cells=new_cells,
+                **kw,
+            )
         self._keep(corners, tilt, direction, area)
         return fb(True, "; ".join(gains), new_cells=new_cells, **kw)
 
-    def _keep(self, corners: NDArray[np.float64], tilt: float, direction: str,
-              area: float) -> None:
+    def _keep(self, corners: NDArray[np.float64], tilt: float, direction: str, area: float) -> None:
         gx, gy = self.grid
         w, h = self.image_size  # type: ignore[misc]
         cx = np.clip((corners[:, 0] + 0.5) * gx / w, 0, gx - 1).astype(int)
@@ -365,7 +412,8 @@ class CaptureCoach:
         n = self.pattern_size[0] * self.pattern_size[1]
         if c.shape[0] != n:
             raise ValueError(
-                f"expected {n} corners for a {self.pattern_size} board, got {c.shape[0]}")
+                f"expected {n} corners for a {self.pattern_size} board, got {c.shape[0]}"
+            )
         size = check_image_size(image_size)
         if self.image_size is None:
             self.image_size = size
@@ -400,6 +448,14 @@ class CaptureCoach:
         if feedback is not None:
             text = feedback.message[:90]
             cv2.rectangle(bgr, (0, h - 22), (w - 1, h - 1), (0, 0, 0), -1)
-            cv2.putText(bgr, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1,
-                        cv2.LINE_AA)
+            cv2.putText(
+                bgr,
+                text,
+                (4, h - 6),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.42,
+                (255, 255, 255),
+                1,
+                cv2.LINE_AA,
+            )
         return bgr

@@ -43,8 +43,9 @@ class CoachPanel:
         Width of the preview image in the notebook (pixels).
     """
 
-    def __init__(self, camera: Any, coach: CaptureCoach, *, session: Any = None,
-                 preview_width: int = 480) -> None:
+    def __init__(
+        self, camera: Any, coach: CaptureCoach, *, session: Any = None, preview_width: int = 480
+    ) -> None:
         self.camera = camera
         self.coach = coach
         self.session = session
@@ -53,8 +54,9 @@ class CoachPanel:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
-        self.preview = widgets.Image(format="png",
-                                     layout=widgets.Layout(width=f"{preview_width}px"))
+        self.preview = widgets.Image(
+            format="png", layout=widgets.Layout(width=f"{preview_width}px")
+        )
         self.status = widgets.HTML("press Start (or call step())")
         self.todo = widgets.HTML()
         self.counter = widgets.HTML()
@@ -65,8 +67,10 @@ class CoachPanel:
         self.stop_button.on_click(lambda _b: self.stop())
         self.step_button.on_click(lambda _b: self.step())
         controls = widgets.HBox([self.start_button, self.stop_button, self.step_button])
-        side = widgets.VBox([self.counter, widgets.HTML("<b>Still missing</b>"), self.todo],
-                            layout=widgets.Layout(min_width="260px", padding="0 0 0 12px"))
+        side = widgets.VBox(
+            [self.counter, widgets.HTML("<b>Still missing</b>"), self.todo],
+            layout=widgets.Layout(min_width="260px", padding="0 0 0 12px"),
+        )
         self.widget = widgets.VBox([controls, widgets.HBox([self.preview, side]), self.status])
         self.widget.add_class(PANEL_CLASS)
         self._render_todo()
@@ -79,8 +83,10 @@ class CoachPanel:
     def _render_todo(self) -> None:
         items = "".join(f"<li>{html.escape(m)}</li>" for m in self.coach.missing())
         self.todo.value = f"<ul>{items}</ul>" if items else "<p>Collection complete.</p>"
-        self.counter.value = (f"<b>{len(self.coach.accepted)}</b> frame(s) kept, coverage "
-                              f"<b>{self.coach.coverage:.0%}</b>")
+        self.counter.value = (
+            f"<b>{len(self.coach.accepted)}</b> frame(s) kept, coverage "
+            f"<b>{self.coach.coverage:.0%}</b>"
+        )
 
     def step(self) -> CoachFeedback | None:
         """Read one frame, coach it, save it if kept, refresh the panel. None at stream end."""
@@ -97,11 +103,18 @@ class CoachPanel:
                 raise
             fb = self.coach.update(image)
             if fb.accepted and self.session is not None:
-                self.session.add(image, coach={
-                    "reason": fb.reason, "tilt_deg": fb.tilt_deg,
-                    "tilt_direction": fb.tilt_direction,
-                    "distance": fb.distance, "area_fraction": fb.area_fraction,
-                    "edge_width_px": fb.edge_width_px}, corners_px=fb.corners)
+                self.session.add(
+                    image,
+                    coach={
+                        "reason": fb.reason,
+                        "tilt_deg": fb.tilt_deg,
+                        "tilt_direction": fb.tilt_direction,
+                        "distance": fb.distance,
+                        "area_fraction": fb.area_fraction,
+                        "edge_width_px": fb.edge_width_px,
+                    },
+                    corners_px=fb.corners,
+                )
             self.last = fb
             ok, png = cv2.imencode(".png", self.coach.overlay(image, fb))
             if ok:
@@ -176,8 +189,9 @@ def virtual_board_panel(
     z0 = cam.fx * (cols + 3) * square_size / w  # the whole board spans the image width
 
     def slider(name: str, lo: float, hi: float, value: float, step: float) -> widgets.FloatSlider:
-        return widgets.FloatSlider(value=value, min=lo, max=hi, step=step, description=name,
-                                   continuous_update=False)
+        return widgets.FloatSlider(
+            value=value, min=lo, max=hi, step=step, description=name, continuous_update=False
+        )
 
     sliders = {
         "tilt_x": slider("tilt x (deg)", -60, 60, 0, 1),
@@ -189,8 +203,9 @@ def virtual_board_panel(
     }
 
     def pose() -> RigidTransform:
-        R = R_from_euler("xyz", [sliders[k].value for k in ("tilt_x", "tilt_y", "spin")],
-                         degrees=True)
+        R = R_from_euler(
+            "xyz", [sliders[k].value for k in ("tilt_x", "tilt_y", "spin")], degrees=True
+        )
         ray = cam.unproject([[sliders["u"].value * (w - 1), sliders["v"].value * (h - 1)]])[0]
         z = sliders["distance"].value * z0
         return RigidTransform(R, z * ray / ray[2] - R @ centre)
@@ -206,9 +221,12 @@ def virtual_board_panel(
     for s in sliders.values():
         s.observe(moved, names="value")
     panel.sliders = sliders  # type: ignore[attr-defined]
-    panel.widget.children = (widgets.HBox([widgets.VBox(list(sliders.values())[:3]),
-                                           widgets.VBox(list(sliders.values())[3:])]),
-                             *panel.widget.children)
+    panel.widget.children = (
+        widgets.HBox(
+            [widgets.VBox(list(sliders.values())[:3]), widgets.VBox(list(sliders.values())[3:])]
+        ),
+        *panel.widget.children,
+    )
     panel.start_button.layout.display = "none"  # frames come from the sliders
     panel.stop_button.layout.display = "none"
     panel.step()

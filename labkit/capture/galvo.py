@@ -91,8 +91,12 @@ class GalvoIdentity:
 
     def as_dict(self) -> dict[str, str]:
         """Plain dict for a capture manifest."""
-        return {"vendor": self.vendor, "model": self.model, "serial": self.serial,
-                "firmware": self.firmware}
+        return {
+            "vendor": self.vendor,
+            "model": self.model,
+            "serial": self.serial,
+            "firmware": self.firmware,
+        }
 
 
 def checksum(payload: str) -> str:
@@ -208,7 +212,8 @@ class GalvoController:
             lo, hi = (float(v) for v in v_range)
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 raise ValueError(
-                    f"expected `v_range` as (low, high) with low < high, got {v_range!r}")
+                    f"expected `v_range` as (low, high) with low < high, got {v_range!r}"
+                )
             self._range = (lo, hi)
         self.stats = {"commands": 0, "retries": 0}
         try:
@@ -275,8 +280,9 @@ class GalvoController:
             try:
                 lo, hi = (float(v) for v in data.split())
             except ValueError:
-                raise GalvoError(f"unexpected range {data!r} from {self.port}",
-                                 kind="garbled") from None
+                raise GalvoError(
+                    f"unexpected range {data!r} from {self.port}", kind="garbled"
+                ) from None
             self._range = (lo, hi)
         return self._range
 
@@ -290,8 +296,10 @@ class GalvoController:
         GalvoError
             On a timeout, garbled replies, an error reply or a vanished port.
         """
-        if isinstance(volts, bool) or not isinstance(volts, (int, float)) and not hasattr(
-            volts, "__float__"
+        if (
+            isinstance(volts, bool)
+            or not isinstance(volts, (int, float))
+            and not hasattr(volts, "__float__")
         ):
             raise TypeError(f"expected `volts` as a real number, got {type(volts).__name__}")
         v = float(volts)
@@ -314,8 +322,9 @@ class GalvoController:
         try:
             return float(data)
         except ValueError:
-            raise GalvoError(f"unexpected reply data {data!r} to {cmd!r} from {self.port}",
-                             kind="garbled") from None
+            raise GalvoError(
+                f"unexpected reply data {data!r} to {cmd!r} from {self.port}", kind="garbled"
+            ) from None
 
     def _discard_input(self) -> None:
         try:
@@ -386,6 +395,7 @@ class GalvoController:
         )
         raise GalvoError(
             f"galvo on {self.port} failed {cmd!r} after {attempts} attempt(s): "
-            + "; ".join(problems) + f". {advice}",
+            + "; ".join(problems)
+            + f". {advice}",
             kind="timeout" if timeouts else "garbled",
         )

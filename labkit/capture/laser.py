@@ -65,7 +65,8 @@ class LaserPlaneModel:
             raise TypeError("expected `T_cam_galvo` to be a labkit.geometry.RigidTransform")
         if not (math.isfinite(self.volts_per_deg) and self.volts_per_deg != 0):
             raise ValueError(
-                f"expected a finite non-zero `volts_per_deg`, got {self.volts_per_deg!r}")
+                f"expected a finite non-zero `volts_per_deg`, got {self.volts_per_deg!r}"
+            )
 
     def angle_deg(self, volts: float) -> float:
         """Rotation angle θ of the plane (degrees) at control voltage ``volts``."""
@@ -83,8 +84,11 @@ class LaserPlaneModel:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready ground truth."""
-        return {"T_cam_galvo": self.T_cam_galvo.as_matrix().tolist(),
-                "volts_per_deg": self.volts_per_deg, "u0": self.u0}
+        return {
+            "T_cam_galvo": self.T_cam_galvo.as_matrix().tolist(),
+            "volts_per_deg": self.volts_per_deg,
+            "u0": self.u0,
+        }
 
 
 class SimulatedStage:
@@ -165,19 +169,29 @@ class StripeScene:
             if abs(dir_b[k]) > 1e-12:
                 ts += [(lo[k] - p0_b[k]) / dir_b[k], (hi[k] - p0_b[k]) / dir_b[k]]
         ts = np.sort(ts)
-        t_in = [t for t in ts if np.all(p0_b[:2] + t * dir_b[:2] >= lo - 1e-9)
-                and np.all(p0_b[:2] + t * dir_b[:2] <= hi + 1e-9)]
+        t_in = [
+            t
+            for t in ts
+            if np.all(p0_b[:2] + t * dir_b[:2] >= lo - 1e-9)
+            and np.all(p0_b[:2] + t * dir_b[:2] <= hi + 1e-9)
+        ]
         if len(t_in) < 2:
             pts = np.empty((0, 3))
         else:
             t = np.linspace(min(t_in), max(t_in), self.n_truth)
             pts = T.apply(p0_b + t[:, None] * dir_b)
-        return {"volts": float(volts), "position": float(position),
-                "angle_deg": self.laser.angle_deg(volts), "plane_cam": [*n.tolist(), d],
-                "T_cam_target": T.as_matrix().tolist(), "stripe_points_cam": pts}
+        return {
+            "volts": float(volts),
+            "position": float(position),
+            "angle_deg": self.laser.angle_deg(volts),
+            "plane_cam": [*n.tolist(), d],
+            "T_cam_target": T.as_matrix().tolist(),
+            "stripe_points_cam": pts,
+        }
 
-    def render(self, camera: Any, pose: Any, image_size: tuple[int, int],
-               rng: np.random.Generator | None) -> tuple[NDArray[np.uint8], dict[str, Any]]:
+    def render(
+        self, camera: Any, pose: Any, image_size: tuple[int, int], rng: np.random.Generator | None
+    ) -> tuple[NDArray[np.uint8], dict[str, Any]]:
         """Render the stripe at ``pose = (volts, position)``; truth includes the stripe line."""
         volts, position = (float(v) for v in pose)
         if self._rays is None or self._rays.image_size != tuple(image_size):
@@ -247,12 +261,14 @@ class VirtualScanner:
             centre = np.array([(cols - 1) * s / 2, (rows - 1) * s / 2, 0.0])
             R = R_from_euler("x", [10.0], degrees=True)
             T_cam_target0 = RigidTransform(R, np.array([0.0, 0.0, 450.0]) - R @ centre)
-        self.scene = StripeScene(laser, T_cam_target0, stage_axis, noise_std=noise_std,
-                                 **scene_options)
+        self.scene = StripeScene(
+            laser, T_cam_target0, stage_axis, noise_std=noise_std, **scene_options
+        )
         self.galvo = SimulatedGalvo(latency_s=latency_s)
         self.stage = SimulatedStage()
-        self.camera = VirtualCamera(self.camera_model, self.scene, self._state,
-                                    image_size=image_size, rng=rng)
+        self.camera = VirtualCamera(
+            self.camera_model, self.scene, self._state, image_size=image_size, rng=rng
+        )
 
     def _state(self, i: int) -> tuple[float, float]:
         return (self.galvo.voltage, self.stage.position)
@@ -271,10 +287,12 @@ class VirtualScanner:
         """JSON-ready ground truth of the bench (for a manifest)."""
         from labkit.capture.virtual import camera_model_dict
 
-        return {"laser": self.laser.as_dict(),
-                "T_cam_target0": self.scene.T_cam_target0.as_matrix().tolist(),
-                "stage_axis_cam": list(map(float, self.scene.stage_axis)),
-                "camera": camera_model_dict(self.camera_model)}
+        return {
+            "laser": self.laser.as_dict(),
+            "T_cam_target0": self.scene.T_cam_target0.as_matrix().tolist(),
+            "stage_axis_cam": list(map(float, self.scene.stage_axis)),
+            "camera": camera_model_dict(self.camera_model),
+        }
 
     def close(self) -> None:
         """Stop the simulated galvo and close the camera."""

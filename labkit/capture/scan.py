@@ -40,7 +40,8 @@ def parse_range(text: str) -> list[float]:
             a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
         except ValueError:
             raise ValueError(
-                f"expected 'start:stop:count' with a whole count, got {text!r}") from None
+                f"expected 'start:stop:count' with a whole count, got {text!r}"
+            ) from None
         if n < 1:
             raise ValueError(f"expected a count >= 1 in {text!r}")
         return [float(v) for v in np.linspace(a, b, n)]
@@ -137,15 +138,24 @@ def scan(
                 f"{bad.size} voltage(s) outside the galvo's range {lo:g}..{hi:g} V, first "
                 f"{bad[0]:g}; nothing was moved"
             )
-    plan = {"voltages": v.tolist(), "positions": None if pos is None else pos.tolist(),
-            "settle_s": settle_s, "discard_frames": int(discard_frames)}
+    plan = {
+        "voltages": v.tolist(),
+        "positions": None if pos is None else pos.tolist(),
+        "settle_s": settle_s,
+        "discard_frames": int(discard_frames),
+    }
     g_range = list(galvo.get_range()) if hasattr(galvo, "get_range") else None
-    info: dict[str, Any] = {"kind": "galvo-scan", "plan": plan,
-                            "galvo": {"port": getattr(galvo, "port", None),
-                                      "identity": _describe(galvo, "identify"),
-                                      "range": g_range},
-                            "stage": _describe(stage, "info") if stage is not None else None,
-                            **(meta or {})}
+    info: dict[str, Any] = {
+        "kind": "galvo-scan",
+        "plan": plan,
+        "galvo": {
+            "port": getattr(galvo, "port", None),
+            "identity": _describe(galvo, "identify"),
+            "range": g_range,
+        },
+        "stage": _describe(stage, "info") if stage is not None else None,
+        **(meta or {}),
+    }
     session = CaptureSession(out, camera=_describe(camera, "info"), meta=None, resume=resume)
     if session.resumed:
         old = session.manifest.get("plan")
@@ -172,8 +182,11 @@ def scan(
                     camera.read()
                 frame = camera.read()
                 rec_fields: dict[str, Any] = {
-                    "voltage_index": vi, "voltage": float(v[vi]), "voltage_applied": applied,
-                    "position_index": None if p is None else pi, "position": p,
+                    "voltage_index": vi,
+                    "voltage": float(v[vi]),
+                    "voltage_applied": applied,
+                    "position_index": None if p is None else pi,
+                    "position": p,
                 }
                 if readback and hasattr(galvo, "get_voltage"):
                     rec_fields["voltage_readback"] = galvo.get_voltage()

@@ -266,8 +266,9 @@ class CaptureSession:
     def _next_index(self) -> int:
         return 1 + max((r["index"] for r in self.frames), default=-1)
 
-    def add(self, image: np.ndarray, *, truth: dict[str, Any] | None = None,
-            **fields: Any) -> dict[str, Any]:
+    def add(
+        self, image: np.ndarray, *, truth: dict[str, Any] | None = None, **fields: Any
+    ) -> dict[str, Any]:
         """Save ``image`` as the next frame and record ``fields`` with it; return the record.
 
         ``truth`` (a virtual camera's ``last_truth``) is split: small values go into the
@@ -283,15 +284,23 @@ class CaptureSession:
             raise ValueError(f"cannot encode a {image.dtype} {image.shape} image as PNG")
         data = buf.tobytes()
         t, iso = _now()
-        rec: dict[str, Any] = {"index": index, "file": name, "time_unix": t, "time_utc": iso,
-                               "shape": list(image.shape),
-                               "sha256": hashlib.sha256(data).hexdigest()}
+        rec: dict[str, Any] = {
+            "index": index,
+            "file": name,
+            "time_unix": t,
+            "time_utc": iso,
+            "shape": list(image.shape),
+            "sha256": hashlib.sha256(data).hexdigest(),
+        }
         rec.update(jsonable(fields))
         if truth:
             small = jsonable(truth, max_elems=16)
             rec["truth"] = small
-            big = {k: np.asarray(v) for k, v in truth.items()
-                   if isinstance(v, np.ndarray) and v.size > 16}
+            big = {
+                k: np.asarray(v)
+                for k, v in truth.items()
+                if isinstance(v, np.ndarray) and v.size > 16
+            }
             if big:
                 bio = io.BytesIO()
                 np.savez(bio, **big)

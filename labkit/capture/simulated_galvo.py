@@ -255,7 +255,7 @@ class SimulatedGalvo:
             return b""
         if fault == "garble":
             i = min(3, len(reply) - 2)
-            return reply[:i] + bytes([reply[i] ^ 0x20]) + reply[i + 1:]
+            return reply[:i] + bytes([reply[i] ^ 0x20]) + reply[i + 1 :]
         if fault == "truncate":
             return reply[: len(reply) // 2]
         if fault == "error":

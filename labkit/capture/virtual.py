@@ -40,8 +40,9 @@ __all__ = [
 ]
 
 
-def default_camera(image_size: tuple[int, int] = (640, 480), fov_deg: float = 60.0,
-                   distortion: Any = None) -> Any:
+def default_camera(
+    image_size: tuple[int, int] = (640, 480), fov_deg: float = 60.0, distortion: Any = None
+) -> Any:
     """Make a square-pixel pinhole camera with the given horizontal field of view.
 
     Examples
@@ -106,20 +107,28 @@ class RayCache:
         """
         R, t = T_cam_plane.R, T_cam_plane.t
         cols = [R[:, 2], R[:, 0], R[:, 1]] + ([] if extra is None else [np.asarray(extra)])
-        D = (self.rays @ np.column_stack(cols).astype(np.float32))
+        D = self.rays @ np.column_stack(cols).astype(np.float32)
         with np.errstate(divide="ignore", invalid="ignore"):
             lam = np.float32(R[:, 2] @ t) / D[..., 0]
         hit = np.isfinite(lam) & (lam > 0)
         lam = np.where(hit, lam, np.float32(0.0))
-        xy = np.stack([lam * D[..., 1] - np.float32(R[:, 0] @ t),
-                       lam * D[..., 2] - np.float32(R[:, 1] @ t)], axis=-1)
+        xy = np.stack(
+            [lam * D[..., 1] - np.float32(R[:, 0] @ t), lam * D[..., 2] - np.float32(R[:, 1] @ t)],
+            axis=-1,
+        )
         offset = None if extra is None else lam * D[..., 3]
         return xy, hit, offset
 
 
-def checker_albedo(xy: NDArray[np.float64], pattern_size: tuple[int, int], square_size: float,
-                   *, white: float = 1.0, black: float = 0.1,
-                   background: float = 0.35) -> NDArray[np.float64]:
+def checker_albedo(
+    xy: NDArray[np.float64],
+    pattern_size: tuple[int, int],
+    square_size: float,
+    *,
+    white: float = 1.0,
+    black: float = 0.1,
+    background: float = 0.35,
+) -> NDArray[np.float64]:
     """Albedo of a chessboard whose inner corners are at ``(i s, j s)``, ``i < cols, j < rows``.
 
     The squares cover ``[-s, cols s] x [-s, rows s]`` with a white margin of one square.
@@ -186,12 +195,14 @@ class BoardScene:
         jj, ii = np.mgrid[0:rows, 0:cols]
         return np.column_stack([ii.ravel(), jj.ravel(), np.zeros(ii.size)]) * self.square_size
 
-    def render(self, camera: Any, pose: Any, image_size: tuple[int, int],
-               rng: np.random.Generator | None) -> tuple[NDArray[np.uint8], dict[str, Any]]:
+    def render(
+        self, camera: Any, pose: Any, image_size: tuple[int, int], rng: np.random.Generator | None
+    ) -> tuple[NDArray[np.uint8], dict[str, Any]]:
         """Render one frame; the truth holds ``T_cam_board`` and the true corner pixels."""
         if not isinstance(pose, RigidTransform):
-            raise TypeError("a BoardScene pose is a RigidTransform T_cam_board, got "
-                            f"{type(pose).__name__}")
+            raise TypeError(
+                f"a BoardScene pose is a RigidTransform T_cam_board, got {type(pose).__name__}"
+            )
         corners = camera.project(pose.apply(self.board_points), invalid="nan")
         image = None
         if self.use_synthetic:
@@ -201,9 +212,15 @@ class BoardScene:
                 render_board_image = None
             if render_board_image is not None:
                 image, corners = render_board_image(
-                    camera, pose, self.pattern_size, self.square_size, image_size=image_size,
-                    supersample=max(1, self.supersample), blur_px=self.blur_px,
-                    noise_std=self.noise_std, rng=rng,
+                    camera,
+                    pose,
+                    self.pattern_size,
+                    self.square_size,
+                    image_size=image_size,
+                    supersample=max(1, self.supersample),
+                    blur_px=self.blur_px,
+                    noise_std=self.noise_std,
+                    rng=rng,
                 )
         if image is None:
             if self._rays is None or self._rays.image_size != image_size:
@@ -216,8 +233,10 @@ class BoardScene:
 
                 img = cv2.GaussianBlur(img, (0, 0), self.blur_px)
             image = _to_uint8(img, self.noise_std, rng)
-        truth = {"T_cam_board": pose.as_matrix().tolist(),
-                 "corners_px": np.asarray(corners, dtype=np.float64)}
+        truth = {
+            "T_cam_board": pose.as_matrix().tolist(),
+            "corners_px": np.asarray(corners, dtype=np.float64),
+        }
         return image, truth
 
 
@@ -245,8 +264,9 @@ class StarFieldScene:
         self.directions = d / np.linalg.norm(d, axis=1, keepdims=True)
         self.magnitudes = check_vector(self.magnitudes, d.shape[0], name="magnitudes")
 
-    def render(self, camera: Any, pose: Any, image_size: tuple[int, int],
-               rng: np.random.Generator | None) -> tuple[NDArray[np.uint8], dict[str, Any]]:
+    def render(
+        self, camera: Any, pose: Any, image_size: tuple[int, int], rng: np.random.Generator | None
+    ) -> tuple[NDArray[np.uint8], dict[str, Any]]:
         """Render the visible stars; the truth holds their indices and true pixels."""
         R = pose.R if isinstance(pose, RigidTransform) else np.asarray(pose, dtype=np.float64)
         w, h = image_size
@@ -266,7 +286,7 @@ class StarFieldScene:
             amp = self.peak * 10 ** (-0.4 * (self.magnitudes[i] - self.mag_ref))
             r2 = (xs[None, :] - u) ** 2 + (ys[:, None] - v) ** 2
             g = np.exp(-r2 / (2 * self.psf_sigma_px**2))
-            img[ys[0]:ys[-1] + 1, xs[0]:xs[-1] + 1] += amp * g
+            img[ys[0] : ys[-1] + 1, xs[0] : xs[-1] + 1] += amp * g
         truth = {"R_cam_sky": R.tolist(), "star_index": idx, "stars_px": q[idx]}
         return _to_uint8(img, self.noise_std, rng), truth
 
@@ -322,8 +342,9 @@ class VirtualCamera(Camera):
     ) -> None:
         super().__init__(f"virtual:{type(scene).__name__}", timeout_s=timeout_s)
         if not (hasattr(camera, "project") and hasattr(camera, "unproject")):
-            raise TypeError("expected a camera model with project/unproject, got "
-                            f"{type(camera).__name__}")
+            raise TypeError(
+                f"expected a camera model with project/unproject, got {type(camera).__name__}"
+            )
         if not hasattr(scene, "render"):
             raise TypeError(f"expected a scene with a render() method, got {type(scene).__name__}")
         size = image_size if image_size is not None else getattr(camera, "image_size", None)
@@ -403,8 +424,11 @@ class VirtualCamera(Camera):
 
     def info(self) -> dict[str, Any]:
         """Manifest entry, with the camera model (the ground truth intrinsics)."""
-        return {**super().info(), "model": camera_model_dict(self.camera),
-                "scene": type(self.scene).__name__}
+        return {
+            **super().info(),
+            "model": camera_model_dict(self.camera),
+            "scene": type(self.scene).__name__,
+        }
 
 
 def camera_model_dict(camera: Any) -> dict[str, Any]:
@@ -421,9 +445,16 @@ def camera_model_dict(camera: Any) -> dict[str, Any]:
     return out
 
 
-def _pose_looking_at(camera: Any, board_pts: NDArray[np.float64], fit_pts: NDArray[np.float64],
-                     R: NDArray[np.float64], pixel: tuple[float, float],
-                     image_size: tuple[int, int], margin: float, z0: float) -> RigidTransform:
+def _pose_looking_at(
+    camera: Any,
+    board_pts: NDArray[np.float64],
+    fit_pts: NDArray[np.float64],
+    R: NDArray[np.float64],
+    pixel: tuple[float, float],
+    image_size: tuple[int, int],
+    margin: float,
+    z0: float,
+) -> RigidTransform:
     """Place the board (rotation R) so its centre projects on ``pixel`` and ``fit_pts`` fit."""
     w, h = image_size
     centre = board_pts.mean(axis=0)
@@ -436,8 +467,13 @@ def _pose_looking_at(camera: Any, board_pts: NDArray[np.float64], fit_pts: NDArr
         if np.any(p[:, 2] <= 0):
             continue
         q = camera.project(p, invalid="nan")
-        if np.all(np.isfinite(q)) and q[:, 0].min() >= margin and q[:, 0].max() <= w - 1 - margin \
-                and q[:, 1].min() >= margin and q[:, 1].max() <= h - 1 - margin:
+        if (
+            np.all(np.isfinite(q))
+            and q[:, 0].min() >= margin
+            and q[:, 0].max() <= w - 1 - margin
+            and q[:, 1].min() >= margin
+            and q[:, 1].max() <= h - 1 - margin
+        ):
             return T
     raise ValueError("cannot fit the board in the image at this tilt; use a smaller board")
 
@@ -472,18 +508,30 @@ def coverage_poses(
     # fit the whole board, white border included: [-2s, (cols+1)s] x [-2s, (rows+1)s]
     xs = np.linspace(-2 * sq, (cols + 1) * sq, 12)
     ys = np.linspace(-2 * sq, (rows + 1) * sq, 12)
-    outline = np.array([(x, y, 0.0) for x in xs for y in (ys[0], ys[-1])]
-                       + [(x, y, 0.0) for y in ys for x in (xs[0], xs[-1])])
+    outline = np.array(
+        [(x, y, 0.0) for x in xs for y in (ys[0], ys[-1])]
+        + [(x, y, 0.0) for y in ys for x in (xs[0], xs[-1])]
+    )
     f = float(getattr(camera, "fx", getattr(camera, "f", w)))
     z0 = 0.5 * f * (cols + 3) * sq / w
     spots = [(0.5, 0.5), (0.2, 0.2), (0.8, 0.2), (0.2, 0.8), (0.8, 0.8)]
-    tilts = [(0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0),
-             (0, tilt_deg, 0), (0, -tilt_deg, 0), (tilt_deg, 0, 0), (-tilt_deg, 0, 0)]
+    tilts = [
+        (0, 0, 0),
+        (0, 0, 0),
+        (0, 0, 0),
+        (0, 0, 0),
+        (0, 0, 0),
+        (0, tilt_deg, 0),
+        (0, -tilt_deg, 0),
+        (tilt_deg, 0, 0),
+        (-tilt_deg, 0, 0),
+    ]
     centres = spots + [(0.5, 0.5)] * 4
     out = []
     for (ax, ay, az), (sx, sy) in zip(tilts, centres, strict=False):
         R = R_from_euler("xyz", [ax, ay, az], degrees=True)
-        T = _pose_looking_at(camera, pts, outline, R, (sx * (w - 1), sy * (h - 1)), size,
-                             margin_px, z0)
+        T = _pose_looking_at(
+            camera, pts, outline, R, (sx * (w - 1), sy * (h - 1)), size, margin_px, z0
+        )
         out.extend([T] * repeat)
     return out

@@ -408,9 +408,13 @@ def _P_any_rotation(rng: np.random.Generator) -> NDArray[np.float64]:
     from scipy.spatial.transform import Rotation
 
     f = rng.uniform(500.0, 1200.0)
-    K = np.array([[f, rng.uniform(-2.0, 2.0), rng.uniform(280, 360)],
-                  [0.0, f * rng.uniform(0.95, 1.05), rng.uniform(200, 280)],
-                  [0.0, 0.0, 1.0]])
+    K = np.array(
+        [
+            [f, rng.uniform(-2.0, 2.0), rng.uniform(280, 360)],
+            [0.0, f * rng.uniform(0.95, 1.05), rng.uniform(200, 280)],
+            [0.0, 0.0, 1.0],
+        ]
+    )
     R = Rotation.from_rotvec(rng.uniform(2.0, 3.0) * _unit(rng.normal(size=3))).as_matrix()
     t = rng.normal(scale=200.0, size=3)
     P = K @ np.hstack([R, t[:, None]])

@@ -144,7 +144,9 @@ def _free_loads(node: ast.AST) -> set[str]:
     A function's parameters and the names it assigns are its own: a local ``z`` must not
     pull in an unrelated top-level ``z = ...`` when the scan follows helpers.
     """
-    loads = {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
+    loads = {
+        n.id for n in ast.walk(node) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)
+    }
     if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
         return loads
     bound: set[str] = set()

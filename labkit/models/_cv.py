@@ -14,7 +14,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
-    "cv2_module", "project_points", "fisheye_project_points", "undistort_points",
+    "cv2_module",
+    "project_points",
+    "fisheye_project_points",
+    "undistort_points",
     "fisheye_undistort_points",
 ]
 
@@ -37,31 +40,43 @@ def _rt(rvec: ArrayLike | None, tvec: ArrayLike | None) -> tuple[np.ndarray, np.
 
 
 def project_points(
-    p: ArrayLike, K: ArrayLike, dist: ArrayLike, rvec: ArrayLike | None = None,
+    p: ArrayLike,
+    K: ArrayLike,
+    dist: ArrayLike,
+    rvec: ArrayLike | None = None,
     tvec: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """``cv2.projectPoints`` -> ``(N, 2)`` float64."""
     cv2 = cv2_module()
     r, t = _rt(rvec, tvec)
-    q, _ = cv2.projectPoints(_col(p, 3), r, t, np.asarray(K, np.float64),
-                             np.asarray(dist, np.float64).reshape(-1, 1))
+    q, _ = cv2.projectPoints(
+        _col(p, 3), r, t, np.asarray(K, np.float64), np.asarray(dist, np.float64).reshape(-1, 1)
+    )
     return np.asarray(q, dtype=np.float64).reshape(-1, 2)
 
 
 def fisheye_project_points(
-    p: ArrayLike, K: ArrayLike, D: ArrayLike, rvec: ArrayLike | None = None,
+    p: ArrayLike,
+    K: ArrayLike,
+    D: ArrayLike,
+    rvec: ArrayLike | None = None,
     tvec: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """``cv2.fisheye.projectPoints`` -> ``(N, 2)`` float64."""
     cv2 = cv2_module()
     r, t = _rt(rvec, tvec)
-    q, _ = cv2.fisheye.projectPoints(_col(p, 3), r, t, np.asarray(K, np.float64),
-                                     np.asarray(D, np.float64).reshape(4, 1))
+    q, _ = cv2.fisheye.projectPoints(
+        _col(p, 3), r, t, np.asarray(K, np.float64), np.asarray(D, np.float64).reshape(4, 1)
+    )
     return np.asarray(q, dtype=np.float64).reshape(-1, 2)
 
 
 def undistort_points(
-    q: ArrayLike, K: ArrayLike, dist: ArrayLike, *, max_iter: int = 5,
+    q: ArrayLike,
+    K: ArrayLike,
+    dist: ArrayLike,
+    *,
+    max_iter: int = 5,
     eps: float | None = None,
 ) -> NDArray[np.float64]:
     """OpenCV's point undistortion -> ``(N, 2)`` normalised undistorted coordinates.
@@ -92,7 +107,11 @@ def fisheye_undistort_points(
     cv2 = cv2_module()
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, int(max_iter), float(eps))
     out = cv2.fisheye.undistortPoints(
-        _col(q, 2), np.asarray(K, np.float64), np.asarray(D, np.float64).reshape(4, 1),
-        R=np.eye(3), P=np.eye(3), criteria=criteria,
+        _col(q, 2),
+        np.asarray(K, np.float64),
+        np.asarray(D, np.float64).reshape(4, 1),
+        R=np.eye(3),
+        P=np.eye(3),
+        criteria=criteria,
     )
     return np.asarray(out, dtype=np.float64).reshape(-1, 2)

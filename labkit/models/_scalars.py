@@ -42,8 +42,6 @@ def raise_or_nan(
     if np.any(bad):
         if invalid == "raise":
             idx = np.flatnonzero(bad)
-            raise ValueError(
-                f"{idx.size} point(s) {what}, first at index {int(idx[0])}; {fix}"
-            )
+            raise ValueError(f"{idx.size} point(s) {what}, first at index {int(idx[0])}; {fix}")
         out[bad] = np.nan
     return out

@@ -165,9 +165,7 @@ class BrownConrady:
         xd, yd = self._distort_xy(x[:, 0], x[:, 1])
         return np.column_stack([xd, yd])
 
-    def jacobian(
-        self, x_n: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def jacobian(self, x_n: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         r"""Analytic Jacobians of :meth:`distort`.
 
         Parameters
@@ -268,8 +266,11 @@ class BrownConrady:
         invalid = check_invalid_mode(invalid)
         xd = check_points(x_d, 2, name="x_d", min_n=0)
         tol = check_positive(tol, name="tol")
-        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) \
-                or max_iter < 1:
+        if (
+            isinstance(max_iter, bool)
+            or not isinstance(max_iter, (int, np.integer))
+            or max_iter < 1
+        ):
             raise ValueError(f"expected `max_iter` to be a positive int, got {max_iter!r}")
         if self.is_zero:
             return xd
@@ -389,7 +390,12 @@ class BrownConrady:
                 better = rnb < rn[rej]
                 sel = rej[better]
                 xt[sel], yt[sel], rtx[sel], rty[sel], rnt[sel] = (
-                    xb[better], yb[better], rbx[better], rby[better], rnb[better])
+                    xb[better],
+                    yb[better],
+                    rbx[better],
+                    rby[better],
+                    rnb[better],
+                )
                 acc[sel] = True
                 rej = rej[~better]
                 lam *= 0.5
@@ -444,28 +450,44 @@ class BrownConrady:
 # `PinholeCamera`, and the estimators' inner loops (`labkit.calib.zhang`,
 # `labkit.calib.refine`) all call these, so the equations live in one place.
 def _distort_xy(
-    xx: NDArray[np.float64], yy: NDArray[np.float64],
-    k1: float, k2: float, p1: float, p2: float, k3: float,
+    xx: NDArray[np.float64],
+    yy: NDArray[np.float64],
+    k1: float,
+    k2: float,
+    p1: float,
+    p2: float,
+    k3: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Distorted normalised ``(x_d, y_d)`` of undistorted ``(x, y)`` (class Notes)."""
     r2 = xx * xx + yy * yy
     radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
     xy2 = 2 * xx * yy
-    return (xx * radial + p1 * xy2 + p2 * (r2 + 2 * xx * xx),
-            yy * radial + p1 * (r2 + 2 * yy * yy) + p2 * xy2)
+    return (
+        xx * radial + p1 * xy2 + p2 * (r2 + 2 * xx * xx),
+        yy * radial + p1 * (r2 + 2 * yy * yy) + p2 * xy2,
+    )
 
 
 def _jacobian_xy(
-    xx: NDArray[np.float64], yy: NDArray[np.float64],
-    k1: float, k2: float, p1: float, p2: float, k3: float,
+    xx: NDArray[np.float64],
+    yy: NDArray[np.float64],
+    k1: float,
+    k2: float,
+    p1: float,
+    p2: float,
+    k3: float,
 ) -> tuple[NDArray[np.float64], ...]:
     """``d(x_d, y_d) / d(x, y)`` as its four entries ``(j00, j01, j10, j11)``."""
     r2 = xx * xx + yy * yy
     radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
     dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2)
     off = 2 * xx * yy * dradial + 2 * p1 * xx + 2 * p2 * yy
-    return (radial + 2 * xx * xx * dradial + 2 * p1 * yy + 6 * p2 * xx, off,
-            off, radial + 2 * yy * yy * dradial + 6 * p1 * yy + 2 * p2 * xx)
+    return (
+        radial + 2 * xx * xx * dradial + 2 * p1 * yy + 6 * p2 * xx,
+        off,
+        off,
+        radial + 2 * yy * yy * dradial + 6 * p1 * yy + 2 * p2 * xx,
+    )
 
 
 def _jacobian_coeffs(x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -177,8 +177,13 @@ class _Fisheye:
         rho = np.sqrt(p[:, 0] * p[:, 0] + p[:, 1] * p[:, 1])
         theta = np.arctan2(rho, p[:, 2])
         bad = ((rho == 0) & ~(p[:, 2] > 0)) | (theta > self.max_theta)
-        raise_or_nan(p, bad, "raise", f"have no image in the {self.name} model",
-                     "the projection has no derivative there")
+        raise_or_nan(
+            p,
+            bad,
+            "raise",
+            f"have no image in the {self.name} model",
+            "the projection has no derivative there",
+        )
         return p, rho, theta
 
     def project_jacobian(self, p_cam: ArrayLike) -> NDArray[np.float64]:

@@ -66,7 +66,16 @@ class PinholeCamera:
 
     #: Parameter order of :meth:`params_jacobian` (and of :attr:`params`).
     PARAM_NAMES: ClassVar[tuple[str, ...]] = (
-        "fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3",
+        "fx",
+        "fy",
+        "cx",
+        "cy",
+        "skew",
+        "k1",
+        "k2",
+        "p1",
+        "p2",
+        "k3",
     )
 
     def __post_init__(self) -> None:
@@ -129,9 +138,7 @@ class PinholeCamera:
     @property
     def K(self) -> NDArray[np.float64]:
         """``(3, 3)`` intrinsic matrix ``[[fx, skew, cx], [0, fy, cy], [0, 0, 1]]``."""
-        return np.array(
-            [[self.fx, self.skew, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
-        )
+        return np.array([[self.fx, self.skew, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @property
     def dist_coeffs(self) -> NDArray[np.float64]:
@@ -141,9 +148,7 @@ class PinholeCamera:
     @property
     def params(self) -> NDArray[np.float64]:
         """``(10,)`` vector in :attr:`PARAM_NAMES` order (intrinsics then distortion)."""
-        return np.concatenate(
-            [[self.fx, self.fy, self.cx, self.cy, self.skew], self.dist_coeffs]
-        )
+        return np.concatenate([[self.fx, self.fy, self.cx, self.cy, self.skew], self.dist_coeffs])
 
     @classmethod
     def from_params(
@@ -290,8 +295,13 @@ class PinholeCamera:
                [  0., 250.,  -0.]])
         """
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        raise_or_nan(p, ~(p[:, 2] > 0), "raise", "are behind or on the plane of the camera "
-                     "(Z <= 0)", "the projection has no derivative there")
+        raise_or_nan(
+            p,
+            ~(p[:, 2] > 0),
+            "raise",
+            "are behind or on the plane of the camera (Z <= 0)",
+            "the projection has no derivative there",
+        )
         z = p[:, 2]
         dxn = np.zeros((p.shape[0], 2, 3))
         dxn[:, 0, 0] = 1 / z
@@ -311,8 +321,13 @@ class PinholeCamera:
         can free them.
         """
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        raise_or_nan(p, ~(p[:, 2] > 0), "raise", "are behind or on the plane of the camera "
-                     "(Z <= 0)", "the projection has no derivative there")
+        raise_or_nan(
+            p,
+            ~(p[:, 2] > 0),
+            "raise",
+            "are behind or on the plane of the camera (Z <= 0)",
+            "the projection has no derivative there",
+        )
         x = p[:, :2] / p[:, 2:3]
         dist = self.distortion if self.distortion is not None else BrownConrady()
         xd = dist._distort(x)

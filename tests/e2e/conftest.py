@@ -80,8 +80,9 @@ def e2e_ready() -> None:
     if problem is None:
         return
     if harness.is_required():
-        pytest.fail(f"{harness.REQUIRED_ENV}=1 but the browser tests cannot run: {problem}",
-                    pytrace=False)
+        pytest.fail(
+            f"{harness.REQUIRED_ENV}=1 but the browser tests cannot run: {problem}", pytrace=False
+        )
     pytest.skip(f"browser e2e tests skipped: {problem}")
 
 
@@ -142,18 +143,25 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
         times = ", ".join(f"{k}={v}" for k, v in run.timings.items())
         tr.write_line(f"{run.notebook}: {times}")
         if run.control:
-            lat = ("" if run.update_latency_s is None
-                   else f"; figure changed {run.update_latency_s} s after the first input")
+            lat = (
+                ""
+                if run.update_latency_s is None
+                else f"; figure changed {run.update_latency_s} s after the first input"
+            )
             tr.write_line(f"    widget: {run.control}{lat}")
         if run.stderr:
-            tr.write_line(f"    stderr outputs (not errors): {len(run.stderr)}; first: "
-                          f"{run.stderr[0].splitlines()[0][:150]!r}")
+            tr.write_line(
+                f"    stderr outputs (not errors): {len(run.stderr)}; first: "
+                f"{run.stderr[0].splitlines()[0][:150]!r}"
+            )
         for shot in run.screenshots:
             tr.write_line(f"    screenshot: {shot}")
     shots = {p.parent for run in _RUNS for p in run.screenshots}
     if len(shots) == 1:  # a machine-readable copy of the above, next to the screenshots
         record = shots.pop() / "e2e-runs.json"
-        rows = [{**dataclasses.asdict(run), "screenshots": [str(p) for p in run.screenshots]}
-                for run in _RUNS]
+        rows = [
+            {**dataclasses.asdict(run), "screenshots": [str(p) for p in run.screenshots]}
+            for run in _RUNS
+        ]
         record.write_text(json.dumps({"setup_s": _SETUP, "runs": rows}, indent=1) + "\n")
         tr.write_line(f"timings: {record}")

@@ -41,8 +41,13 @@ from typing import Any
 MAIN_WIDGET_CLASS = "labkit-main-widget"  # == labkit.widgets.MAIN_WIDGET_CLASS (checked by a test)
 CHROMIUM = os.environ.get("LABKIT_E2E_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
     "--disable-dev-shm-usage",
 ]
 VIEWPORT = {"width": 1280, "height": 1100}
@@ -54,8 +59,12 @@ RUN_ALL = "li[data-command='runmenu:run-all']"
 _IDLE = re.compile(r"\|\s*Idle$")
 _MASTER_NAME = re.compile(r"^\d\d_.+\.ipynb$")
 # Evidence in a master notebook's code that it shows a labkit main widget.
-_WIDGET_EVIDENCE = (MAIN_WIDGET_CLASS, "MAIN_WIDGET_CLASS", "labkit.widgets",
-                    "from labkit import widgets")
+_WIDGET_EVIDENCE = (
+    MAIN_WIDGET_CLASS,
+    "MAIN_WIDGET_CLASS",
+    "labkit.widgets",
+    "from labkit import widgets",
+)
 
 
 # --------------------------------------------------------------------------- discovery
@@ -64,11 +73,15 @@ def requirements_problem() -> str | None:
     try:
         import playwright.sync_api  # noqa: F401
     except ImportError as exc:
-        return (f"playwright is not importable ({exc}); run `bash .ci/e2e-setup.sh VENV` "
-                "(installs Debian chromium and the `e2e` extra)")
+        return (
+            f"playwright is not importable ({exc}); run `bash .ci/e2e-setup.sh VENV` "
+            "(installs Debian chromium and the `e2e` extra)"
+        )
     if not (os.path.isfile(CHROMIUM) and os.access(CHROMIUM, os.X_OK)):
-        return (f"no Chromium at {CHROMIUM}; run `bash .ci/e2e-setup.sh VENV` "
-                "(apt-get install chromium) or set LABKIT_E2E_CHROMIUM")
+        return (
+            f"no Chromium at {CHROMIUM}; run `bash .ci/e2e-setup.sh VENV` "
+            "(apt-get install chromium) or set LABKIT_E2E_CHROMIUM"
+        )
     try:
         import jupyterlab  # noqa: F401
     except ImportError as exc:
@@ -131,8 +144,10 @@ def _free_port() -> int:
 def _write_settings(settings_dir: Path) -> None:
     files = {
         # the "Jupyter news?" toast covers the bottom-right corner of every screenshot
-        "@jupyterlab/apputils-extension/notification":
-            {"fetchNews": "false", "checkForUpdates": False},
+        "@jupyterlab/apputils-extension/notification": {
+            "fetchNews": "false",
+            "checkForUpdates": False,
+        },
         # all cells in the DOM (no virtual scrolling), so prompts and outputs can be read
         "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
         # the copy is thrown away anyway; no "file changed on disk" dialogs
@@ -164,13 +179,18 @@ class LabServer:
     def env(self) -> dict[str, str]:
         h = self.home
         env = dict(os.environ)
-        env.update({
-            "JUPYTER_CONFIG_DIR": str(h / "config"), "JUPYTER_DATA_DIR": str(h / "data"),
-            "JUPYTER_RUNTIME_DIR": str(h / "runtime"), "IPYTHONDIR": str(h / "ipython"),
-            "JUPYTERLAB_SETTINGS_DIR": str(h / "settings"),
-            "JUPYTERLAB_WORKSPACES_DIR": str(h / "workspaces"),
-            "JUPYTER_PLATFORM_DIRS": "1", "PYDEVD_DISABLE_FILE_VALIDATION": "1",
-        })
+        env.update(
+            {
+                "JUPYTER_CONFIG_DIR": str(h / "config"),
+                "JUPYTER_DATA_DIR": str(h / "data"),
+                "JUPYTER_RUNTIME_DIR": str(h / "runtime"),
+                "IPYTHONDIR": str(h / "ipython"),
+                "JUPYTERLAB_SETTINGS_DIR": str(h / "settings"),
+                "JUPYTERLAB_WORKSPACES_DIR": str(h / "workspaces"),
+                "JUPYTER_PLATFORM_DIRS": "1",
+                "PYDEVD_DISABLE_FILE_VALIDATION": "1",
+            }
+        )
         # a student's Jupyter has neither: CI's MPLBACKEND=Agg would hide inline figures
         env.pop("JUPYTER_PATH", None)
         env.pop("MPLBACKEND", None)
@@ -182,14 +202,27 @@ class LabServer:
         last = ""
         for _attempt in range(3):  # a free port can be taken between probing and binding
             self.port = _free_port()
-            cmd = [sys.executable, "-m", "jupyterlab", "--no-browser", "--allow-root",
-                   f"--port={self.port}", "--ServerApp.port_retries=0",
-                   "--ServerApp.ip=127.0.0.1", f"--IdentityProvider.token={self.token}",
-                   f"--ServerApp.root_dir={self.root}",
-                   "--LabApp.expose_app_in_browser=True"]
+            cmd = [
+                sys.executable,
+                "-m",
+                "jupyterlab",
+                "--no-browser",
+                "--allow-root",
+                f"--port={self.port}",
+                "--ServerApp.port_retries=0",
+                "--ServerApp.ip=127.0.0.1",
+                f"--IdentityProvider.token={self.token}",
+                f"--ServerApp.root_dir={self.root}",
+                "--LabApp.expose_app_in_browser=True",
+            ]
             with open(self.log_path, "wb") as log:
-                self.proc = subprocess.Popen(cmd, env=self.env(), stdout=log,
-                                             stderr=subprocess.STDOUT, start_new_session=True)
+                self.proc = subprocess.Popen(
+                    cmd,
+                    env=self.env(),
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
             deadline = time.monotonic() + self.start_timeout
             while time.monotonic() < deadline:
                 if self.proc.poll() is not None:
@@ -205,8 +238,9 @@ class LabServer:
         raise RuntimeError(f"jupyter lab did not start; end of its log:\n{last}")
 
     def api(self, method: str, path: str, *, timeout: float = 10) -> Any:
-        req = urllib.request.Request(self.base_url + path, method=method,
-                                     headers={"Authorization": f"token {self.token}"})
+        req = urllib.request.Request(
+            self.base_url + path, method=method, headers={"Authorization": f"token {self.token}"}
+        )
         with urllib.request.urlopen(req, timeout=timeout) as resp:  # noqa: S310 (localhost)
             body = resp.read()
         return json.loads(body) if body else None
@@ -339,16 +373,19 @@ def _assert_no_callback_errors(page: Any, name: str) -> None:
         tb = _ANSI.sub("", "\n".join(errs)).strip().splitlines()
         if len(tb) > 40:
             tb = ["..."] + tb[-40:]
-        raise AssertionError(f"{name}: {len(errs)} error(s) in widget callbacks (outside any "
-                             "Output widget; JupyterLab's log console shows them):\n"
-                             + "\n".join(tb))
+        raise AssertionError(
+            f"{name}: {len(errs)} error(s) in widget callbacks (outside any "
+            "Output widget; JupyterLab's log console shows them):\n" + "\n".join(tb)
+        )
 
 
 def _notebook_state(page: Any, path: str) -> dict[str, Any] | None:
     state = page.evaluate(_STATE_JS, [NOTEBOOK, path])
     if state is None and page.evaluate("() => window.jupyterapp === undefined"):
-        raise RuntimeError("window.jupyterapp is missing: start jupyter lab with "
-                           "--LabApp.expose_app_in_browser=True")
+        raise RuntimeError(
+            "window.jupyterapp is missing: start jupyter lab with "
+            "--LabApp.expose_app_in_browser=True"
+        )
     return state
 
 
@@ -372,8 +409,12 @@ def _format_errors(errors: list[dict[str, Any]], sources: list[str], name: str) 
         tb = _ANSI.sub("", err["text"]).strip().splitlines()
         if len(tb) > 30:
             tb = ["..."] + tb[-30:]
-        parts.append(f"--- cell {err['cell'] + 1} (code cell {err['code'] + 1}) source:\n"
-                     + "\n".join(src_lines) + "\n--- error shown:\n" + "\n".join(tb))
+        parts.append(
+            f"--- cell {err['cell'] + 1} (code cell {err['code'] + 1}) source:\n"
+            + "\n".join(src_lines)
+            + "\n--- error shown:\n"
+            + "\n".join(tb)
+        )
     return "\n".join(parts)
 
 
@@ -392,12 +433,20 @@ def _wait_idle(page: Any, timeout_s: float, what: str) -> None:
         expect(page.locator(KERNEL_STATUS)).to_have_text(_IDLE, timeout=timeout_s * 1000)
     except AssertionError as exc:
         dlg = _dialog_text(page)
-        raise AssertionError(f"{what}: kernel not idle after {timeout_s:.0f} s (status bar: "
-                             f"{_kernel_status(page)!r}; dialog: {dlg!r})") from exc
+        raise AssertionError(
+            f"{what}: kernel not idle after {timeout_s:.0f} s (status bar: "
+            f"{_kernel_status(page)!r}; dialog: {dlg!r})"
+        ) from exc
 
 
-def run_notebook(page: Any, server: LabServer, nb_copy: Path, *, timeout_s: float = 240.0,
-                 shot_dir: Path | None = None) -> LabRun:
+def run_notebook(
+    page: Any,
+    server: LabServer,
+    nb_copy: Path,
+    *,
+    timeout_s: float = 240.0,
+    shot_dir: Path | None = None,
+) -> LabRun:
     """Open ``nb_copy`` (inside ``server.root``), Run All, wait, and fail on any error output."""
     name = nb_copy.relative_to(server.root).as_posix()
     run = LabRun(notebook=name)
@@ -407,8 +456,10 @@ def run_notebook(page: Any, server: LabServer, nb_copy: Path, *, timeout_s: floa
     page.goto(server.url(name))
     page.locator(NOTEBOOK).wait_for(state="visible", timeout=60_000)
     # more room for the notebook in the screenshots: fold the file browser away
-    page.evaluate("() => { const s = window.jupyterapp && window.jupyterapp.shell;"
-                  " if (s && !s.leftCollapsed) s.collapseLeft(); }")
+    page.evaluate(
+        "() => { const s = window.jupyterapp && window.jupyterapp.shell;"
+        " if (s && !s.leftCollapsed) s.collapseLeft(); }"
+    )
     t = run.mark("open_s", t)
     _wait_idle(page, 90, f"{name}: waiting for the kernel to start")
     t = run.mark("kernel_idle_s", t)
@@ -421,8 +472,9 @@ def run_notebook(page: Any, server: LabServer, nb_copy: Path, *, timeout_s: floa
         state = _notebook_state(page, name)
         prompts = state["prompts"] if state else []
         busy = any("*" in p for p in prompts)
-        counted = all(re.fullmatch(r"\[\d+\]:", prompts[i] or "") for i in nonempty
-                      if i < len(prompts)) and len(prompts) == len(sources)
+        counted = all(
+            re.fullmatch(r"\[\d+\]:", prompts[i] or "") for i in nonempty if i < len(prompts)
+        ) and len(prompts) == len(sources)
         idle = bool(_IDLE.search(_kernel_status(page)))
         if state and not busy and idle and (counted or state["errors"]):
             idle_since = idle_since or time.monotonic()
@@ -433,12 +485,16 @@ def run_notebook(page: Any, server: LabServer, nb_copy: Path, *, timeout_s: floa
         if time.monotonic() > deadline:
             if shot_dir is not None:
                 run.screenshots.append(_screenshot(page, shot_dir, nb_copy.stem, "timeout"))
-            pending = [i + 1 for i in nonempty if i < len(prompts)
-                       and not re.fullmatch(r"\[\d+\]:", prompts[i])]
+            pending = [
+                i + 1
+                for i in nonempty
+                if i < len(prompts) and not re.fullmatch(r"\[\d+\]:", prompts[i])
+            ]
             raise AssertionError(
                 f"{name}: Run All did not finish within {timeout_s:.0f} s; kernel status "
                 f"{_kernel_status(page)!r}; code cells not (yet) run: {pending}; "
-                f"dialog: {_dialog_text(page)!r}")
+                f"dialog: {_dialog_text(page)!r}"
+            )
         time.sleep(0.25)
     run.mark("run_all_s", t)
     run.timings["total_to_executed_s"] = round(time.perf_counter() - t0, 2)
@@ -485,8 +541,9 @@ def _figure(page: Any, sel: str) -> str | None:
     return page.evaluate(_PNG_SRC_JS, [sel])
 
 
-def _wait_figure(page: Any, sel: str, timeout_s: float, *, differs_from: str | None = None
-                 ) -> tuple[str, float] | None:
+def _wait_figure(
+    page: Any, sel: str, timeout_s: float, *, differs_from: str | None = None
+) -> tuple[str, float] | None:
     """Poll (page.wait_for_function does not await promises) until there is a figure that
     differs from ``differs_from``; return it and when it was seen, or None on timeout."""
     deadline = time.perf_counter() + timeout_s
@@ -506,8 +563,9 @@ def _scroll_to(widget: Any) -> None:
     time.sleep(0.2)
 
 
-def _settle(page: Any, sel: str, name: str, *, quiet_s: float = 0.75,
-            timeout_s: float = 60.0) -> None:
+def _settle(
+    page: Any, sel: str, name: str, *, quiet_s: float = 0.75, timeout_s: float = 60.0
+) -> None:
     """Wait until the kernel is idle and the figure unchanged for ``quiet_s`` (each key press
     queues one redraw, and the kernel is briefly idle between them)."""
     deadline = time.monotonic() + timeout_s
@@ -520,9 +578,11 @@ def _settle(page: Any, sel: str, name: str, *, quiet_s: float = 0.75,
         elif time.monotonic() - since >= quiet_s:
             return
         time.sleep(0.1)
-    raise AssertionError(f"{name}: after moving the main widget the kernel did not settle "
-                         f"(idle, figure unchanged) within {timeout_s:.0f} s; status bar: "
-                         f"{_kernel_status(page)!r}")
+    raise AssertionError(
+        f"{name}: after moving the main widget the kernel did not settle "
+        f"(idle, figure unchanged) within {timeout_s:.0f} s; status bar: "
+        f"{_kernel_status(page)!r}"
+    )
 
 
 def _readout(slider: Any) -> str | None:
@@ -530,8 +590,9 @@ def _readout(slider: Any) -> str | None:
     if not loc.count() or not loc.first.is_visible():
         return None
     el = loc.first
-    text = el.evaluate("e => (e.value !== undefined && e.tagName === 'INPUT') ? e.value"
-                       " : e.textContent")
+    text = el.evaluate(
+        "e => (e.value !== undefined && e.tagName === 'INPUT') ? e.value : e.textContent"
+    )
     return (text or "").strip() or None
 
 
@@ -541,6 +602,7 @@ def _move_control(page: Any, widget: Any) -> str:
     if widget.locator(".widget-slider .noUi-handle").count():
         handle = slider.locator(".noUi-handle").first
         desc = (slider.locator(".widget-label").first.text_content() or "").strip() or "slider"
+
         # aria-valuenow may be rounded (k1 = -0.28 reads "-0.3"): the readout counts too
         def value() -> tuple[str | None, str | None]:
             return handle.get_attribute("aria-valuenow"), _readout(slider)
@@ -554,13 +616,17 @@ def _move_control(page: Any, widget: Any) -> str:
                 page.keyboard.press("ArrowLeft")
         after = value()
         if after == before:
-            raise AssertionError(f"the slider {desc!r} did not move with the arrow keys "
-                                 f"(aria-valuenow and readout stayed {before!r})")
+            raise AssertionError(
+                f"the slider {desc!r} did not move with the arrow keys "
+                f"(aria-valuenow and readout stayed {before!r})"
+            )
         before, after = (before[1], after[1]) if before[1] is not None else (before[0], after[0])
         return f"slider {desc!r}: {before} -> {after} (keyboard)"
-    for sel, kind in ((".widget-toggle-button", "toggle button"),
-                      (".widget-checkbox input[type='checkbox']", "checkbox"),
-                      (".widget-toggle-buttons button:not(.mod-active)", "toggle buttons")):
+    for sel, kind in (
+        (".widget-toggle-button", "toggle button"),
+        (".widget-checkbox input[type='checkbox']", "checkbox"),
+        (".widget-toggle-buttons button:not(.mod-active)", "toggle buttons"),
+    ):
         loc = widget.locator(sel)
         if loc.count():
             loc.first.click()
@@ -573,11 +639,13 @@ def _move_control(page: Any, widget: Any) -> str:
         return f"dropdown option {cur} -> {(cur + 1) % max(n, 1)}"
     raise AssertionError(
         f".{MAIN_WIDGET_CLASS} has no slider (.widget-slider), toggle button, checkbox, "
-        "toggle buttons or dropdown to move")
+        "toggle buttons or dropdown to move"
+    )
 
 
-def exercise_main_widget(page: Any, run: LabRun, nb_copy: Path, shot_dir: Path, *,
-                         update_timeout_s: float = 30.0) -> LabRun:
+def exercise_main_widget(
+    page: Any, run: LabRun, nb_copy: Path, shot_dir: Path, *, update_timeout_s: float = 30.0
+) -> LabRun:
     """Move the main widget's first control; require its figure to change, without errors."""
     from playwright.sync_api import Error as PlaywrightError
 
@@ -592,14 +660,17 @@ def exercise_main_widget(page: Any, run: LabRun, nb_copy: Path, shot_dir: Path, 
         raise AssertionError(
             f"{name}: no visible element with class {MAIN_WIDGET_CLASS!r} after Run All "
             f"(the lab's main widget must be a VBox with "
-            f"add_class(labkit.widgets.MAIN_WIDGET_CLASS))") from exc
+            f"add_class(labkit.widgets.MAIN_WIDGET_CLASS))"
+        ) from exc
     n_widgets = widget.count()
     widget = widget.first
     _scroll_to(widget)
     first = _wait_figure(page, sel, 30)
     if first is None:
-        raise AssertionError(f"{name}: the main widget shows no PNG figure (an Output with "
-                             "an inline matplotlib figure, or an ipywidgets.Image)")
+        raise AssertionError(
+            f"{name}: the main widget shows no PNG figure (an Output with "
+            "an inline matplotlib figure, or an ipywidgets.Image)"
+        )
     before = first[0]
     run.mark("widget_ready_s", t)
     if n_widgets > 1:
@@ -611,8 +682,10 @@ def exercise_main_widget(page: Any, run: LabRun, nb_copy: Path, shot_dir: Path, 
     if changed is None:
         _assert_no_errors(page, sources, name)  # an error in the callback explains it best
         _assert_no_callback_errors(page, name)
-        raise AssertionError(f"{name}: the main widget's figure did not change within "
-                             f"{update_timeout_s:.0f} s after {run.control}")
+        raise AssertionError(
+            f"{name}: the main widget's figure did not change within "
+            f"{update_timeout_s:.0f} s after {run.control}"
+        )
     run.update_latency_s = round(changed[1] - t, 3)  # from the first key press or click
     _settle(page, sel, name)
     _assert_no_errors(page, sources, name)

@@ -19,8 +19,9 @@ pytestmark = pytest.mark.e2e
 SELFTEST = "widget_selftest.ipynb"
 
 
-def _run_lab(harness: Any, page: Any, server: Any, nb: Path, shot_dir: Path,
-             runs: list[Any], **kwargs: Any) -> Any:
+def _run_lab(
+    harness: Any, page: Any, server: Any, nb: Path, shot_dir: Path, runs: list[Any], **kwargs: Any
+) -> Any:
     t0 = time.perf_counter()
     copy = harness.copy_clean_notebook(nb, server.root)
     run = harness.run_notebook(page, server, copy, shot_dir=shot_dir)
@@ -32,12 +33,20 @@ def _run_lab(harness: Any, page: Any, server: Any, nb: Path, shot_dir: Path,
 
 # --------------------------------------------------------------------------- the labs
 @pytest.mark.timeout(600)  # the session's server and browser start inside the first test
-def test_lab_in_browser(master_notebook: Path, e2e_harness: Any, lab_page: Any, lab_server: Any,
-                        shot_dir: Path, e2e_runs: list[Any]) -> None:
+def test_lab_in_browser(
+    master_notebook: Path,
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    shot_dir: Path,
+    e2e_runs: list[Any],
+) -> None:
     run = _run_lab(e2e_harness, lab_page, lab_server, master_notebook, shot_dir, e2e_runs)
     assert run.update_latency_s is not None
-    assert [p.name for p in run.screenshots] == [f"{master_notebook.stem}-before.png",
-                                                 f"{master_notebook.stem}-after.png"]
+    assert [p.name for p in run.screenshots] == [
+        f"{master_notebook.stem}-before.png",
+        f"{master_notebook.stem}-after.png",
+    ]
     assert all(p.stat().st_size > 0 for p in run.screenshots)
 
 
@@ -47,7 +56,8 @@ def test_lab00_is_covered(e2e_harness: Any, source_dir: Path) -> None:
     assert lab00, f"no lab 00 master notebook (00_*.ipynb) in {source_dir}"
     assert lab00[0] in e2e_harness.lab_notebooks(source_dir), (
         f"{lab00[0].name} shows no labkit main widget (no {e2e_harness.MAIN_WIDGET_CLASS!r}, "
-        "MAIN_WIDGET_CLASS or labkit.widgets in its code)")
+        "MAIN_WIDGET_CLASS or labkit.widgets in its code)"
+    )
 
 
 # --------------------------------------------------------------------------- harness self-tests
@@ -99,39 +109,63 @@ def _variant(fixtures_dir: Path, tmp_path: Path, name: str, edit: Any) -> Path:
     return path
 
 
-def test_selftest_slider(e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path,
-                         shot_dir: Path, e2e_runs: list[Any]) -> None:
+def test_selftest_slider(
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    fixtures_dir: Path,
+    shot_dir: Path,
+    e2e_runs: list[Any],
+) -> None:
     run = _run_lab(e2e_harness, lab_page, lab_server, fixtures_dir / SELFTEST, shot_dir, e2e_runs)
     assert re.search(r"slope.*: 1(\.0)? -> 4(\.0)? \(keyboard\)", run.control), run.control
     assert any("harmless warning" in s for s in run.stderr), run.stderr  # stderr seen, not fatal
 
 
 def test_selftest_slider_without_continuous_update(
-        e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path, shot_dir: Path,
-        e2e_runs: list[Any], tmp_path: Path) -> None:
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    fixtures_dir: Path,
+    shot_dir: Path,
+    e2e_runs: list[Any],
+    tmp_path: Path,
+) -> None:
     def edit(cells: list[dict]) -> None:
         src = "".join(cells[3]["source"])
-        cells[3]["source"] = src.replace('description="slope")',
-                                         'description="slope", continuous_update=False)')
+        cells[3]["source"] = src.replace(
+            'description="slope")', 'description="slope", continuous_update=False)'
+        )
 
     nb = _variant(fixtures_dir, tmp_path, "selftest_no_continuous.ipynb", edit)
     run = _run_lab(e2e_harness, lab_page, lab_server, nb, shot_dir, e2e_runs)
     assert re.search(r"slope.*: 1(\.0)? -> 4(\.0)? \(keyboard\)", run.control), run.control
 
 
-def test_selftest_image_widget(e2e_harness: Any, lab_page: Any, lab_server: Any,
-                               fixtures_dir: Path, shot_dir: Path, e2e_runs: list[Any],
-                               tmp_path: Path) -> None:
+def test_selftest_image_widget(
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    fixtures_dir: Path,
+    shot_dir: Path,
+    e2e_runs: list[Any],
+    tmp_path: Path,
+) -> None:
     """The figure as an ipywidgets.Image (a blob: URL) whose PNG bytes each update replaces."""
+
     def edit(cells: list[dict]) -> None:
         src = "".join(cells[3]["source"])
-        src = src.replace("out = widgets.Output()",
-                          "import io\nimage = widgets.Image(format='png')\n"
-                          "out = widgets.Output()\nout.append_display_data(image)")
+        src = src.replace(
+            "out = widgets.Output()",
+            "import io\nimage = widgets.Image(format='png')\n"
+            "out = widgets.Output()\nout.append_display_data(image)",
+        )
         src = src.replace("        out.clear_output(wait=True)\n", "")
-        src = src.replace("        plt.show()",
-                          "        buf = io.BytesIO()\n        fig.savefig(buf, format='png')\n"
-                          "        plt.close(fig)\n        image.value = buf.getvalue()")
+        src = src.replace(
+            "        plt.show()",
+            "        buf = io.BytesIO()\n        fig.savefig(buf, format='png')\n"
+            "        plt.close(fig)\n        image.value = buf.getvalue()",
+        )
         cells[3]["source"] = src
 
     nb = _variant(fixtures_dir, tmp_path, "selftest_image.ipynb", edit)
@@ -143,22 +177,33 @@ def test_selftest_image_widget(e2e_harness: Any, lab_page: Any, lab_server: Any,
         edit(cells)
         cells[3]["source"] = cells[3]["source"].replace(
             'slope.observe(redraw, names="value")',
-            'slope.observe(lambda change: image.send_state("value"), names="value")')
+            'slope.observe(lambda change: image.send_state("value"), names="value")',
+        )
 
     nb = _variant(fixtures_dir, tmp_path, "selftest_image_resent.ipynb", resend_only)
     copy = e2e_harness.copy_clean_notebook(nb, lab_server.root)
     run = e2e_harness.run_notebook(lab_page, lab_server, copy)
     with pytest.raises(AssertionError, match="figure did not change within 3 s"):
-        e2e_harness.exercise_main_widget(lab_page, run, copy, tmp_path / "shots",
-                                         update_timeout_s=3)
+        e2e_harness.exercise_main_widget(
+            lab_page, run, copy, tmp_path / "shots", update_timeout_s=3
+        )
 
 
-def test_selftest_checkbox(e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path,
-                           shot_dir: Path, e2e_runs: list[Any], tmp_path: Path) -> None:
+def test_selftest_checkbox(
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    fixtures_dir: Path,
+    shot_dir: Path,
+    e2e_runs: list[Any],
+    tmp_path: Path,
+) -> None:
     def edit(cells: list[dict]) -> None:
         src = "".join(cells[3]["source"])
-        src = src.replace('widgets.IntSlider(value=1, min=-5, max=5, description="slope")',
-                          'widgets.Checkbox(value=False, description="steep")')
+        src = src.replace(
+            'widgets.IntSlider(value=1, min=-5, max=5, description="slope")',
+            'widgets.Checkbox(value=False, description="steep")',
+        )
         src = src.replace("slope.value * x", "(4 if slope.value else 1) * x")
         cells[3]["source"] = src
 
@@ -167,20 +212,30 @@ def test_selftest_checkbox(e2e_harness: Any, lab_page: Any, lab_server: Any, fix
     assert run.control == "checkbox clicked"
 
 
-def test_selftest_reports_failing_cell(e2e_harness: Any, lab_page: Any, lab_server: Any,
-                                       fixtures_dir: Path, tmp_path: Path) -> None:
+def test_selftest_reports_failing_cell(
+    e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path, tmp_path: Path
+) -> None:
     def edit(cells: list[dict]) -> None:
         cells[4]["source"] = 'raise ValueError("broken on purpose")'
 
     nb = _variant(fixtures_dir, tmp_path, "selftest_error.ipynb", edit)
     copy = e2e_harness.copy_clean_notebook(nb, lab_server.root)
-    with pytest.raises(AssertionError, match=r"(?s)1 cell\(s\) show an error.*cell 5 "
-                       r".*raise ValueError\(\"broken on purpose\"\).*error shown:.*ValueError"):
+    with pytest.raises(
+        AssertionError,
+        match=r"(?s)1 cell\(s\) show an error.*cell 5 "
+        r".*raise ValueError\(\"broken on purpose\"\).*error shown:.*ValueError",
+    ):
         e2e_harness.run_notebook(lab_page, lab_server, copy)
 
 
-def test_selftest_detects_dead_widget(e2e_harness: Any, lab_page: Any, lab_server: Any,
-                                      fixtures_dir: Path, tmp_path: Path, shot_dir: Path) -> None:
+def test_selftest_detects_dead_widget(
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    fixtures_dir: Path,
+    tmp_path: Path,
+    shot_dir: Path,
+) -> None:
     def edit(cells: list[dict]) -> None:
         src = "".join(cells[3]["source"])
         cells[3]["source"] = src.replace('slope.observe(redraw, names="value")', "pass")
@@ -189,26 +244,29 @@ def test_selftest_detects_dead_widget(e2e_harness: Any, lab_page: Any, lab_serve
     copy = e2e_harness.copy_clean_notebook(nb, lab_server.root)
     run = e2e_harness.run_notebook(lab_page, lab_server, copy)
     with pytest.raises(AssertionError, match="figure did not change within 3 s after slider"):
-        e2e_harness.exercise_main_widget(lab_page, run, copy, tmp_path / "shots",
-                                         update_timeout_s=3)
+        e2e_harness.exercise_main_widget(
+            lab_page, run, copy, tmp_path / "shots", update_timeout_s=3
+        )
 
 
-def test_selftest_reports_error_in_widget_callback(e2e_harness: Any, lab_page: Any,
-                                                   lab_server: Any, fixtures_dir: Path,
-                                                   tmp_path: Path) -> None:
+def test_selftest_reports_error_in_widget_callback(
+    e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path, tmp_path: Path
+) -> None:
     def edit(cells: list[dict]) -> None:
         src = "".join(cells[3]["source"])
         cells[3]["source"] = src.replace(
             "        ax.plot(x, slope.value * x)",
             "        if slope.value > 2:\n            raise RuntimeError('redraw failed')\n"
-            "        ax.plot(x, slope.value * x)")
+            "        ax.plot(x, slope.value * x)",
+        )
 
     nb = _variant(fixtures_dir, tmp_path, "selftest_callback.ipynb", edit)
     copy = e2e_harness.copy_clean_notebook(nb, lab_server.root)
     run = e2e_harness.run_notebook(lab_page, lab_server, copy)
     with pytest.raises(AssertionError, match=r"(?s)show an error.*RuntimeError: redraw failed"):
-        e2e_harness.exercise_main_widget(lab_page, run, copy, tmp_path / "shots",
-                                         update_timeout_s=10)
+        e2e_harness.exercise_main_widget(
+            lab_page, run, copy, tmp_path / "shots", update_timeout_s=10
+        )
 
 
 def test_missing_playwright_is_explained(e2e_harness: Any, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -220,8 +278,9 @@ def test_missing_playwright_is_explained(e2e_harness: Any, monkeypatch: pytest.M
     assert ".ci/e2e-setup.sh" in problem
 
 
-def test_missing_chromium_is_explained(e2e_harness: Any, monkeypatch: pytest.MonkeyPatch,
-                                       tmp_path: Path) -> None:
+def test_missing_chromium_is_explained(
+    e2e_harness: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     pytest.importorskip("playwright.sync_api", exc_type=ImportError)  # else: the test above
     monkeypatch.setattr(e2e_harness, "CHROMIUM", str(tmp_path / "no-chromium"))
     problem = e2e_harness.requirements_problem()
@@ -229,18 +288,22 @@ def test_missing_chromium_is_explained(e2e_harness: Any, monkeypatch: pytest.Mon
 
 
 def test_selftest_reports_error_in_callback_outside_output(
-        e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path,
-        tmp_path: Path) -> None:
+    e2e_harness: Any, lab_page: Any, lab_server: Any, fixtures_dir: Path, tmp_path: Path
+) -> None:
     def edit(cells: list[dict]) -> None:
         src = "".join(cells[3]["source"])
         cells[3]["source"] = src.replace(
             'slope.observe(redraw, names="value")',
             'slope.observe(redraw, names="value")\n\n\ndef also(change):\n'
-            '    raise KeyError("outside any Output")\n\n\nslope.observe(also, names="value")')
+            '    raise KeyError("outside any Output")\n\n\nslope.observe(also, names="value")',
+        )
 
     nb = _variant(fixtures_dir, tmp_path, "selftest_logged.ipynb", edit)
     copy = e2e_harness.copy_clean_notebook(nb, lab_server.root)
     run = e2e_harness.run_notebook(lab_page, lab_server, copy)
-    with pytest.raises(AssertionError, match=r"(?s)error\(s\) in widget callbacks.*"
-                       r"KeyError: 'outside any Output'"):
+    with pytest.raises(
+        AssertionError,
+        match=r"(?s)error\(s\) in widget callbacks.*"
+        r"KeyError: 'outside any Output'",
+    ):
         e2e_harness.exercise_main_widget(lab_page, run, copy, tmp_path / "shots")
