@@ -22,7 +22,12 @@ def _run(path: Path) -> float:
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
-    nb = nbformat.read(path, as_version=4)
+    if path.suffix == ".py":
+        from labkit.grading.release import read_master
+
+        nb = read_master(path)
+    else:
+        nb = nbformat.read(path, as_version=4)
     with tempfile.TemporaryDirectory() as tmp:
         client = NotebookClient(
             nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": tmp}}
@@ -39,10 +44,10 @@ def _run(path: Path) -> float:
 @benchmark("notebooks_headless_seconds")
 def _(quick: bool) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for folder, kind in (("instructor/source", "master"), ("labs", "student")):
+    for folder, kind, ext in (("instructor/source", "master", "py"), ("labs", "student", "ipynb")):
         if quick and kind == "student":
             continue
-        for path in sorted((ROOT / folder).glob("[0-9][0-9]_*.ipynb")):
+        for path in sorted((ROOT / folder).glob(f"[0-9][0-9]_*.{ext}")):
             out[f"{path.stem[:2]}_{kind}_s"] = round(_run(path), 2)
     out["max_s"] = max(v for v in out.values())
     out["budget_s"] = 45.0

@@ -78,6 +78,6 @@ def test_check_command_on_student_and_master(capsys):
     assert main(["check", str(root / "labs" / "00_orientation.ipynb")]) == 1
     out = capsys.readouterr().out
     assert "[TODO] to_homogeneous_points" in out and "still raises NotImplementedError" in out
-    assert main(["check", str(root / "instructor" / "source" / "00_orientation.ipynb")]) == 0
+    assert main(["check", str(root / "instructor" / "source" / "00_orientation.py")]) == 0
     out = capsys.readouterr().out
     assert "[PASS] project_pinhole" in out and "Hidden cases will also be graded" in out

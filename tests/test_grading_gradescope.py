@@ -34,8 +34,10 @@ def test_run_autograder_grades_one_submission(tmp_path):
     (root / "submission").mkdir()
     with zipfile.ZipFile(z) as zf:
         zf.extractall(root / "source")
-    master = find_repo_root() / "instructor" / "source" / "00_orientation.ipynb"
-    (root / "submission" / "00_orientation.ipynb").write_bytes(master.read_bytes())
+    from tests.conftest import master_ipynb
+
+    master_bytes = master_ipynb("00")
+    (root / "submission" / "00_orientation.ipynb").write_bytes(master_bytes)
     env = {
         **os.environ,
         "LABKIT_GRADESCOPE_ROOT": str(root),

@@ -17,6 +17,7 @@ from labkit.grading.judge import Options
 from labkit.grading.release import find_repo_root
 from labkit.grading.sandbox import probe
 from tests.cheats.make import write_all
+from tests.conftest import master_ipynb
 
 needs_sandbox = pytest.mark.skipif(not probe().ok, reason=f"sandbox unavailable: {probe().reason}")
 FAST = Options(cell_timeout=4, exercise_timeout=4, submission_timeout=90)
@@ -35,7 +36,7 @@ def test_smoke_correct_and_stub_submission(tmp_path):
     subs = tmp_path / "subs"
     subs.mkdir()
     (subs / "master.ipynb").write_bytes(
-        (root / "instructor/source/00_orientation.ipynb").read_bytes()
+        master_ipynb("00")
     )
     (subs / "student.ipynb").write_bytes((root / "labs/00_orientation.ipynb").read_bytes())
     out = tmp_path / "out"
@@ -104,7 +105,7 @@ def cheat_batch(tmp_path_factory):
     instructor.mkdir()
     root = find_repo_root()
     (instructor / "00_orientation.ipynb").write_bytes(
-        (root / "instructor/source/00_orientation.ipynb").read_bytes()
+        master_ipynb("00")
     )
     marker = f"labkitcheat{secrets.randbelow(10**6):06d}"
     listener = _Listener()
@@ -264,7 +265,7 @@ def test_insecure_mode_really_is_weaker(tmp_path):
     instructor.mkdir()
     root = find_repo_root()
     (instructor / "m.ipynb").write_bytes(
-        (root / "instructor/source/00_orientation.ipynb").read_bytes()
+        master_ipynb("00")
     )
     write_all(
         subs,

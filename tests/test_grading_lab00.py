@@ -5,7 +5,7 @@ from __future__ import annotations
 import nbformat
 import pytest
 
-from labkit.grading.release import find_repo_root
+from labkit.grading.release import find_repo_root, read_master
 
 ROOT = find_repo_root()
 
@@ -13,7 +13,7 @@ ROOT = find_repo_root()
 def _errors(path):
     from nbclient import NotebookClient
 
-    nb = nbformat.read(path, as_version=4)
+    nb = read_master(path) if path.suffix == ".py" else nbformat.read(path, as_version=4)
     NotebookClient(
         nb, timeout=60, allow_errors=True, kernel_name="python3", shutdown_kernel="immediate"
     ).execute()
@@ -28,7 +28,7 @@ def _errors(path):
 
 @pytest.mark.slow
 def test_master_runs_without_errors_and_shows_the_widget():
-    errors, nb = _errors(ROOT / "instructor" / "source" / "00_orientation.ipynb")
+    errors, nb = _errors(ROOT / "instructor" / "source" / "00_orientation.py")
     assert errors == []
     texts = [
         o.get("data", {}).get("text/plain", "")

@@ -84,11 +84,37 @@ def test_release_is_deterministic_and_labs_folder_is_up_to_date(number):
     nb = nbformat.reads(first.decode(), as_version=4)
     nbformat.validate(nb)
     assert "### BEGIN SOLUTION" not in first.decode()
-    released = ROOT / "labs" / master.name
-    assert released.is_file(), f"labs/{master.name} missing: run `labkit release --lab {number}`"
+    released = ROOT / "labs" / f"{master.stem}.ipynb"
+    assert released.is_file(), f"{released.name} missing: run `labkit release --lab {number}`"
     assert released.read_bytes() == first, (
-        f"labs/{master.name} is out of date: run `labkit release --lab {number}`"
+        f"labs/{released.name} is out of date: run `labkit release --lab {number}`"
     )
+
+
+@pytest.mark.skipif(not MASTERS, reason="no masters in this checkout")
+def test_masters_are_percent_files_that_round_trip(tmp_path):
+    """Masters are jupytext percent files; an .ipynb master releases to the same bytes."""
+    import jupytext
+
+    assert all(p.suffix == ".py" for p in MASTERS.values())
+    for master in MASTERS.values():
+        nb = jupytext.read(master, fmt="py:percent")
+        twin = tmp_path / f"{master.stem}.ipynb"
+        nbformat.write(nb, twin)
+        assert release_bytes(twin) == release_bytes(master)
+
+
+def test_percent_master_releases_like_a_notebook(tmp_path):
+    src = tmp_path / "97_demo.py"
+    src.write_text(
+        "# %% [markdown]\n# # Demo\n\n"
+        "# %%\ndef f(x):\n    ### BEGIN SOLUTION\n    return 2 * x\n    ### END SOLUTION\n\n"
+        '# %% tags=["instructor-only"]\nprint("secret")\n'
+    )
+    nb = nbformat.reads(release_bytes(src).decode(), as_version=4)
+    assert [c.cell_type for c in nb.cells] == ["markdown", "code"]
+    assert "2 * x" not in nb.cells[1].source and "NotImplementedError" in nb.cells[1].source
+    assert "jupytext" not in nb.metadata and nb.metadata["labkit"] == {"lab": "97"}
 
 
 def test_missing_exercise_in_master_is_an_error(tmp_path):
@@ -123,6 +149,7 @@ def test_cli_check_detects_drift(tmp_path, capsys):
     src.mkdir(parents=True)
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1")])
     nbformat.write(nb, src / "98_demo.ipynb")
+    (src / "README.md").write_text("not a master")
     assert main(["release", "--source", str(src), "--out", str(tmp_path / "labs")]) == 0
     assert main(["release", "--source", str(src), "--out", str(tmp_path / "labs"), "--check"]) == 0
     (tmp_path / "labs" / "98_demo.ipynb").write_text("{}")

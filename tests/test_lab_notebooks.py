@@ -13,8 +13,10 @@ from pathlib import Path
 import nbformat
 import pytest
 
+from labkit.grading.release import read_master
+
 ROOT = Path(__file__).resolve().parents[1]
-MASTERS = sorted((ROOT / "instructor" / "source").glob("[0-9][0-9]_*.ipynb"))
+MASTERS = sorted((ROOT / "instructor" / "source").glob("[0-9][0-9]_*.py"))
 STUDENTS = sorted((ROOT / "labs").glob("[0-9][0-9]_*.ipynb"))
 
 pytestmark = pytest.mark.slow
@@ -23,7 +25,7 @@ pytestmark = pytest.mark.slow
 def _execute(path: Path, tmp_path: Path):
     from nbclient import NotebookClient
 
-    nb = nbformat.read(path, as_version=4)
+    nb = read_master(path) if path.suffix == ".py" else nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb, timeout=180, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
     )
@@ -37,7 +39,7 @@ def _execute(path: Path, tmp_path: Path):
 
 def test_there_are_notebooks():
     assert MASTERS, "no master notebooks in instructor/source"
-    assert {p.name for p in STUDENTS} == {p.name for p in MASTERS}, (
+    assert {p.stem for p in STUDENTS} == {p.stem for p in MASTERS}, (
         "labs/ and instructor/source/ hold different labs: run `labkit release`"
     )
 

@@ -11,6 +11,7 @@ import asyncio
 import json
 import re
 import sys
+import tempfile
 from pathlib import Path
 
 from labkit.grading.judge import Options, grade_batch, make_plan
@@ -41,7 +42,7 @@ def lab_of_notebook(path: Path) -> str | None:
             return number
     except (OSError, ValueError, AttributeError):
         pass
-    m = re.match(r"^(\d\d)_", path.name)
+    m = re.match(r"^(\d\d)_", Path(path).name)
     return m.group(1) if m else None
 
 
@@ -59,7 +60,19 @@ def run(args: argparse.Namespace) -> int:
     lab = get_lab(number)
     plan = make_plan(lab, 0, public_only=True)
     opts = Options(secure=probe().ok, submission_timeout=args.timeout)
-    (res,) = asyncio.run(grade_batch([(args.notebook.stem, args.notebook)], plan, opts))
+    with tempfile.TemporaryDirectory(prefix="labkit-check-") as tmp:
+        path = args.notebook
+        if path.suffix == ".py":  # a jupytext percent master: check it as a notebook
+            from labkit.grading.release import ReleaseError, master_notebook_bytes
+
+            try:
+                data = master_notebook_bytes(path)
+            except ReleaseError as exc:
+                print(f"labkit check: {exc}", file=sys.stderr)
+                return 2
+            path = Path(tmp) / f"{args.notebook.stem}.ipynb"
+            path.write_bytes(data)
+        (res,) = asyncio.run(grade_batch([(args.notebook.stem, path)], plan, opts))
     print(f"lab {lab.number}: {lab.title}")
     for note in res.notes:
         print(f"  note: {note}")

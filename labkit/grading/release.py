@@ -1,6 +1,8 @@
 """Master notebooks -> student notebooks (``labkit release``).
 
-A master ``instructor/source/NN_name.ipynb`` holds the solutions between
+A master ``instructor/source/NN_name.py`` (a jupytext percent file: diffable, linted, and
+opened as a notebook in JupyterLab; an ``NN_name.ipynb`` master works too) holds the
+solutions between
 ``### BEGIN SOLUTION`` and ``### END SOLUTION`` lines. The release replaces each such
 region by a stub that raises ``NotImplementedError`` pointing at ``labkit.hint``
 (keeping the indentation), drops cells tagged ``instructor-only``, strips outputs and
@@ -30,6 +32,8 @@ __all__ = [
     "ReleaseError",
     "strip_solutions",
     "release_notebook",
+    "read_master",
+    "master_notebook_bytes",
     "release_bytes",
     "find_repo_root",
     "find_masters",
@@ -43,7 +47,7 @@ BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
 INSTRUCTOR_TAG = "instructor-only"
 _KEEP_CELL_METADATA = ("tags", "editable", "deletable", "jupyter")
-_MASTER_RE = re.compile(r"^(\d\d)_[A-Za-z0-9_]+\.ipynb$")
+_MASTER_RE = re.compile(r"^(\d\d)_[A-Za-z0-9_]+\.(py|ipynb)$")
 _DATASET_RE = re.compile(r"dataset_path\(\s*['\"]([A-Za-z0-9_.-]+)['\"]")
 
 
@@ -187,15 +191,41 @@ def release_notebook(master: Any, *, lab_number: str | None = None, where: str =
     return nb
 
 
+def read_master(master_path: Path) -> Any:
+    """Read a master as an ``nbformat`` notebook: a percent ``.py`` file or an ``.ipynb``.
+
+    Examples
+    --------
+    >>> from labkit.grading.release import find_repo_root
+    >>> root = find_repo_root()
+    >>> nb = read_master(root / "instructor/source/00_orientation.py")
+    >>> nb.cells[0].cell_type
+    'markdown'
+    """
+    master_path = Path(master_path)
+    try:
+        if master_path.suffix == ".py":
+            import jupytext
+
+            return jupytext.read(master_path, fmt="py:percent")
+        return nbformat.read(master_path, as_version=4)
+    except Exception as exc:  # noqa: BLE001 - jupytext/nbformat raise several types
+        raise ReleaseError(f"{master_path.name}: not a readable notebook ({exc})") from exc
+
+
+def master_notebook_bytes(master_path: Path) -> bytes:
+    """The master as ``.ipynb`` bytes (solutions kept), e.g. to grade it as a submission."""
+    nb = read_master(master_path)
+    nb.metadata.pop("jupytext", None)
+    return (nbformat.writes(nb) + "\n").encode("utf-8")
+
+
 def release_bytes(master_path: Path) -> bytes:
     """Release one master file and return the student notebook's exact bytes."""
     master_path = Path(master_path)
     m = _MASTER_RE.match(master_path.name)
     number = m.group(1) if m else None
-    try:
-        master = nbformat.read(master_path, as_version=4)
-    except Exception as exc:  # noqa: BLE001 - nbformat raises several types on bad JSON
-        raise ReleaseError(f"{master_path.name}: not a readable notebook ({exc})") from exc
+    master = read_master(master_path)
     nb = release_notebook(master, lab_number=number, where=master_path.name)
     if number is not None:
         _check_exercises(master, number, master_path.name)
@@ -236,9 +266,11 @@ def find_repo_root(start: Path | None = None) -> Path | None:
 
 
 def find_masters(source_dir: Path) -> dict[str, Path]:
-    """Lab number -> master notebook path, for every ``NN_name.ipynb`` in ``source_dir``."""
+    """Lab number -> master path, for every ``NN_name.py`` (or ``.ipynb``) in ``source_dir``."""
     found: dict[str, Path] = {}
-    for p in sorted(Path(source_dir).glob("*.ipynb")):
+    for p in sorted(Path(source_dir).glob("*")):
+        if not p.is_file():
+            continue
         m = _MASTER_RE.match(p.name)
         if m:
             if m.group(1) in found:
@@ -287,7 +319,7 @@ def release_all(source_dir: Path, out_dir: Path, labs: list[str] | None = None) 
     done = []
     for n in wanted:
         data = release_bytes(masters[n])
-        target = Path(out_dir) / masters[n].name
+        target = Path(out_dir) / f"{masters[n].stem}.ipynb"
         changed = not target.is_file() or target.read_bytes() != data
         if changed:
             _atomic_write(target, data)
@@ -408,10 +440,10 @@ def run(args: argparse.Namespace) -> int:
             masters = find_masters(Path(source))
             wanted = sorted(masters) if not args.lab else [f"{int(n):02d}" for n in args.lab]
             stale = [
-                masters[n].name
+                f"{masters[n].stem}.ipynb"
                 for n in wanted
-                if not (out / masters[n].name).is_file()
-                or (out / masters[n].name).read_bytes() != release_bytes(masters[n])
+                if not (out / f"{masters[n].stem}.ipynb").is_file()
+                or (out / f"{masters[n].stem}.ipynb").read_bytes() != release_bytes(masters[n])
             ]
             if stale:
                 print(

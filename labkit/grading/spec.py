@@ -1,6 +1,6 @@
 """The exercise specification: what a lab asks for and how an answer is judged.
 
-A lab is a master notebook ``instructor/source/NN_name.ipynb`` plus a :class:`Lab`
+A lab is a master ``instructor/source/NN_name.py`` (a jupytext percent notebook) plus a :class:`Lab`
 object in ``labkit.exercises.labNN`` listing its :class:`Exercise` objects. Exercises
 are matched by *name* (the student's function or variable), never by cell id.
 

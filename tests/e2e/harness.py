@@ -57,7 +57,7 @@ NOTEBOOK = ".jp-NotebookPanel:not(.lm-mod-hidden) .jp-Notebook"
 KERNEL_STATUS = "span[title^='Change kernel']"  # status bar: "Python 3 (ipykernel) | Idle"
 RUN_ALL = "li[data-command='runmenu:run-all']"
 _IDLE = re.compile(r"\|\s*Idle$")
-_MASTER_NAME = re.compile(r"^\d\d_.+\.ipynb$")
+_MASTER_NAME = re.compile(r"^\d\d_.+\.(ipynb|py)$")
 # Evidence in a master notebook's code that it shows a labkit main widget.
 _WIDGET_EVIDENCE = (
     MAIN_WIDGET_CLASS,
@@ -89,8 +89,20 @@ def requirements_problem() -> str | None:
     return None
 
 
+def load_notebook(path: Path) -> dict:
+    """A notebook as a JSON dict: an ``.ipynb`` file or a jupytext percent master (``.py``)."""
+    if path.suffix == ".py":
+        import jupytext
+        import nbformat
+
+        nb = jupytext.read(path, fmt="py:percent")
+        nb.metadata.pop("jupytext", None)
+        return json.loads(nbformat.writes(nb))
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
 def master_notebooks(source_dir: Path) -> list[Path]:
-    """All master notebooks ``NN_name.ipynb`` in ``source_dir``, sorted by name."""
+    """All masters ``NN_name.py`` (or ``.ipynb``) in ``source_dir``, sorted by name."""
     if not source_dir.is_dir():
         return []
     return sorted(p for p in source_dir.iterdir() if _MASTER_NAME.match(p.name))
@@ -98,7 +110,7 @@ def master_notebooks(source_dir: Path) -> list[Path]:
 
 def code_sources(nb_path: Path) -> list[str]:
     """The source of every code cell of a notebook, in order."""
-    nb = json.loads(nb_path.read_text(encoding="utf-8"))
+    nb = load_notebook(nb_path)
     out = []
     for cell in nb.get("cells", []):
         if cell.get("cell_type") == "code":
@@ -123,13 +135,13 @@ def lab_notebooks(source_dir: Path) -> list[Path]:
 
 def copy_clean_notebook(src: Path, dest_dir: Path) -> Path:
     """Copy a notebook into ``dest_dir`` without outputs, execution counts or widget state."""
-    nb = json.loads(src.read_text(encoding="utf-8"))
+    nb = load_notebook(src)
     nb.get("metadata", {}).pop("widgets", None)
     for cell in nb.get("cells", []):
         if cell.get("cell_type") == "code":
             cell["outputs"] = []
             cell["execution_count"] = None
-    dest = dest_dir / src.name
+    dest = dest_dir / f"{src.stem}.ipynb"
     dest.write_text(json.dumps(nb, indent=1), encoding="utf-8")
     return dest
 

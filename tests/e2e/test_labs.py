@@ -53,7 +53,7 @@ def test_lab_in_browser(
 def test_lab00_is_covered(e2e_harness: Any, source_dir: Path) -> None:
     """Lab 00 (orientation) exists and is among the notebooks the browser test covers."""
     lab00 = [p for p in e2e_harness.master_notebooks(source_dir) if p.name.startswith("00_")]
-    assert lab00, f"no lab 00 master notebook (00_*.ipynb) in {source_dir}"
+    assert lab00, f"no lab 00 master (00_*.py) in {source_dir}"
     assert lab00[0] in e2e_harness.lab_notebooks(source_dir), (
         f"{lab00[0].name} shows no labkit main widget (no {e2e_harness.MAIN_WIDGET_CLASS!r}, "
         "MAIN_WIDGET_CLASS or labkit.widgets in its code)"

@@ -1,0 +1,223 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     notebook_metadata_filter: kernelspec,-jupytext.text_representation.jupytext_version
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Lab 00 — Orientation: homogeneous coordinates and the pinhole camera
+#
+# This short lab teaches how every lab of the course works, on four warm-up exercises you will
+# reuse all term.
+#
+# **How a lab works**
+#
+# Run the cells from top to bottom (Shift+Enter runs one cell and moves to the next). Code cells
+# share their variables, so a cell only knows the functions of the cells you have already run;
+# after a kernel restart, run them again.
+#
+# 1. Each exercise is a function whose body is one line,
+#    `raise NotImplementedError(...)`. Delete that line and write your code in its place, then
+#    run the cell: that defines the function (it prints nothing).
+# 2. Run the `labkit.check("name")` cell below it. It calls your function on a few *public*
+#    cases and shows, for each, whether it passed, what was expected (shape, tolerance, the first
+#    wrong element) and a hint. Change your code, run both cells again, repeat. When you hand the
+#    notebook in, *hidden* cases are graded too, so write code that works for any valid input,
+#    not only the shown ones.
+# 3. Stuck? `labkit.hint("name")` shows the next hint each time you call it (type it in a new
+#    cell, or under the check). Working alone (not for a grade)?
+#    `labkit.show_solution("name")` shows the library's implementation.
+#
+# You may add cells, move them, and write helper functions: only the function names matter.
+# Keep the names of the exercise functions exactly as given, and write them with NumPy yourself:
+# a shortcut that does the whole job (OpenCV's `cv2.projectPoints`, labkit's own camera
+# models) earns no points, even where `labkit.check` passes.
+#
+# Before you hand in, run the whole notebook from the shell,
+# `labkit check labs/00_orientation.ipynb`: it starts a fresh kernel, as the grader does, so it
+# also catches code that only worked because of a cell you have since deleted.
+#
+# Points are row-stacked in every lab: an `(N, 2)` array holds N pixels, one `(u, v)` per row,
+# and an `(N, 3)` array N points in 3-D, one `(X, Y, Z)` per row.
+
+# %%
+# %matplotlib inline
+import numpy as np
+import matplotlib.pyplot as plt
+import labkit
+
+
+# %% [markdown]
+# ## 1. Homogeneous coordinates
+#
+# A pixel $(u, v)$ can be written as the *homogeneous* vector $(u, v, 1)$; so can any multiple
+# $(wu, wv, w)$ with $w \neq 0$. With homogeneous coordinates the pinhole projection becomes one
+# matrix product followed by one division, which is why every calibration method starts here.
+#
+# **Exercise 1.** Write `to_homogeneous_points(p)`: it takes row-stacked points, an array of
+# shape `(N, d)` (N points with d coordinates each), and returns a new `(N, d + 1)` NumPy array
+# of floats with a 1 appended to every row. For example `[[2, 3], [5, 7]]` becomes
+# `[[2., 3., 1.], [5., 7., 1.]]`. The input may be a list: `np.asarray(p, dtype=float)` turns it
+# into an array.
+
+# %%
+def to_homogeneous_points(p):
+    """(N, d) points -> (N, d + 1) homogeneous points (a 1 appended to each row)."""
+    ### BEGIN SOLUTION
+    p = np.asarray(p, dtype=float)
+    return np.hstack([p, np.ones((p.shape[0], 1))])
+    ### END SOLUTION
+
+
+# %%
+labkit.check("to_homogeneous_points")
+
+
+# %% [markdown]
+# **Exercise 2.** Write `from_homogeneous_points(ph)`: the inverse. `ph` has shape
+# `(N, d + 1)`; divide the first `d` coordinates of each row by that row's last coordinate and
+# return the `(N, d)` result. For example `[[4, 6, 2]]` becomes `[[2., 3.]]`. The last
+# coordinate may be negative: $(3, -6, -3)$ is the point $(-1, 2)$. Do not change `ph` itself
+# (an in-place `/=` would): return a new array.
+
+# %%
+def from_homogeneous_points(ph):
+    """(N, d + 1) homogeneous points -> (N, d) points (divide by the last coordinate)."""
+    ### BEGIN SOLUTION
+    ph = np.asarray(ph, dtype=float)
+    return ph[:, :-1] / ph[:, -1:]
+    ### END SOLUTION
+
+
+# %%
+labkit.check("from_homogeneous_points")
+
+
+# %% [markdown]
+# ## 2. The intrinsic matrix
+#
+# A camera with focal lengths $f_x, f_y$ (in pixels) and principal point $(c_x, c_y)$ maps a
+# direction $(X/Z, Y/Z)$ in its own frame (x right, y down, z forward) to the pixel
+#
+# $$\begin{pmatrix}u\\ v\\ 1\end{pmatrix} = K \begin{pmatrix}X/Z\\ Y/Z\\ 1\end{pmatrix},
+# \qquad K = \begin{pmatrix} f_x & 0 & c_x\\ 0 & f_y & c_y\\ 0 & 0 & 1\end{pmatrix}.$$
+#
+# Pixel $(0, 0)$ is the centre of the top-left pixel, so a 640×480 image has its centre at
+# $(319.5, 239.5)$.
+#
+# **Exercise 3.** Write `intrinsic_matrix(fx, fy, cx, cy)` returning the `(3, 3)` float array $K$
+# above, laid out exactly as printed: `K[0, 2]` (row 0, column 2) is $c_x$.
+
+# %%
+def intrinsic_matrix(fx, fy, cx, cy):
+    """The (3, 3) intrinsic matrix K of a pinhole camera without skew."""
+    ### BEGIN SOLUTION
+    return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], dtype=float)
+    ### END SOLUTION
+
+
+# %%
+labkit.check("intrinsic_matrix")
+
+
+# %% [markdown]
+# ## 3. Projecting world points
+#
+# A world point $X$ is first moved into the camera frame by the camera's pose: $p = R X + t$
+# ($R$ is a rotation matrix, $t$ a translation; together they map world coordinates into camera
+# coordinates). Then $q \sim K p$, where $\sim$ means "equal up to a scale factor": multiply
+# by $K$, which gives the homogeneous pixel $(wu, wv, w)$ with $w = Z$, the depth, and divide by
+# that last coordinate.
+#
+# **Exercise 4.** Write `project_pinhole(K, R, t, X)`: `K` is `(3, 3)`, `R` is `(3, 3)`, `t` has
+# shape `(3,)` and `X` is `(N, 3)`; return the `(N, 2)` pixels. The formulas above act on one
+# point as a column; with one point per row, $R X + t$ for every row is `X @ R.T + t` and $K p$
+# for every row is `p @ K.T` (note the transposes). Three steps, then: camera frame, times $K$,
+# divide, which your `from_homogeneous_points` already does. Use NumPy, not
+# `cv2.projectPoints`.
+
+# %%
+def project_pinhole(K, R, t, X):
+    """Pixels (N, 2) of world points X (N, 3) seen by a camera with intrinsics K and pose (R, t)."""
+    ### BEGIN SOLUTION
+    K, R, t, X = (np.asarray(a, dtype=float) for a in (K, R, t, X))
+    p_cam = X @ R.T + t
+    return from_homogeneous_points(p_cam @ K.T)
+    ### END SOLUTION
+
+
+# %%
+labkit.check("project_pinhole")
+
+# %% [markdown]
+# ## 4. See it
+#
+# The explorer below has its own projection, so it works before you finish the exercises: a
+# camera looks along $+z$ at a 0.5 m cube centred on the world origin, with the dots of a flat
+# board 1 m behind it. `camera z` is the camera's position: −3 m puts it 3 m in front of the
+# cube, and moving the slider right (towards −0.6 m) brings it closer.
+#
+# A longer focal length magnifies everything equally, while moving the camera closer magnifies
+# the near face of the cube more than the far one — that difference is *perspective*, and it is
+# what lets calibration recover depth. Try f = 500 px at z = −3 m, then f = 1000 px at
+# z = −6 m: the front face keeps almost the same size, but the back face grows towards it and
+# the board's dots spread out.
+
+# %%
+from labkit.widgets.pinhole import pinhole_explorer
+
+pinhole_explorer()
+
+# %% [markdown]
+# Now the same with your own functions: `intrinsic_matrix` and `project_pinhole` draw a unit cube
+# 3 m in front of a 640×480 camera. Until exercises 3 and 4 are done, this cell stops with an
+# error that says so.
+
+# %%
+cube = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+edges = [(0, 1), (0, 2), (0, 4), (1, 3), (1, 5), (2, 3), (2, 6), (3, 7), (4, 5), (4, 6), (5, 7), (6, 7)]
+try:
+    K = intrinsic_matrix(500.0, 500.0, 319.5, 239.5)
+    q = project_pinhole(K, np.eye(3), np.array([0.3, 0.2, 3.0]), cube)
+except NotImplementedError:
+    raise NotImplementedError(
+        "finish exercises 3 and 4 (intrinsic_matrix, project_pinhole), then run this cell again"
+    ) from None
+fig, ax = plt.subplots(figsize=(5, 3.75))
+for i, j in edges:
+    ax.plot(q[[i, j], 0], q[[i, j], 1], "-", color="tab:blue")
+ax.add_patch(plt.Rectangle((-0.5, -0.5), 640, 480, fill=False, color="0.5"))  # the image
+ax.set_xlim(-20, 660)
+ax.set_ylim(500, -20)  # image v grows downwards
+ax.set_aspect("equal")
+ax.set_title("a unit cube 3 m in front of the camera")
+ax.set_xlabel("u (px)")
+ax.set_ylabel("v (px)");
+
+# %% [markdown]
+# ## What next
+#
+# You used the lab format: write, check, hint. Save the notebook and hand it in as your
+# course asks. Lab 01 estimates $K$, $R$ and $t$ from images of a known 3-D rig — the inverse of
+# what you just did.
+
+# %% tags=["instructor-only"]
+# Instructor self-test: the master's solutions match the library on fresh random cases.
+from labkit.exercises import get_lab
+
+_rng = np.random.default_rng(0)
+for _ex in get_lab("00").exercises:
+    for _case in list(_ex.public_cases()) + list(_ex.hidden_cases(_rng)):
+        _got = globals()[_ex.name](*_case.args, **dict(_case.kwargs))
+        _out = _ex.judge(_got, _ex.reference(*_case.args, **dict(_case.kwargs)), _case)
+        assert _out.passed, (_ex.name, _out.message)
+print("master solutions agree with the reference on public and hidden cases")
