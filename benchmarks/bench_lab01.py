@@ -16,7 +16,7 @@ import numpy as np
 from benchmarks import benchmark
 from labkit.calib.dlt import calibrate_dlt
 from labkit.calib.refine import PARAM_NAMES, refine_camera
-from labkit.exercises.lab01 import IMAGE_SIZE, make_scene
+from labkit.exercises.lab01.scene import IMAGE_SIZE, make_scene
 
 FIXED = {"skew": 0.0, "k3": 0.0}
 FX = PARAM_NAMES.index("fx")

@@ -12,7 +12,9 @@ data, the autograder and the capture helpers. Subpackages are imported on first 
 - :mod:`labkit.targets` chessboard detection
 - :mod:`labkit.sky` star catalogue and star directions
 - :mod:`labkit.capture` cameras, galvo, capture sessions
-- :mod:`labkit.grading` lab format, checks, release and the secure grader
+- :mod:`labkit.labformat` the lab format: exercises, cases, comparison
+- :mod:`labkit.exercises` the labs' specifications and scenes, one package per lab
+- :mod:`labkit.grading` checks, release and the secure grader
 
 In a lab notebook, ``labkit.check("name")`` checks one exercise, ``labkit.hint("name")``
 shows the next hint and ``labkit.show_solution("name")`` shows the reference (outside
@@ -41,6 +43,7 @@ _SUBMODULES = {
     "data",
     "errors",
     "exercises",
+    "labformat",
     "cli",
 }
 _NOTEBOOK_API = {

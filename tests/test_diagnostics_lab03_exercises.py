@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from labkit.exercises import get_lab
-from labkit.exercises.lab03 import make_error_case
+from labkit.exercises.lab03.scene import make_error_case
 
 LAB = get_lab("03")
 

@@ -323,7 +323,7 @@ def test_lab01_wrong_answers_fail():
 
 
 def test_lab01_scene_is_inside_both_images():
-    from labkit.exercises.lab01 import make_scene
+    from labkit.exercises.lab01.scene import make_scene
 
     for cam in ("left", "right"):
         X, q, x = make_scene(cam)

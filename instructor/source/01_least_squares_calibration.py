@@ -48,7 +48,7 @@ import labkit
 from labkit.calib.dlt import calibrate_dlt, decompose_projection, dlt_design_matrix
 from labkit.calib.refine import (PARAM_NAMES, jacobian_from_params, params_from_dlt,
                                  pixels_from_params, refine_camera)
-from labkit.exercises.lab01 import BOARD, SCENE_CAMERAS, make_scene
+from labkit.exercises.lab01.scene import BOARD, SCENE_CAMERAS, make_scene
 from labkit.plots.dlt import dlt_noise_study, plot_dlt_noise_study, plot_residual_field
 
 np.set_printoptions(precision=4, suppress=True)

@@ -1,6 +1,8 @@
-"""Lab format, in-notebook checks, release and the secure autograder.
+"""In-notebook checks, release and the secure autograder.
 
-- :mod:`labkit.grading.spec` the exercise specification (:class:`Exercise`, :class:`Lab`)
+The lab format itself (:class:`Case`, :class:`Exercise`, :class:`Lab`, :class:`Outcome`)
+lives in :mod:`labkit.labformat`; it is re-exported here for convenience.
+
 - :mod:`labkit.grading.notebook` ``check``/``hint``/``show_solution`` for students
 - :mod:`labkit.grading.release` master -> student notebooks (``labkit release``)
 - :mod:`labkit.grading.judge` the trusted grading process and its sandboxed kernels
@@ -12,6 +14,6 @@
   :mod:`~labkit.grading.gradescope` the ``labkit grade``/``check``/``gradescope`` commands
 """
 
-from labkit.grading.spec import Case, Exercise, Lab, Outcome
+from labkit.labformat import Case, Exercise, Lab, Outcome
 
 __all__ = ["Case", "Exercise", "Lab", "Outcome"]

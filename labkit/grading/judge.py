@@ -42,7 +42,7 @@ import numpy as np
 
 from labkit.grading import static_scan, wire
 from labkit.grading.sandbox import Limits, kernel_command
-from labkit.grading.spec import Case, Exercise, Lab, Outcome
+from labkit.labformat import Case, Exercise, Lab, Outcome
 
 __all__ = [
     "CaseResult",

@@ -21,7 +21,7 @@ import textwrap
 from dataclasses import dataclass, field
 from typing import Any
 
-from labkit.grading.spec import Exercise, Outcome
+from labkit.labformat import Exercise, Outcome
 
 __all__ = [
     "check",

@@ -24,7 +24,7 @@ NOISE_LEVELS = (1e-9, 1e-7, 1e-5, 1e-3, 0.03, 0.3, 1.0, 2.0)
 
 @lru_cache(maxsize=16)
 def _study(offset_mm: float, trials: int, camera: str) -> dict[str, Any]:
-    from labkit.exercises.lab01 import make_scene
+    from labkit.exercises.lab01.scene import make_scene
 
     X, q, x = make_scene(camera, distortion=False)
     return dlt_noise_study(

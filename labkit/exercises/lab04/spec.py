@@ -1,9 +1,10 @@
-"""Lab 04 (fisheye star posture): the graded exercises and their cases.
+"""Lab 04 (fisheye star posture): the specification of the graded exercises and their cases.
 
 Six functions a student writes on the way from a star image to a posture and a depth
 error: pixel -> direction (equisolid), RA/Dec -> local direction (sidereal time), Wahba
 by SVD (with the determinant fix), the angular error, the residual of the joint
-refinement, and the depth error of a two-station triangulation.
+refinement, and the depth error of a two-station triangulation. The random star
+directions of the cases are :mod:`labkit.exercises.lab04.scene`.
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ from labkit.calib.posture import (
     equisolid_star_residuals,
     solve_wahba,
 )
+from labkit.exercises.lab04.scene import make_sky_directions, make_unit_vectors
 from labkit.geometry import R_from_rvec
-from labkit.grading.spec import Case, Exercise, Lab
+from labkit.labformat import Case, Exercise, Lab
 from labkit.sky.directions import enu_from_radec_simple
 
 __all__ = ["LAB", "wahba_svd_reference", "depth_error_linear_reference"]
@@ -53,23 +55,6 @@ def depth_error_linear_reference(
     return depth_error(range_km, baseline_km, angular_error_deg, kind="linear")
 
 
-# ------------------------------------------------------------------------------- helpers
-
-
-def _upper_dirs(
-    rng: np.random.Generator, n: int, max_theta_deg: float = 85.0
-) -> NDArray[np.float64]:
-    ct = rng.uniform(np.cos(np.radians(max_theta_deg)), 1.0, n)
-    st = np.sqrt(1 - ct**2)
-    ph = rng.uniform(-np.pi, np.pi, n)
-    return np.column_stack([st * np.cos(ph), st * np.sin(ph), ct])
-
-
-def _unit(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
-    v = rng.normal(size=(n, 3))
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
-
-
 # ------------------------------------------------------------------- 1: pixel -> direction
 
 
@@ -92,7 +77,7 @@ def _pix_hidden(rng: np.random.Generator) -> Sequence[Case]:
         f = float(rng.uniform(150, 600))
         cx, cy = (float(v) for v in rng.uniform(200, 1000, 2))
         n = int(rng.integers(5, 40))
-        v = _upper_dirs(rng, n, 95.0)
+        v = make_sky_directions(rng, n, 95.0)
         th = np.arctan2(np.hypot(v[:, 0], v[:, 1]), v[:, 2])
         r = 2 * f * np.sin(th / 2)
         ph = np.arctan2(v[:, 1], v[:, 0])
@@ -150,14 +135,14 @@ def _mirrored_case(
     rng: np.random.Generator, n: int
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Directions measured through a mirrored image (a flipped axis): U V^T is a reflection."""
-    v_ref = _unit(rng, n)
+    v_ref = make_unit_vectors(rng, n)
     M = np.diag([1.0, -1.0, 1.0]) @ R_from_rvec(rng.normal(size=3))
     return v_ref @ M.T, v_ref
 
 
 def _wahba_public() -> Sequence[Case]:
     rng = np.random.default_rng(4)
-    v_ref = _unit(rng, 10)
+    v_ref = make_unit_vectors(rng, 10)
     v_cam = v_ref @ R_from_rvec([0.1, 0.5, -1.2]).T + 0.01 * rng.normal(size=(10, 3))
     v_cam /= np.linalg.norm(v_cam, axis=1, keepdims=True)
     vm, vr = _mirrored_case(rng, 6)
@@ -174,7 +159,7 @@ def _wahba_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
     for noise in (0.0, 0.02):
         n = int(rng.integers(4, 40))
-        v_ref = _unit(rng, n)
+        v_ref = make_unit_vectors(rng, n)
         v_cam = v_ref @ R_from_rvec(rng.normal(size=3)).T + noise * rng.normal(size=(n, 3))
         v_cam /= np.linalg.norm(v_cam, axis=1, keepdims=True)
         cases.append(Case(args=(v_cam, v_ref, rng.uniform(0.1, 3.0, n))))
@@ -198,7 +183,7 @@ def _ang_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
     for scale in (1.0, 1e-3):
         n = int(rng.integers(5, 40))
-        a = _unit(rng, n) * rng.uniform(0.5, 3.0, (n, 1))
+        a = make_unit_vectors(rng, n) * rng.uniform(0.5, 3.0, (n, 1))
         b = a + scale * rng.normal(size=(n, 3))
         cases.append(Case(args=(a, b)))
     return cases
@@ -211,7 +196,7 @@ def _res_case(rng: np.random.Generator, n: int, noise: float):
     rvec = np.array([0.02, -0.03, 0.0]) + np.array([0, 0, rng.uniform(-3, 3)])
     R = R_from_rvec(rvec)
     f, cx, cy = rng.uniform(200, 320), rng.uniform(380, 420), rng.uniform(380, 420)
-    v_cam = _upper_dirs(rng, n)
+    v_cam = make_sky_directions(rng, n)
     m = v_cam @ R
     th = np.arctan2(np.hypot(v_cam[:, 0], v_cam[:, 1]), v_cam[:, 2])
     ph = np.arctan2(v_cam[:, 1], v_cam[:, 0])

@@ -1,4 +1,4 @@
-"""Lab 00 (orientation): homogeneous coordinates and a pinhole projection.
+"""Lab 00 (orientation): the specification: references, cases, hints, banned calls.
 
 A short lab that teaches the lab format itself: write a function in place of its
 ``raise NotImplementedError`` stub, run ``labkit.check("name")``, ask
@@ -13,8 +13,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from labkit.exercises.lab00.scene import cube_corners, make_pose
 from labkit.geometry import R_from_rvec, from_homogeneous, to_homogeneous
-from labkit.grading.spec import Case, Exercise, Lab
+from labkit.labformat import Case, Exercise, Lab
 
 __all__ = ["LAB", "intrinsic_matrix_reference", "project_pinhole_reference"]
 
@@ -56,19 +57,14 @@ def project_pinhole_reference(
 # ------------------------------------------------------------------------------- cases
 
 
-def _cube(size: float = 1.0) -> NDArray[np.float64]:
-    s = size / 2.0
-    return np.array([[x, y, z] for x in (-s, s) for y in (-s, s) for z in (-s, s)])
-
-
 def _to_h_public() -> Sequence[Case]:
     return (
         Case(
             args=(np.array([[0.0, 0.0], [319.5, 239.5], [-2.0, 7.25]]),),
             label="3 pixels (N=3, d=2)",
         ),
-        Case(args=(_cube(2.0)[:4],), label="4 points in 3-D (N=4, d=3)"),
-        Case(args=(_cube(2.0),), label="8 points in 3-D (N=8, d=3): the result is (8, 4)"),
+        Case(args=(cube_corners(2.0)[:4],), label="4 points in 3-D (N=4, d=3)"),
+        Case(args=(cube_corners(2.0),), label="8 points in 3-D (N=8, d=3): the result is (8, 4)"),
     )
 
 
@@ -125,21 +121,15 @@ def _k_hidden(rng: np.random.Generator) -> Sequence[Case]:
     ]
 
 
-def _random_pose(rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    R = R_from_rvec(rng.normal(scale=0.3, size=3))
-    t = np.array([rng.normal(scale=0.3), rng.normal(scale=0.3), rng.uniform(4.0, 8.0)])
-    return R, t
-
-
 def _proj_public() -> Sequence[Case]:
     K = np.array([[800.0, 0.0, 319.5], [0.0, 800.0, 239.5], [0.0, 0.0, 1.0]])
     return (
         Case(
-            args=(K, np.eye(3), np.array([0.0, 0.0, 5.0]), _cube(1.0)),
+            args=(K, np.eye(3), np.array([0.0, 0.0, 5.0]), cube_corners(1.0)),
             label="a unit cube 5 m in front of the camera (R = I)",
         ),
         Case(
-            args=(K, R_from_rvec([0.0, 0.3, 0.0]), np.array([0.2, -0.1, 4.0]), _cube(0.5)),
+            args=(K, R_from_rvec([0.0, 0.3, 0.0]), np.array([0.2, -0.1, 4.0]), cube_corners(0.5)),
             label="a half-metre cube, camera turned 17 degrees about y (R != I)",
         ),
     )
@@ -156,7 +146,7 @@ def _proj_hidden(rng: np.random.Generator) -> Sequence[Case]:
                 [0.0, 0.0, 1.0],
             ]
         )
-        R, t = _random_pose(rng)
+        R, t = make_pose(rng)
         X = rng.uniform(-1.0, 1.0, size=(int(rng.integers(4, 30)), 3))
         cases.append(Case(args=(K, R, t, X)))
     return cases

@@ -1,23 +1,48 @@
-"""The exercise specification: what a lab asks for and how an answer is judged.
+"""The lab format: what a lab asks for and how an answer is judged.
 
-A lab is a master ``instructor/source/NN_name.py`` (a jupytext percent notebook) plus a :class:`Lab`
-object in ``labkit.exercises.labNN`` listing its :class:`Exercise` objects. Exercises
-are matched by *name* (the student's function or variable), never by cell id.
+This module is neutral ground: the lab specifications (:mod:`labkit.exercises`) and the
+grader (:mod:`labkit.grading`) both import it, and it imports neither, so the two never
+import each other in a cycle (grading may import the exercises, never the reverse).
+
+A lab is a master ``instructor/source/NN_name.py`` (a jupytext percent notebook) plus a
+package ``labkit.exercises.labNN`` whose ``LAB`` (a :class:`Lab`) lists its
+:class:`Exercise` objects. Exercises are matched by *name* (the student's function or
+variable), never by cell id.
 
 Cases hold plain data only (numbers, strings, numpy arrays of numbers or bools, and
 lists/tuples/dicts of those) because they travel between the trusted judge and the
 student's sandboxed kernel as JSON/npz, never as pickles.
+
+Examples
+--------
+>>> import numpy as np
+>>> ex = Exercise(
+...     name="total",
+...     title="Add the elements",
+...     points=1.0,
+...     reference=np.sum,
+...     public_cases=lambda: [Case(args=(np.array([2.0, 3.0]),), label="two numbers")],
+... )
+>>> case = ex.public_cases()[0]
+>>> ex.judge(5.0, ex.reference(*case.args), case)
+Outcome(passed=True, message='')
+>>> ex.judge(6.0, ex.reference(*case.args), case).message
+'value: expected 5, got 6, off by 1 (tolerance atol=1e-09, rtol=1e-07)'
+>>> lab = Lab("99", "demo", "A demo lab", (ex,))
+>>> lab.notebook, lab.total_points, ex.reference_name
+('99_demo.ipynb', 1.0, 'numpy.sum')
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["Case", "Outcome", "Exercise", "Lab", "compare_outputs"]
+__all__ = ["Case", "Outcome", "Exercise", "Lab", "compare_outputs", "resolve_dotted"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +55,12 @@ class Case:
         Plain data only (see the module docstring).
     label : str
         Short description shown to the student for public cases ("8 points, no noise").
+
+    Examples
+    --------
+    >>> case = Case(args=(np.eye(3),), kwargs={"tol": 1e-9}, label="identity")
+    >>> case.label, dict(case.kwargs)
+    ('identity', {'tol': 1e-09})
     """
 
     args: tuple[Any, ...] = ()
@@ -39,7 +70,13 @@ class Case:
 
 @dataclass(frozen=True)
 class Outcome:
-    """The verdict on one case: passed or not, and a message that teaches."""
+    """The verdict on one case: passed or not, and a message that teaches.
+
+    Examples
+    --------
+    >>> Outcome(False, "expected shape (3,), got shape (2,)").passed
+    False
+    """
 
     passed: bool
     message: str = ""
@@ -77,6 +114,21 @@ class Exercise:
         e.g. ``"cv2.calibrateCamera"``. The reference itself is always banned.
     why : str
         One sentence on why the exercise matters, shown with the hints.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a Python identifier, ``kind`` is unknown or ``points < 0``.
+
+    Examples
+    --------
+    >>> ex = Exercise("scale", "Scale a vector", 1.0, np.multiply, lambda: [Case(args=(2.0, 3.0))])
+    >>> ex.judge(6.0, 6.0, Case()).passed, ex.kind
+    (True, 'function')
+    >>> Exercise("not valid", "Bad", 1.0, np.multiply, lambda: [])
+    Traceback (most recent call last):
+    ...
+    ValueError: exercise name must be a Python identifier, got 'not valid'
     """
 
     name: str
@@ -116,7 +168,31 @@ class Exercise:
 
 @dataclass(frozen=True)
 class Lab:
-    """A lab: its number, notebook name, title and exercises (in notebook order)."""
+    """A lab: its number, notebook name, title and exercises (in notebook order).
+
+    Parameters
+    ----------
+    number : str
+        Two digits, ``"00"`` to ``"99"``; the master is ``instructor/source/NN_name.py``.
+    name : str
+        The notebook's name after the number (``"least_squares_calibration"``).
+    title : str
+        Human title, shown in feedback and gradebooks.
+    exercises : tuple of Exercise
+        In notebook order; names must be unique.
+
+    Raises
+    ------
+    ValueError
+        If two exercises share a name.
+
+    Examples
+    --------
+    >>> ex = Exercise("scale", "Scale a vector", 2.0, np.multiply, lambda: [])
+    >>> lab = Lab("99", "demo", "A demo lab", (ex,))
+    >>> lab.notebook, lab.total_points, lab.exercise("scale") is ex
+    ('99_demo.ipynb', 2.0, True)
+    """
 
     number: str
     name: str
@@ -231,3 +307,61 @@ def compare_outputs(
             f"off by {diff:.2g} (tolerance atol={atol:g}, rtol={rtol:g})",
         )
     return Outcome(True)
+
+
+def resolve_dotted(dotted: str) -> Any:
+    """Return the object a dotted name such as ``"cv2.calibrateCamera"`` names.
+
+    The longest importable prefix is imported as a module and the rest is looked up as
+    attributes, so ``"labkit.models.pinhole.PinholeCamera.project"`` gives the method.
+    Used to check that every ``banned`` name and every reference of a lab exists.
+
+    Parameters
+    ----------
+    dotted : str
+        ``module.attribute...``, e.g. ``"numpy.linalg.svd"``.
+
+    Returns
+    -------
+    object
+        The module attribute (or the module itself).
+
+    Raises
+    ------
+    ValueError
+        If ``dotted`` is empty or not made of identifiers.
+    LookupError
+        If no prefix is an importable module or an attribute is missing; the message
+        says which part was not found.
+
+    Examples
+    --------
+    >>> resolve_dotted("numpy.linalg.svd").__name__
+    'svd'
+    >>> resolve_dotted("numpy.linalg.no_such_function")
+    Traceback (most recent call last):
+    ...
+    LookupError: 'numpy.linalg.no_such_function': module 'numpy.linalg' has no attribute 'no_such_function'
+    """  # noqa: E501
+    parts = dotted.split(".") if isinstance(dotted, str) else []
+    if not parts or not all(p.isidentifier() for p in parts):
+        raise ValueError(f"expected a dotted name such as 'cv2.calibrateCamera', got {dotted!r}")
+    for i in range(len(parts), 0, -1):
+        mod_name = ".".join(parts[:i])
+        try:
+            obj: Any = importlib.import_module(mod_name)
+        except ImportError as exc:
+            missing = getattr(exc, "name", None)
+            if missing is not None and not (mod_name + ".").startswith(missing + "."):
+                # the module exists but one of *its* imports failed: say so, do not hide it
+                raise LookupError(f"{dotted!r}: importing {mod_name!r} failed ({exc})") from exc
+            continue
+        where = mod_name
+        for attr in parts[i:]:
+            if not hasattr(obj, attr):
+                kind = "module" if where == mod_name else "object"
+                raise LookupError(f"{dotted!r}: {kind} {where!r} has no attribute {attr!r}")
+            obj = getattr(obj, attr)
+            where = f"{where}.{attr}"
+        return obj
+    raise LookupError(f"{dotted!r}: no importable module {parts[0]!r}; is it installed?")

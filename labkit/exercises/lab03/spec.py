@@ -1,4 +1,4 @@
-"""Lab 03 (distortion and calibration error): the measuring tools, graded one by one.
+"""Lab 03 (distortion and calibration error): the specification of the measuring tools.
 
 1. ``distort_normalized`` - the Brown-Conrady model, forwards.
 2. ``undistort_normalized`` - its inverse, by fixed-point iteration.
@@ -10,7 +10,8 @@
 8. ``flag_outlier_views`` - the median/MAD outlier test.
 
 References are thin wrappers around :mod:`labkit.diagnostics` and :mod:`labkit.models`
-taking plain arrays (``K``, ``dist`` = ``k1 k2 p1 p2 k3``, ``rvec``, ``tvec``).
+taking plain arrays (``K``, ``dist`` = ``k1 k2 p1 p2 k3``, ``rvec``, ``tvec``). The seeded
+cameras and views of the cases are :mod:`labkit.exercises.lab03.scene`.
 """
 
 from __future__ import annotations
@@ -27,9 +28,15 @@ from labkit.diagnostics.errors import (
     undistorted_pixel_residuals,
 )
 from labkit.diagnostics.views import per_view_stats, robust_outlier_flags
-from labkit.geometry import R_from_euler, RigidTransform
-from labkit.grading.spec import Case, Exercise, Lab
-from labkit.models import BrownConrady, PinholeCamera
+from labkit.exercises.lab03.scene import (
+    camera_from_arrays,
+    make_distortion,
+    make_error_case,
+    make_intrinsics,
+)
+from labkit.geometry import RigidTransform
+from labkit.labformat import Case, Exercise, Lab
+from labkit.models import BrownConrady
 
 __all__ = [
     "LAB",
@@ -41,7 +48,6 @@ __all__ = [
     "per_view_rms_reference",
     "flag_outlier_views_reference",
     "cross_validation_difference_reference",
-    "make_error_case",
 ]
 
 _NO_DISTORT = (
@@ -58,12 +64,6 @@ _NO_UNDISTORT = (
     "cv2.undistortPointsIter",
     "cv2.undistortImagePoints",
 )
-
-
-def _camera(K: ArrayLike, dist: ArrayLike) -> PinholeCamera:
-    return PinholeCamera.from_K(
-        np.asarray(K, dtype=float), dist_coeffs=np.asarray(dist, dtype=float)
-    )
 
 
 # ------------------------------------------------------------------------------- references
@@ -94,21 +94,21 @@ def undistort_normalized_reference(x_d: ArrayLike, dist: ArrayLike) -> NDArray[n
 def distorted_pixel_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
     """Reference for ``distorted_pixel_errors``: observed minus projected pixels, ``(N, 2)``."""
     return distorted_pixel_residuals(
-        _camera(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
+        camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def undistorted_pixel_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
     """Reference for ``undistorted_pixel_errors``: ideal observed minus ideal projected pixels."""
     return undistorted_pixel_residuals(
-        _camera(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
+        camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def object_space_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
     """Reference for ``object_space_errors``: back-projected minus true board (X, Y)."""
     return object_space_residuals(
-        _camera(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
+        camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
@@ -136,66 +136,9 @@ def flag_outlier_views_reference(values: ArrayLike, threshold: float = 3.5) -> N
 
 def cross_validation_difference_reference(K_a, dist_a, K_b, dist_b, q) -> NDArray[np.float64]:
     """Reference for ``cross_validation_difference``: ``project_B(unproject_A(q)) - q``."""
-    a, b = _camera(K_a, dist_a), _camera(K_b, dist_b)
+    a, b = camera_from_arrays(K_a, dist_a), camera_from_arrays(K_b, dist_b)
     qq = np.asarray(q, dtype=float)
     return b.project(a.unproject(qq)) - qq
-
-
-# ------------------------------------------------------------------------------- scenes
-
-
-def _random_dist(rng: np.random.Generator, strength: float = 1.0) -> NDArray[np.float64]:
-    return (
-        np.array(
-            [
-                rng.uniform(-0.35, 0.1),
-                rng.uniform(-0.05, 0.12),
-                rng.normal(scale=1e-3),
-                rng.normal(scale=1e-3),
-                rng.uniform(-0.02, 0.02),
-            ]
-        )
-        * strength
-    )
-
-
-def _random_K(rng: np.random.Generator) -> NDArray[np.float64]:
-    f = rng.uniform(450, 900)
-    return np.array(
-        [
-            [f, 0.0, rng.uniform(300, 340)],
-            [0.0, f * rng.uniform(0.98, 1.02), rng.uniform(220, 260)],
-            [0.0, 0.0, 1.0],
-        ]
-    )
-
-
-def make_error_case(
-    rng: np.random.Generator, *, noise_px: float = 0.3, n: tuple[int, int] = (7, 5)
-):
-    """A seeded view: ``K, dist, rvec, tvec, board (N, 3), q (N, 2)`` with noisy, distorted pixels.
-
-    Examples
-    --------
-    >>> K, dist, rvec, tvec, board, q = make_error_case(np.random.default_rng(0))
-    >>> board.shape, q.shape
-    ((35, 3), (35, 2))
-    """
-    K, dist = _random_K(rng), _random_dist(rng)
-    cols, rows = n
-    X, Y = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
-    s = 30.0
-    board = np.column_stack([X.ravel() * s, Y.ravel() * s, np.zeros(cols * rows)])
-    R = R_from_euler("xyz", rng.uniform(-30, 30, 3), degrees=True)
-    centre = board.mean(axis=0)
-    t = -R @ centre + np.array(
-        [rng.uniform(-20, 20), rng.uniform(-20, 20), K[0, 0] * 0.45 + rng.uniform(0, 80)]
-    )
-    T = RigidTransform(R, t)
-    q = _camera(K, dist).project(board, T_cam_world=T)
-    if noise_px:
-        q = q + rng.normal(scale=noise_px, size=q.shape)
-    return K, dist, T.rvec, T.t, board, q
 
 
 def _points(rng: np.random.Generator, n: int, r: float) -> NDArray[np.float64]:
@@ -224,7 +167,7 @@ def _dist_public():
 
 
 def _dist_hidden(rng: np.random.Generator):
-    return [Case(args=(_points(rng, 30, 0.6), _random_dist(rng))) for _ in range(3)]
+    return [Case(args=(_points(rng, 30, 0.6), make_distortion(rng))) for _ in range(3)]
 
 
 def _undist_case(rng: np.random.Generator, dist: NDArray[np.float64], r: float) -> Case:
@@ -250,7 +193,7 @@ def _undist_public():
 
 
 def _undist_hidden(rng: np.random.Generator):
-    return [_undist_case(rng, _random_dist(rng), 0.55) for _ in range(3)]
+    return [_undist_case(rng, make_distortion(rng), 0.55) for _ in range(3)]
 
 
 def _err_public():
@@ -330,7 +273,7 @@ def _flag_hidden(rng: np.random.Generator):
 
 
 def _cv_case(rng: np.random.Generator, scale: float) -> Case:
-    K_a, d_a = _random_K(rng), _random_dist(rng, 0.8)
+    K_a, d_a = make_intrinsics(rng), make_distortion(rng, 0.8)
     K_b = K_a + np.array([[1, 0, 1], [0, 1, 1], [0, 0, 0]]) * rng.normal(scale=scale, size=(3, 3))
     d_b = d_a + rng.normal(scale=[5e-3, 2e-2, 1e-4, 1e-4, 2e-2]) * scale
     q = np.column_stack([rng.uniform(0, 639, 30), rng.uniform(0, 479, 30)])

@@ -1,4 +1,4 @@
-"""Lab 02 (Zhang's method): the six bricks of planar calibration, graded one by one.
+"""Lab 02 (Zhang's method): the specification of the six bricks of planar calibration.
 
 1. ``fit_board_homography`` - normalised DLT of board plane -> pixels.
 2. ``build_zhang_v`` - the two rows ``v_12`` and ``v_11 - v_22`` per view.
@@ -8,7 +8,8 @@
 6. ``zhang_residuals`` - the residual vector that Levenberg-Marquardt minimises.
 
 References are the library's functions in :mod:`labkit.calib.zhang` (or thin wrappers that
-pick the piece an exercise asks for).
+pick the piece an exercise asks for). The seeded board scenes of the cases are
+:mod:`labkit.exercises.lab02.scene`.
 """
 
 from __future__ import annotations
@@ -28,14 +29,14 @@ from labkit.calib.zhang import (
     residuals_from_params,
     zhang_v_matrix,
 )
+from labkit.exercises.lab02.scene import make_case_scene
 from labkit.geometry import R_from_rvec
-from labkit.grading.spec import Case, Exercise, Lab, Outcome
+from labkit.labformat import Case, Exercise, Lab, Outcome
 
 __all__ = [
     "LAB",
     "init_radial_distortion_reference",
     "zhang_residuals_reference",
-    "make_case_scene",
 ]
 
 _BANNED_CV = (
@@ -82,51 +83,6 @@ def zhang_residuals_reference(
 
 
 # ------------------------------------------------------------------------------- scenes
-
-
-def make_case_scene(
-    rng: np.random.Generator,
-    n_views: int = 4,
-    *,
-    noise_px: float = 0.0,
-    pattern: tuple[int, int] = (7, 5),
-    square: float = 30.0,
-    dist: tuple[float, float] = (0.0, 0.0),
-):
-    """Make a small seeded scene: K, board (N, 3), poses (rvec, tvec) and pixels per view.
-
-    Examples
-    --------
-    >>> K, board, poses, views = make_case_scene(np.random.default_rng(0), 3)
-    >>> board.shape, len(poses), views[0].shape
-    ((35, 3), 3, (35, 2))
-    """
-    f = rng.uniform(500, 900)
-    K = np.array(
-        [
-            [f, 0.0, rng.uniform(300, 340)],
-            [0.0, f * rng.uniform(0.97, 1.03), rng.uniform(220, 260)],
-            [0.0, 0.0, 1.0],
-        ]
-    )
-    cols, rows = pattern
-    X, Y = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
-    board = np.column_stack([X.ravel(), Y.ravel(), np.zeros(cols * rows)]) * square
-    centre = board.mean(axis=0)
-    d = np.array([dist[0], dist[1], 0.0, 0.0, 0.0])
-    poses, views = [], []
-    for v in range(n_views):
-        ang = 2 * np.pi * (v + rng.uniform(-0.2, 0.2)) / n_views
-        tilt = np.radians(rng.uniform(15, 40))
-        rvec = tilt * np.array([np.cos(ang), np.sin(ang), 0.0]) + [0, 0, rng.uniform(-0.2, 0.2)]
-        R = R_from_rvec(rvec)
-        t = -R @ centre + np.array(
-            [rng.uniform(-20, 20), rng.uniform(-20, 20), f * 0.6 + rng.uniform(-30, 30)]
-        )
-        q = project_points(board, K, d, rvec, t)
-        views.append(q + rng.normal(scale=noise_px, size=q.shape) if noise_px else q)
-        poses.append((rvec, t))
-    return K, board, poses, views
 
 
 def _homography_of(K, rvec, t):

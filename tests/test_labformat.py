@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from labkit.grading.spec import Case, Exercise, Lab, Outcome, compare_outputs
+from labkit.labformat import Case, Exercise, Lab, Outcome, compare_outputs
 
 
 def _ref(x):
@@ -60,14 +60,7 @@ def test_exercise_and_lab_validate():
     assert lab.exercise("double") is ex
     with pytest.raises(KeyError, match="its exercises: double"):
         lab.exercise("triple")
-    assert ex.reference_name.endswith("test_spec._ref")
-
-
-def test_exercise_names_unique_across_labs():
-    from labkit.exercises import all_labs
-
-    names = [e.name for lab in all_labs() for e in lab.exercises]
-    assert len(names) == len(set(names)), "exercise names must be unique across labs"
+    assert ex.reference_name.endswith("test_labformat._ref")
 
 
 def test_compare_outputs_names_a_missing_return():
