@@ -19,6 +19,7 @@ __all__ = ["main", "SUBCOMMANDS"]
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "doctor": ("labkit.doctor", "check this machine: versions, Jupyter kernel, serial ports"),
     "release": ("labkit.grading.release", "write student notebooks from the instructor masters"),
+    "new-lab": ("labkit.newlab", "scaffold a new lab: master, spec package and tests"),
     "check": ("labkit.grading.cli_check", "run the public checks of a notebook from the shell"),
     "grade": ("labkit.grading.cli_grade", "grade a folder of submissions securely"),
     "gradescope": ("labkit.grading.gradescope", "write a Gradescope autograder bundle"),
