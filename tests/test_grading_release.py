@@ -104,6 +104,21 @@ def test_masters_are_percent_files_that_round_trip(tmp_path):
         assert release_bytes(twin) == release_bytes(master)
 
 
+@pytest.mark.skipif(not MASTERS, reason="no masters in this checkout")
+@pytest.mark.parametrize("number", sorted(MASTERS))
+def test_saving_a_master_from_jupyterlab_changes_nothing(number, tmp_path):
+    """jupytext writes a ruff-formatted master back byte for byte (no churn on save)."""
+    import jupytext
+
+    master = MASTERS[number]
+    out = tmp_path / master.name
+    jupytext.write(jupytext.read(master, fmt="py:percent"), out, fmt="py:percent")
+    assert out.read_bytes() == master.read_bytes(), (
+        f"{master.name}: a save from JupyterLab would rewrite it; run `ruff format` on it "
+        "and check the [tool.jupytext] settings in pyproject.toml"
+    )
+
+
 def test_percent_master_releases_like_a_notebook(tmp_path):
     src = tmp_path / "97_demo.py"
     src.write_text(

@@ -51,10 +51,10 @@
 
 # %%
 # %matplotlib inline
-import numpy as np
 import matplotlib.pyplot as plt
-import labkit
+import numpy as np
 
+import labkit
 
 # %% [markdown]
 # ## 1. Homogeneous coordinates
@@ -68,6 +68,7 @@ import labkit
 # of floats with a 1 appended to every row. For example `[[2, 3], [5, 7]]` becomes
 # `[[2., 3., 1.], [5., 7., 1.]]`. The input may be a list: `np.asarray(p, dtype=float)` turns it
 # into an array.
+
 
 # %%
 def to_homogeneous_points(p):
@@ -88,6 +89,7 @@ labkit.check("to_homogeneous_points")
 # return the `(N, d)` result. For example `[[4, 6, 2]]` becomes `[[2., 3.]]`. The last
 # coordinate may be negative: $(3, -6, -3)$ is the point $(-1, 2)$. Do not change `ph` itself
 # (an in-place `/=` would): return a new array.
+
 
 # %%
 def from_homogeneous_points(ph):
@@ -117,9 +119,10 @@ labkit.check("from_homogeneous_points")
 # **Exercise 3.** Write `intrinsic_matrix(fx, fy, cx, cy)` returning the `(3, 3)` float array $K$
 # above, laid out exactly as printed: `K[0, 2]` (row 0, column 2) is $c_x$.
 
+
 # %%
 def intrinsic_matrix(fx, fy, cx, cy):
-    """The (3, 3) intrinsic matrix K of a pinhole camera without skew."""
+    """Return the (3, 3) intrinsic matrix K of a pinhole camera without skew."""
     ### BEGIN SOLUTION
     return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]], dtype=float)
     ### END SOLUTION
@@ -144,6 +147,7 @@ labkit.check("intrinsic_matrix")
 # for every row is `p @ K.T` (note the transposes). Three steps, then: camera frame, times $K$,
 # divide, which your `from_homogeneous_points` already does. Use NumPy, not
 # `cv2.projectPoints`.
+
 
 # %%
 def project_pinhole(K, R, t, X):
@@ -184,7 +188,20 @@ pinhole_explorer()
 
 # %%
 cube = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
-edges = [(0, 1), (0, 2), (0, 4), (1, 3), (1, 5), (2, 3), (2, 6), (3, 7), (4, 5), (4, 6), (5, 7), (6, 7)]
+edges = [
+    (0, 1),
+    (0, 2),
+    (0, 4),
+    (1, 3),
+    (1, 5),
+    (2, 3),
+    (2, 6),
+    (3, 7),
+    (4, 5),
+    (4, 6),
+    (5, 7),
+    (6, 7),
+]
 try:
     K = intrinsic_matrix(500.0, 500.0, 319.5, 239.5)
     q = project_pinhole(K, np.eye(3), np.array([0.3, 0.2, 3.0]), cube)
@@ -201,7 +218,8 @@ ax.set_ylim(500, -20)  # image v grows downwards
 ax.set_aspect("equal")
 ax.set_title("a unit cube 3 m in front of the camera")
 ax.set_xlabel("u (px)")
-ax.set_ylabel("v (px)");
+ax.set_ylabel("v (px)")
+plt.show()
 
 # %% [markdown]
 # ## What next

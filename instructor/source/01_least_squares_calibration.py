@@ -39,15 +39,20 @@
 
 # %%
 # %matplotlib inline
+import matplotlib.pyplot as plt
 import numpy as np
 import scipy.linalg
-import matplotlib.pyplot as plt
 from IPython.display import HTML, display
 
 import labkit
 from labkit.calib.dlt import calibrate_dlt, decompose_projection, dlt_design_matrix
-from labkit.calib.refine import (PARAM_NAMES, jacobian_from_params, params_from_dlt,
-                                 pixels_from_params, refine_camera)
+from labkit.calib.refine import (
+    PARAM_NAMES,
+    jacobian_from_params,
+    params_from_dlt,
+    pixels_from_params,
+    refine_camera,
+)
 from labkit.exercises.lab01.scene import BOARD, SCENE_CAMERAS, make_scene
 from labkit.plots.dlt import dlt_noise_study, plot_dlt_noise_study, plot_residual_field
 
@@ -68,14 +73,28 @@ FIXED = {"skew": 0.0, "k3": 0.0}  # the usual 14-parameter model (see section 5)
 # %%
 X, q_left, x_left = make_scene("left", noise_px=NOISE_PX, rng=1)
 _, q_right, x_right = make_scene("right", noise_px=NOISE_PX, rng=2)
-print(f"{len(X)} rig points; board {BOARD['pattern_size']} corners, {BOARD['square_size']} mm squares, "
-      f"heights {BOARD['heights']} mm")
+print(
+    f"{len(X)} rig points; board {BOARD['pattern_size']} corners, "
+    f"{BOARD['square_size']} mm squares, "
+    f"heights {BOARD['heights']} mm"
+)
 
 rows = list(range(0, 4)) + list(range(88, 90)) + list(range(176, 178))
-head = "<tr>" + "".join(f"<th>{h}</th>" for h in
-                        ["#", "X (mm)", "Y (mm)", "Z (mm)", "u left", "v left", "u right", "v right"]) + "</tr>"
-body = "".join("<tr>" + f"<td>{i}</td>" + "".join(f"<td>{v:.2f}</td>" for v in
-               (*X[i], *q_left[i], *q_right[i])) + "</tr>" for i in rows)
+head = (
+    "<tr>"
+    + "".join(
+        f"<th>{h}</th>"
+        for h in ["#", "X (mm)", "Y (mm)", "Z (mm)", "u left", "v left", "u right", "v right"]
+    )
+    + "</tr>"
+)
+body = "".join(
+    "<tr>"
+    + f"<td>{i}</td>"
+    + "".join(f"<td>{v:.2f}</td>" for v in (*X[i], *q_left[i], *q_right[i]))
+    + "</tr>"
+    for i in rows
+)
 display(HTML(f"<table>{head}{body}</table><p>… 264 rows in all (pixels in px).</p>"))
 
 # %% [markdown]
@@ -85,7 +104,7 @@ display(HTML(f"<table>{head}{body}</table><p>… 264 rows in all (pixels in px).
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-for ax, q, name in zip(axes, (q_left, q_right), ("left", "right")):
+for ax, q, name in zip(axes, (q_left, q_right), ("left", "right"), strict=True):
     sc = ax.scatter(q[:, 0], q[:, 1], c=X[:, 2], s=8, cmap="viridis")
     ax.set_xlim(-0.5, 639.5)
     ax.set_ylim(479.5, -0.5)
@@ -93,7 +112,8 @@ for ax, q, name in zip(axes, (q_left, q_right), ("left", "right")):
     ax.set_title(f"{name} camera (640 x 480)")
     ax.set_xlabel("u (px)")
 axes[0].set_ylabel("v (px)")
-fig.colorbar(sc, ax=axes, label="Z (mm)", shrink=0.8);
+fig.colorbar(sc, ax=axes, label="Z (mm)", shrink=0.8)
+plt.show()
 
 
 # %% [markdown]
@@ -117,6 +137,7 @@ fig.colorbar(sc, ax=axes, label="Z (mm)", shrink=0.8);
 # 0^\top & \tilde X_i^\top & -v_i \tilde X_i^\top \end{pmatrix}.$$
 #
 # Then $A p = 0$ for exact data, with $p$ = `P.ravel()`.
+
 
 # %%
 def build_dlt_matrix(points_3d, points_2d):
@@ -149,9 +170,10 @@ labkit.check("build_dlt_matrix")
 # **Exercise 2.** Write `solve_dlt(A)` returning that unit vector, shape `(12,)` for the DLT (its
 # sign does not matter).
 
+
 # %%
 def solve_dlt(A):
-    """Unit vector p minimising ||A p||: the right singular vector of the smallest singular value."""
+    """Return the unit vector p minimising ||A p|| (the last right singular vector of A)."""
     ### BEGIN SOLUTION
     _, _, Vt = np.linalg.svd(np.asarray(A, dtype=float))
     return Vt[-1]
@@ -174,8 +196,9 @@ labkit.check("solve_dlt")
 # $$T = \begin{pmatrix} s I_d & -s c \\ 0 & 1 \end{pmatrix}, \qquad
 # c = \frac1N \sum_i x_i, \qquad s = \frac{\sqrt d}{\frac1N \sum_i \|x_i - c\|}.$$
 #
-# $T$ acts on homogeneous points: $\tilde x_n = T \tilde x$, i.e. $x_n = s\,(x - c)$. For row-stacked
-# points that is `np.hstack([x, np.ones((N, 1))]) @ T.T`, whose last column stays 1.
+# $T$ acts on homogeneous points: $\tilde x_n = T \tilde x$, i.e. $x_n = s\,(x - c)$. For
+# row-stacked points that is `np.hstack([x, np.ones((N, 1))]) @ T.T`, whose last column stays 1.
+
 
 # %%
 def hartley_normalization(points):
@@ -204,9 +227,10 @@ labkit.check("hartley_normalization")
 # scale factor), the camera in the original coordinates is $P = T^{-1} P_n U$. Return the
 # `(3, 4)` matrix $P / \|P\|$ (Frobenius norm, `np.linalg.norm(P)`; either sign passes).
 
+
 # %%
 def dlt_calibrate(points_3d, points_2d):
-    """The normalised DLT: a (3, 4) camera matrix with ||P|| = 1."""
+    """Run the normalised DLT: return a (3, 4) camera matrix with ||P|| = 1."""
     ### BEGIN SOLUTION
     X = np.asarray(points_3d, dtype=float)
     q = np.asarray(points_2d, dtype=float)
@@ -233,14 +257,15 @@ labkit.check("dlt_calibrate")
 # decomposition**: `Kl, Rl = scipy.linalg.rq(M)` returns the upper-triangular factor first, then
 # the orthogonal one. RQ is unique only up to signs, so fix them. A true camera has
 # $\det K > 0$ and $\det R = +1$, so $\det M$ has the sign of $\lambda^3$: make $\det M > 0$ by
-# flipping the sign of $P$ if needed. Then, with $D = \mathrm{diag}(\mathrm{sign}(\mathrm{diag}\,K))$,
-# replace $K \leftarrow K D$, $R \leftarrow D R$ (since $D D = I$ this keeps $K R$; it makes the
-# focal lengths positive, hence $\det R = +1$). This $K$ still carries the scale $\lambda$, so
-# $P = K [R \mid t]$ exactly: $t = K^{-1} P_{:,4}$, with $P_{:,4}$ the last column (`P[:, 3]`).
-# Only then divide $K$ by $K_{33}$.
+# flipping the sign of $P$ if needed. Then, with $D =
+# \mathrm{diag}(\mathrm{sign}(\mathrm{diag}\,K))$, replace $K \leftarrow K D$, $R \leftarrow D R$
+# (since $D D = I$ this keeps $K R$; it makes the focal lengths positive, hence $\det R = +1$). This
+# $K$ still carries the scale $\lambda$, so $P = K [R \mid t]$ exactly: $t = K^{-1} P_{:,4}$, with
+# $P_{:,4}$ the last column (`P[:, 3]`). Only then divide $K$ by $K_{33}$.
 #
 # **Exercise 5.** Write `decompose_projection_matrix(P)` returning the tuple `(K, R, t)` with shapes
 # `(3, 3)`, `(3, 3)`, `(3,)`.
+
 
 # %%
 def decompose_projection_matrix(P):
@@ -270,6 +295,7 @@ labkit.check("decompose_projection_matrix")
 # **Exercise 6.** Write `reprojection_error(P, points_3d, points_2d)` returning the `(N, 2)`
 # residuals and the RMS, a plain number (`float(...)`), as a tuple `(e, rms)`.
 
+
 # %%
 def reprojection_error(P, points_3d, points_2d):
     """Residuals (N, 2), projected minus observed, and their per-point RMS (px)."""
@@ -278,7 +304,7 @@ def reprojection_error(P, points_3d, points_2d):
     q = np.asarray(points_2d, dtype=float)
     x = np.hstack([X, np.ones((X.shape[0], 1))]) @ np.asarray(P, dtype=float).T
     e = x[:, :2] / x[:, 2:] - q
-    return e, float(np.sqrt(np.sum(e ** 2) / e.shape[0]))
+    return e, float(np.sqrt(np.sum(e**2) / e.shape[0]))
     ### END SOLUTION
 
 
@@ -299,8 +325,12 @@ dlt = {"left": calibrate_dlt(X, q_left), "right": calibrate_dlt(X, q_right)}
 for name, res in dlt.items():
     print(name, res)
     print("  K =", np.array2string(res.K, precision=2, prefix="  K = "))
-    print("  camera centre (mm):", res.camera_center.round(1),
-          "  true:", np.array(SCENE_CAMERAS[name]["center"]))
+    print(
+        "  camera centre (mm):",
+        res.camera_center.round(1),
+        "  true:",
+        np.array(SCENE_CAMERAS[name]["center"]),
+    )
 baseline = np.linalg.norm(dlt["left"].camera_center - dlt["right"].camera_center)
 print(f"baseline {baseline:.1f} mm (true 120.0 mm)")
 
@@ -318,12 +348,16 @@ print(f"baseline {baseline:.1f} mm (true 120.0 mm)")
 # %%
 X0, q0, x0_true = make_scene("left", distortion=False)
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
-for ax, offset in zip(axes, (0.0, 2000.0)):
-    study = dlt_noise_study(X0, q0, x0_true[0], trials=10, world_offset=(offset, 0.5 * offset, 0.0), rng=3)
+for ax, offset in zip(axes, (0.0, 2000.0), strict=True):
+    study = dlt_noise_study(
+        X0, q0, x0_true[0], trials=10, world_offset=(offset, 0.5 * offset, 0.0), rng=3
+    )
     plot_dlt_noise_study(study, ax)
     ax.set_title(f"world origin moved by ({offset:.0f}, {offset / 2:.0f}, 0) mm", fontsize=10)
-    print(f"offset {offset:6.0f} mm: condition number normalised {study['cond'][True][0]:.3g}, "
-          f"raw {study['cond'][False][0]:.3g}")
+    print(
+        f"offset {offset:6.0f} mm: condition number normalised {study['cond'][True][0]:.3g}, "
+        f"raw {study['cond'][False][0]:.3g}"
+    )
 
 # %% [markdown]
 # What to read in it:
@@ -343,6 +377,7 @@ for normalize in (True, False):
     A = dlt_design_matrix(Xfar, q0)
     if normalize:
         from labkit.calib.dlt import normalization_transform
+
         T, U = normalization_transform(q0), normalization_transform(Xfar)
         Xh = np.hstack([Xfar, np.ones((len(Xfar), 1))]) @ U.T
         qh = np.hstack([q0, np.ones((len(q0), 1))]) @ T.T
@@ -352,8 +387,10 @@ for normalize in (True, False):
     if normalize:
         P = np.linalg.solve(T, P @ U)
     fx = decompose_projection(P)[0][0, 0]
-    print(f"normal equations, {'normalised' if normalize else 'raw      '}: fx error "
-          f"{abs(fx / x0_true[0] - 1) * 100:.2e} %  (no noise at all)")
+    print(
+        f"normal equations, {'normalised' if normalize else 'raw      '}: fx error "
+        f"{abs(fx / x0_true[0] - 1) * 100:.2e} %  (no noise at all)"
+    )
 
 # %% [markdown]
 # ## 4. What the linear model cannot describe
@@ -389,8 +426,10 @@ plot_residual_field(q_left, glsdc_left.residuals, axes[1], title="GLSDC (section
 for ax in axes:
     ax.set_xlabel("u (px)")
 axes[0].set_ylabel("v (px)")
-print(f"RMS reprojection error: DLT {dlt['left'].rms:.3f} px, GLSDC {glsdc_left.rms:.3f} px, "
-      f"corner noise {NOISE_PX} px per coordinate = {NOISE_PX * np.sqrt(2):.3f} px per point")
+print(
+    f"RMS reprojection error: DLT {dlt['left'].rms:.3f} px, GLSDC {glsdc_left.rms:.3f} px, "
+    f"corner noise {NOISE_PX} px per coordinate = {NOISE_PX * np.sqrt(2):.3f} px per point"
+)
 
 
 # %% [markdown]
@@ -413,6 +452,7 @@ print(f"RMS reprojection error: DLT {dlt['left'].rms:.3f} px, GLSDC {glsdc_left.
 # inverting $H^\top W H$, solve the equivalent least-squares problem
 # $\min \|\sqrt W (H \Delta x - \Delta y)\|$ with `np.linalg.lstsq` (multiply row $i$ of $H$ and
 # entry $i$ of $\Delta y$ by $\sqrt{w_i}$).
+
 
 # %%
 def glsdc_step(H, delta_y, weights):
@@ -439,6 +479,7 @@ labkit.check("glsdc_step")
 # $\|\Delta y_k - \Delta y_{k-1}\| \le$ `tol`, stop *without* another correction, otherwise correct
 # $x$. Stop also after `max_iter` corrections, and return $x$ (a new array; do not change `x0`).
 # The start `x0` comes from the DLT (`params_from_dlt`), with zero distortion.
+
 
 # %%
 def glsdc_loop(points_3d, points_2d, x0, tol=1e-10, max_iter=50):
@@ -469,11 +510,13 @@ labkit.check("glsdc_loop")
 # *a-posteriori variance factor* $\hat\sigma^2 = \frac{r^\top W r}{m - n}$ for $m$ residuals and
 # $n$ parameters (the $-n$ accounts for the parameters fitted to those same residuals):
 #
-# $$\mathrm{Cov}(x) = \hat\sigma^2 (H^\top W H)^{-1}, \qquad \sigma_{x_j} = \sqrt{\mathrm{Cov}(x)_{jj}} .$$
+# $$\mathrm{Cov}(x) = \hat\sigma^2 (H^\top W H)^{-1}, \qquad \sigma_{x_j} =
+# \sqrt{\mathrm{Cov}(x)_{jj}} .$$
 #
 # **Exercise 9.** Write `parameter_std(H, residuals, weights)` returning the `(n,)` standard
 # deviations, for `H` of shape `(m, n)` and `residuals` $r$ and `weights` of shape `(m,)` (the sign
 # convention of $r$ does not matter).
+
 
 # %%
 def parameter_std(H, residuals, weights):
@@ -483,7 +526,7 @@ def parameter_std(H, residuals, weights):
     r = np.asarray(residuals, dtype=float)
     w = np.asarray(weights, dtype=float)
     m, n = H.shape
-    sigma2 = np.sum(w * r ** 2) / (m - n)
+    sigma2 = np.sum(w * r**2) / (m - n)
     cov = sigma2 * np.linalg.inv(H.T @ (w[:, None] * H))
     return np.sqrt(np.diag(cov))
     ### END SOLUTION
@@ -505,11 +548,19 @@ labkit.check("parameter_std")
 # its $\pm 1\sigma$.
 
 # %%
-glsdc_res = {"left": glsdc_left, "right": refine_camera(X, q_right, initial=dlt["right"], fixed=FIXED)}
+glsdc_res = {
+    "left": glsdc_left,
+    "right": refine_camera(X, q_right, initial=dlt["right"], fixed=FIXED),
+}
 truth = {"left": x_left, "right": x_right}
 names = ["fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3"]
-head = "<tr><th>parameter</th>" + "".join(
-    f"<th>{c} true</th><th>{c} DLT</th><th>{c} GLSDC ± 1σ</th>" for c in ("left", "right")) + "</tr>"
+head = (
+    "<tr><th>parameter</th>"
+    + "".join(
+        f"<th>{c} true</th><th>{c} DLT</th><th>{c} GLSDC ± 1σ</th>" for c in ("left", "right")
+    )
+    + "</tr>"
+)
 body = ""
 for n in names:
     j = PARAM_NAMES.index(n)
@@ -522,9 +573,13 @@ for n in names:
     body += "</tr>"
 display(HTML(f"<table>{head}{body}</table>"))
 for c, r in glsdc_res.items():
-    print(f"{c}: {r.fit.iterations} iterations, converged={r.fit.converged}, RMS {r.rms:.3f} px, "
-          f"sigma_hat = {np.sqrt(r.fit.sigma2):.3f} px (true {NOISE_PX})")
-baseline = np.linalg.norm(-glsdc_res["left"].R.T @ glsdc_res["left"].t + glsdc_res["right"].R.T @ glsdc_res["right"].t)
+    print(
+        f"{c}: {r.fit.iterations} iterations, converged={r.fit.converged}, RMS {r.rms:.3f} px, "
+        f"sigma_hat = {np.sqrt(r.fit.sigma2):.3f} px (true {NOISE_PX})"
+    )
+baseline = np.linalg.norm(
+    -glsdc_res["left"].R.T @ glsdc_res["left"].t + glsdc_res["right"].R.T @ glsdc_res["right"].t
+)
 print(f"GLSDC baseline {baseline:.2f} mm (true 120 mm)")
 
 # %%
@@ -532,14 +587,20 @@ hist = glsdc_left.fit.history
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3))
 ax1.semilogy([h.iteration for h in hist], [np.sqrt(h.cost / len(X)) for h in hist], "o-")
 ax1.set_ylabel("RMS reprojection error (px)")
-ax2.semilogy([h.iteration for h in hist[1:]], [h.step_norm for h in hist[1:]], "o-", color="tab:orange")
+ax2.semilogy(
+    [h.iteration for h in hist[1:]], [h.step_norm for h in hist[1:]], "o-", color="tab:orange"
+)
 ax2.set_ylabel("size of the correction ||dx||\n(mixed units)")
 for ax in (ax1, ax2):
     ax.set_xlabel("iteration")
     ax.grid(True, alpha=0.3)
-fig.suptitle("GLSDC from the DLT start, left camera: the misfit settles in 2-3 corrections,\n"
-             "the parameters keep improving by a constant factor", fontsize=10)
-fig.tight_layout();
+fig.suptitle(
+    "GLSDC from the DLT start, left camera: the misfit settles in 2-3 corrections,\n"
+    "the parameters keep improving by a constant factor",
+    fontsize=10,
+)
+fig.tight_layout()
+plt.show()
 
 # %% [markdown]
 # ## 6. The simulation study
@@ -559,19 +620,33 @@ for cam in ("left", "right"):
     Xs, qs, xt = make_scene(cam)  # noise-free
     res0 = refine_camera(Xs, qs, fixed=FIXED)
     start = params_from_dlt(calibrate_dlt(Xs, qs))
-    noisy = [refine_camera(Xs, qs + rng.normal(scale=NOISE_PX, size=qs.shape), fixed=FIXED, tol=1e-8).x
-             for _ in range(5)]
+    noisy = [
+        refine_camera(Xs, qs + rng.normal(scale=NOISE_PX, size=qs.shape), fixed=FIXED, tol=1e-8).x
+        for _ in range(5)
+    ]
     for n in study_names:
         j = PARAM_NAMES.index(n)
-        pct = lambda v: 100 * abs(v / xt[j] - 1)  # noqa: E731
+        pct = lambda v, ref=xt[j]: 100 * abs(v / ref - 1)  # noqa: E731
         e_noisy = [pct(x[j]) for x in noisy]
-        rows.setdefault(n, []).extend([pct(start[j]), pct(res0.x[j]), np.mean(e_noisy), np.max(e_noisy)])
+        rows.setdefault(n, []).extend(
+            [pct(start[j]), pct(res0.x[j]), np.mean(e_noisy), np.max(e_noisy)]
+        )
 cols = ["start (DLT)", "GLSDC, no noise", "GLSDC noisy: mean", "max"]
-head = "<tr><th></th>" + "".join(f"<th>{c} {h}</th>" for c in ("left", "right") for h in cols) + "</tr>"
-body = "".join(f"<tr><td>{n}</td>" + "".join(f"<td>{v:.3f} %</td>" for v in vals) + "</tr>"
-               for n, vals in rows.items())
-display(HTML(f"<p>Percent error against the true camera (5 noisy trials at {NOISE_PX} px)</p>"
-             f"<table>{head}{body}</table>"))
+head = (
+    "<tr><th></th>"
+    + "".join(f"<th>{c} {h}</th>" for c in ("left", "right") for h in cols)
+    + "</tr>"
+)
+body = "".join(
+    f"<tr><td>{n}</td>" + "".join(f"<td>{v:.3f} %</td>" for v in vals) + "</tr>"
+    for n, vals in rows.items()
+)
+display(
+    HTML(
+        f"<p>Percent error against the true camera (5 noisy trials at {NOISE_PX} px)</p>"
+        f"<table>{head}{body}</table>"
+    )
+)
 
 # %% [markdown]
 # As in the original study, the noise-free run recovers every parameter exactly, and with noise
@@ -591,28 +666,44 @@ display(HTML(f"<p>Percent error against the true camera (5 noisy trials at {NOIS
 # %%
 Xm, qm0, xm = make_scene("left")
 rng = np.random.default_rng(12)
-trials = np.array([refine_camera(Xm, qm0 + rng.normal(scale=NOISE_PX, size=qm0.shape), fixed=FIXED,
-                                  tol=1e-6).x for _ in range(100)])
+trials = np.array(
+    [
+        refine_camera(Xm, qm0 + rng.normal(scale=NOISE_PX, size=qm0.shape), fixed=FIXED, tol=1e-6).x
+        for _ in range(100)
+    ]
+)
 one = refine_camera(Xm, qm0 + rng.normal(scale=NOISE_PX, size=qm0.shape), fixed=FIXED)
 mc_names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "tz"]
 body = ""
 for n in mc_names:
     j = PARAM_NAMES.index(n)
     emp = trials[:, j].std(ddof=1)
-    body += (f"<tr><td>{n}</td><td>{one.std[n]:.4g}</td><td>{emp:.4g}</td><td>{emp / one.std[n]:.2f}</td>"
-             f"<td>{trials[:, j].mean() - xm[j]:+.2g}</td></tr>")
-display(HTML("<table><tr><th>parameter</th><th>predicted σ (one run)</th><th>Monte-Carlo σ (100 runs)</th>"
-             f"<th>ratio</th><th>bias of the mean</th></tr>{body}</table>"))
+    body += (
+        f"<tr><td>{n}</td><td>{one.std[n]:.4g}</td><td>{emp:.4g}</td>"
+        f"<td>{emp / one.std[n]:.2f}</td>"
+        f"<td>{trials[:, j].mean() - xm[j]:+.2g}</td></tr>"
+    )
+display(
+    HTML(
+        "<table><tr><th>parameter</th><th>predicted σ (one run)</th>"
+        "<th>Monte-Carlo σ (100 runs)</th>"
+        f"<th>ratio</th><th>bias of the mean</th></tr>{body}</table>"
+    )
+)
 
 j = PARAM_NAMES.index("fx")
 fig, ax = plt.subplots(figsize=(5, 3))
 ax.hist(trials[:, j], bins=15, density=True, alpha=0.6, label="100 calibrations")
 g = np.linspace(trials[:, j].min(), trials[:, j].max(), 200)
-ax.plot(g, np.exp(-0.5 * ((g - xm[j]) / one.std["fx"]) ** 2) / (one.std["fx"] * np.sqrt(2 * np.pi)),
-        label="predicted N(true, σ)")
+ax.plot(
+    g,
+    np.exp(-0.5 * ((g - xm[j]) / one.std["fx"]) ** 2) / (one.std["fx"] * np.sqrt(2 * np.pi)),
+    label="predicted N(true, σ)",
+)
 ax.set_xlabel("fx (px)")
 ax.set_ylabel("probability density (1/px)")
-ax.legend(fontsize=8);
+ax.legend(fontsize=8)
+plt.show()
 
 # %% [markdown]
 # ## 8. Statistical efficiency: DLT versus GLSDC
@@ -641,15 +732,20 @@ for _ in range(150):
     est["GLSDC"].append(refine_camera(Xe, qn, initial=d, free=pinhole, tol=1e-6).x)
 bound = refine_camera(Xe, qe0, free=pinhole, sigma_px=sig).std
 show = ["fx", "fy", "cx", "cy", "skew", "tz"]
-head = ("<tr><th>parameter</th><th>bound σ</th>" + "".join(f"<th>{k}: efficiency</th>" for k in est)
-        + "<th>DLT vs GLSDC, same noise: (σ_GLSDC / σ_DLT)²</th></tr>")
+head = (
+    "<tr><th>parameter</th><th>bound σ</th>"
+    + "".join(f"<th>{k}: efficiency</th>" for k in est)
+    + "<th>DLT vs GLSDC, same noise: (σ_GLSDC / σ_DLT)²</th></tr>"
+)
 body = ""
 for n in show:
     j = PARAM_NAMES.index(n)
     sd = {k: np.std(np.array(v)[:, j], ddof=1) for k, v in est.items()}
-    body += (f"<tr><td>{n}</td><td>{bound[n]:.3g}</td>"
-             + "".join(f"<td>{(bound[n] / v) ** 2:.2f}</td>" for v in sd.values())
-             + f"<td>{(sd['GLSDC'] / sd['DLT (normalised)']) ** 2:.2f}</td></tr>")
+    body += (
+        f"<tr><td>{n}</td><td>{bound[n]:.3g}</td>"
+        + "".join(f"<td>{(bound[n] / v) ** 2:.2f}</td>" for v in sd.values())
+        + f"<td>{(sd['GLSDC'] / sd['DLT (normalised)']) ** 2:.2f}</td></tr>"
+    )
 display(HTML(f"<p>{sig:g} px noise, 150 trials, ideal lens</p><table>{head}{body}</table>"))
 
 # %% [markdown]

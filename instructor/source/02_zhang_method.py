@@ -35,12 +35,13 @@
 
 # %%
 # %matplotlib inline
-import numpy as np
 import matplotlib.pyplot as plt
+import numpy as np
+
 import labkit
 from labkit.calib import zhang
-from labkit.synthetic import make_camera, make_chessboard, make_board_poses, synthesize_views
-from labkit.plots.calibration import plot_per_view_rms, plot_residuals, plot_extrinsics, plot_std
+from labkit.plots.calibration import plot_extrinsics, plot_per_view_rms, plot_residuals, plot_std
+from labkit.synthetic import make_board_poses, make_camera, make_chessboard, synthesize_views
 
 np.set_printoptions(precision=5, suppress=True)
 IMAGE_SIZE = (640, 480)
@@ -54,18 +55,22 @@ IMAGE_SIZE = (640, 480)
 
 # %%
 rng = np.random.default_rng(2)
-cam = make_camera(rng, image_size=IMAGE_SIZE)            # the truth: K, no distortion
-board = make_chessboard((9, 6), square_size=25.0)        # (54, 3), z = 0, in mm
-poses = make_board_poses(rng, 12, board_points=board, camera=cam)   # T_cam_board per view
-views = synthesize_views(cam, board, poses)              # 12 arrays of (54, 2) pixels, no noise
+cam = make_camera(rng, image_size=IMAGE_SIZE)  # the truth: K, no distortion
+board = make_chessboard((9, 6), square_size=25.0)  # (54, 3), z = 0, in mm
+poses = make_board_poses(rng, 12, board_points=board, camera=cam)  # T_cam_board per view
+views = synthesize_views(cam, board, poses)  # 12 arrays of (54, 2) pixels, no noise
 print("true K =\n", cam.K)
 
 fig, ax = plt.subplots(figsize=(6, 4.5))
 for i, q in enumerate(views[:6]):
-    line, = ax.plot(q[:, 0], q[:, 1], ".", ms=3, label=f"view {i + 1}")
-    ax.plot(*q[[0, 8, 53, 45, 0]].T, "-", lw=0.8, color=line.get_color())   # the board's outline
-ax.set_xlim(-0.5, IMAGE_SIZE[0] - 0.5); ax.set_ylim(IMAGE_SIZE[1] - 0.5, -0.5); ax.set_aspect("equal")
-ax.set_title("What the virtual camera sees (6 of 12 views)"); ax.legend(fontsize=7);
+    (line,) = ax.plot(q[:, 0], q[:, 1], ".", ms=3, label=f"view {i + 1}")
+    ax.plot(*q[[0, 8, 53, 45, 0]].T, "-", lw=0.8, color=line.get_color())  # the board's outline
+ax.set_xlim(-0.5, IMAGE_SIZE[0] - 0.5)
+ax.set_ylim(IMAGE_SIZE[1] - 0.5, -0.5)
+ax.set_aspect("equal")
+ax.set_title("What the virtual camera sees (6 of 12 views)")
+ax.legend(fontsize=7)
+plt.show()
 
 
 # %% [markdown]
@@ -75,7 +80,8 @@ ax.set_title("What the virtual camera sees (6 of 12 views)"); ax.legend(fontsize
 # the third column of $R$ drops out because $Z = 0$. So $H = K [r_1\, r_2\, t]$, up to scale.
 # Each correspondence gives two linear equations in the nine entries $h$ of $H$:
 #
-# $$\begin{bmatrix} X & Y & 1 & 0 & 0 & 0 & -uX & -uY & -u\\ 0 & 0 & 0 & X & Y & 1 & -vX & -vY & -v\end{bmatrix} h = 0 .$$
+# $$\begin{bmatrix} X & Y & 1 & 0 & 0 & 0 & -uX & -uY & -u\\ 0 & 0 & 0 & X & Y & 1 & -vX & -vY &
+# -v\end{bmatrix} h = 0 .$$
 #
 # Here $h = (H_{11}, H_{12}, H_{13}, H_{21}, \dots, H_{33})$ lists $H$ row by row (numpy:
 # `H = h.reshape(3, 3)`). Stack the rows of all corners into $A h = 0$ and take $h$ as the right
@@ -93,6 +99,7 @@ ax.set_title("What the virtual camera sees (6 of 12 views)"); ax.legend(fontsize
 # **Exercise 1.** Write `fit_board_homography(src, dst)`: `src` is `(N, 2)` board points $(X, Y)$,
 # `dst` is `(N, 2)` pixels. Return $H$ scaled so that `H[2, 2] == 1`.
 
+
 # %%
 def fit_board_homography(src, dst):
     """Normalised DLT: (N, 2) board points, (N, 2) pixels -> (3, 3) H with H[2, 2] = 1."""
@@ -109,7 +116,7 @@ def fit_board_homography(src, dst):
     sn = src @ Ts[:2, :2].T + Ts[:2, 2]
     dn = dst @ Td[:2, :2].T + Td[:2, 2]
     rows = []
-    for (X, Y), (u, v) in zip(sn, dn):
+    for (X, Y), (u, v) in zip(sn, dn, strict=True):
         rows.append([X, Y, 1, 0, 0, 0, -u * X, -u * Y, -u])
         rows.append([0, 0, 0, X, Y, 1, -v * X, -v * Y, -v])
     Hn = np.linalg.svd(np.array(rows))[2][-1].reshape(3, 3)
@@ -140,7 +147,9 @@ print(f"largest difference from the library's: {np.abs(H_mine - H_lib).max():.1e
 # %%
 Hs = [zhang.fit_homography(board, q) for q in views]
 H_true = [cam.K @ np.column_stack([T.R[:, 0], T.R[:, 1], T.t]) for T in poses]
-err_H = max(np.abs(H - Ht / Ht[2, 2]).max() / np.abs(H).max() for H, Ht in zip(Hs, H_true))
+err_H = max(
+    np.abs(H - Ht / Ht[2, 2]).max() / np.abs(H).max() for H, Ht in zip(Hs, H_true, strict=True)
+)
 print(f"largest relative difference from K [r1 r2 t]: {err_H:.1e}")
 
 
@@ -153,10 +162,11 @@ print(f"largest relative difference from K [r1 r2 t]: {err_H:.1e}")
 #
 # ($B$ is called the *image of the absolute conic*, or "the conic" for short — hence the name
 # `K_from_conic` in exercise 3. All you need here: it depends on $K$ only, and any non-zero
-# multiple of it works as well.) Being symmetric, $B$ has six unknowns $b = (B_{11}, B_{12}, B_{22}, B_{13}, B_{23}, B_{33})$,
-# and $h_i^T B h_j = v_{ij}^T b$ with
+# multiple of it works as well.) Being symmetric, $B$ has six unknowns $b = (B_{11}, B_{12}, B_{22},
+# B_{13}, B_{23}, B_{33})$, and $h_i^T B h_j = v_{ij}^T b$ with
 #
-# $$v_{ij} = \big(h_{i1}h_{j1},\; h_{i1}h_{j2} + h_{i2}h_{j1},\; h_{i2}h_{j2},\; h_{i3}h_{j1} + h_{i1}h_{j3},\; h_{i3}h_{j2} + h_{i2}h_{j3},\; h_{i3}h_{j3}\big)$$
+# $$v_{ij} = \big(h_{i1}h_{j1},\; h_{i1}h_{j2} + h_{i2}h_{j1},\; h_{i2}h_{j2},\; h_{i3}h_{j1} +
+# h_{i1}h_{j3},\; h_{i3}h_{j2} + h_{i2}h_{j3},\; h_{i3}h_{j3}\big)$$
 #
 # where $h_{ik}$ is entry $k$ of column $i$ (Zhang counts from 1; in numpy `H[k-1, i-1]`).
 # Each view adds the rows $v_{12}^T$ and $(v_{11} - v_{22})^T$ to a matrix $V$.
@@ -165,14 +175,24 @@ print(f"largest relative difference from K [r1 r2 t]: {err_H:.1e}")
 # `(2n, 6)` matrix $V$ out, rows $v_{12}$ then $v_{11} - v_{22}$ for each view in turn. Use each
 # $H$ as given (do not rescale it).
 
+
 # %%
 def build_zhang_v(Hs):
     """List of (3, 3) homographies -> (2V, 6) matrix V of Zhang's constraints."""
+
     ### BEGIN SOLUTION
     def v(H, i, j):
         a, b = H[:, i], H[:, j]
-        return np.array([a[0] * b[0], a[0] * b[1] + a[1] * b[0], a[1] * b[1],
-                         a[2] * b[0] + a[0] * b[2], a[2] * b[1] + a[1] * b[2], a[2] * b[2]])
+        return np.array(
+            [
+                a[0] * b[0],
+                a[0] * b[1] + a[1] * b[0],
+                a[1] * b[1],
+                a[2] * b[0] + a[0] * b[2],
+                a[2] * b[1] + a[1] * b[2],
+                a[2] * b[2],
+            ]
+        )
 
     rows = []
     for H in Hs:
@@ -194,12 +214,14 @@ labkit.check("build_zhang_v")
 # normalisation; that changes $K$ by a known affine map, undone afterwards.)
 
 # %%
-N_pre = zhang._preconditioner(Hs, IMAGE_SIZE)    # pixels -> about unit coordinates
+N_pre = zhang._preconditioner(Hs, IMAGE_SIZE)  # pixels -> about unit coordinates
 V_all = zhang.zhang_v_matrix([N_pre @ H / np.linalg.norm(N_pre @ H) for H in Hs])
 sv_V = np.linalg.svd(V_all, compute_uv=False)
 print("V has shape", V_all.shape)
-print("singular values of V / the largest:",
-      np.array2string(sv_V / sv_V[0], formatter={"float": "{:.1e}".format}))
+print(
+    "singular values of V / the largest:",
+    np.array2string(sv_V / sv_V[0], formatter={"float": "{:.1e}".format}),
+)
 
 
 # %% [markdown]
@@ -221,6 +243,7 @@ print("singular values of V / the largest:",
 # **Exercise 3.** Write `K_from_conic(B)`: a symmetric `(3, 3)` $B$ of any scale and sign in, the
 # `(3, 3)` $K$ out (with its skew $\gamma$; `K[2, 2] == 1`).
 
+
 # %%
 def K_from_conic(B):
     """(3, 3) B = lambda K^-T K^-1 (any scale, either sign) -> (3, 3) K."""
@@ -229,12 +252,12 @@ def K_from_conic(B):
     if B[0, 0] < 0:
         B = -B
     B11, B12, B22, B13, B23, B33 = B[0, 0], B[0, 1], B[1, 1], B[0, 2], B[1, 2], B[2, 2]
-    v0 = (B12 * B13 - B11 * B23) / (B11 * B22 - B12 ** 2)
-    lam = B33 - (B13 ** 2 + v0 * (B12 * B13 - B11 * B23)) / B11
+    v0 = (B12 * B13 - B11 * B23) / (B11 * B22 - B12**2)
+    lam = B33 - (B13**2 + v0 * (B12 * B13 - B11 * B23)) / B11
     alpha = np.sqrt(lam / B11)
-    beta = np.sqrt(lam * B11 / (B11 * B22 - B12 ** 2))
-    gamma = -B12 * alpha ** 2 * beta / lam
-    u0 = gamma * v0 / beta - B13 * alpha ** 2 / lam
+    beta = np.sqrt(lam * B11 / (B11 * B22 - B12**2))
+    gamma = -B12 * alpha**2 * beta / lam
+    u0 = gamma * v0 / beta - B13 * alpha**2 / lam
     return np.array([[alpha, gamma, u0], [0, beta, v0], [0, 0, 1.0]])
     ### END SOLUTION
 
@@ -258,16 +281,17 @@ print(f"largest relative error: {np.abs(K_closed - cam.K).max() / cam.K[0, 0]:.1
 #
 # With $K$ known, $K^{-1} H$ is $[r_1\; r_2\; t]$ up to scale. Write $M = K^{-1} H$ with columns
 # $m_1, m_2, m_3$; then
-# $$r_1 = \lambda m_1,\quad r_2 = \lambda m_2,\quad t = \lambda m_3,\qquad \lambda = \pm 1 / \|m_1\|$$
-# (so that $\|r_1\| = 1$). $H$ may come with either sign, so choose the sign of $\lambda$ that puts
-# the board in front of the camera: $t_z = \lambda\, m_{3,z} > 0$. Then $r_3 = r_1 \times r_2$.
-# With noise, $Q = [r_1\, r_2\, r_3]$ is not exactly a rotation; the nearest rotation (in the
+# $$r_1 = \lambda m_1,\quad r_2 = \lambda m_2,\quad t = \lambda m_3,\qquad \lambda = \pm 1 /
+# \|m_1\|$$ (so that $\|r_1\| = 1$). $H$ may come with either sign, so choose the sign of $\lambda$
+# that puts the board in front of the camera: $t_z = \lambda\, m_{3,z} > 0$. Then $r_3 = r_1 \times
+# r_2$. With noise, $Q = [r_1\, r_2\, r_3]$ is not exactly a rotation; the nearest rotation (in the
 # Frobenius norm) comes from its SVD $Q = U S W^T$ (numpy: `U, S, Wt = np.linalg.svd(Q)`):
 # $R = U\, \mathrm{diag}(1, 1, \det(U W^T))\, W^T$, i.e. $U W^T$ with the last sign flipped if
 # needed so that $\det R = +1$.
 #
 # **Exercise 4.** Write `pose_from_homography(K, H)` returning the tuple `(R, t)`: `R` a `(3, 3)`
 # rotation, `t` a `(3,)` vector, the pose `T_cam_board` of the board in the camera frame.
+
 
 # %%
 def pose_from_homography(K, H):
@@ -290,9 +314,9 @@ labkit.check("pose_from_homography")
 # %%
 from labkit.geometry import rotation_angle_deg
 
-poses_closed = [zhang.extrinsics_from_homography(K_closed, H) for H in Hs]   # (R, t) per view
-rot_err_deg = max(rotation_angle_deg(R, T.R) for (R, t), T in zip(poses_closed, poses))
-t_err_mm = max(np.abs(t - T.t).max() for (R, t), T in zip(poses_closed, poses))
+poses_closed = [zhang.extrinsics_from_homography(K_closed, H) for H in Hs]  # (R, t) per view
+rot_err_deg = max(rotation_angle_deg(R, T.R) for (R, t), T in zip(poses_closed, poses, strict=True))
+t_err_mm = max(np.abs(t - T.t).max() for (R, t), T in zip(poses_closed, poses, strict=True))
 print(f"largest rotation error: {rot_err_deg:.1e} deg")
 print(f"largest translation error: {t_err_mm:.1e} mm")
 
@@ -312,10 +336,11 @@ print(f"largest translation error: {t_err_mm:.1e} mm")
 # $$\begin{bmatrix}(u - u_0) r^2 & (u - u_0) r^4\\ (v - v_0) r^2 & (v - v_0) r^4\end{bmatrix}
 # \begin{bmatrix}k_1\\ k_2\end{bmatrix} = \begin{bmatrix}\breve u - u\\ \breve v - v\end{bmatrix}.$$
 #
-# **Exercise 5.** Write `init_radial_distortion(K, q_ideal, q_observed)`: `K` is `(3, 3)` (zero skew),
-# `q_ideal` and `q_observed` are `(N, 2)` pixels; return the array `[k1, k2]` of shape `(2,)`: stack
-# the `2N` equations into a `(2N, 2)` matrix (any row order) and solve by linear least squares
-# (`np.linalg.lstsq`).
+# **Exercise 5.** Write `init_radial_distortion(K, q_ideal, q_observed)`: `K` is `(3, 3)` (zero
+# skew), `q_ideal` and `q_observed` are `(N, 2)` pixels; return the array `[k1, k2]` of shape
+# `(2,)`: stack the `2N` equations into a `(2N, 2)` matrix (any row order) and solve by linear least
+# squares (`np.linalg.lstsq`).
+
 
 # %%
 def init_radial_distortion(K, q_ideal, q_observed):
@@ -326,10 +351,10 @@ def init_radial_distortion(K, q_ideal, q_observed):
     qo = np.asarray(q_observed, dtype=float)
     du, dv = qi[:, 0] - K[0, 2], qi[:, 1] - K[1, 2]
     x, y = du / K[0, 0], dv / K[1, 1]
-    r2 = x ** 2 + y ** 2
+    r2 = x**2 + y**2
     D = np.zeros((2 * len(qi), 2))
-    D[0::2, 0], D[0::2, 1] = du * r2, du * r2 ** 2
-    D[1::2, 0], D[1::2, 1] = dv * r2, dv * r2 ** 2
+    D[0::2, 0], D[0::2, 1] = du * r2, du * r2**2
+    D[1::2, 0], D[1::2, 1] = dv * r2, dv * r2**2
     d = (qo - qi).ravel()
     return np.linalg.lstsq(D, d, rcond=None)[0]
     ### END SOLUTION
@@ -351,8 +376,9 @@ labkit.check("init_radial_distortion")
 from labkit.geometry import rvec_from_R
 from labkit.models import BrownConrady, PinholeCamera
 
-cam_d = PinholeCamera(531.3, 528.5, 331.1, 241.9, distortion=BrownConrady(k1=-0.28, k2=0.09),
-                      image_size=IMAGE_SIZE)
+cam_d = PinholeCamera(
+    531.3, 528.5, 331.1, 241.9, distortion=BrownConrady(k1=-0.28, k2=0.09), image_size=IMAGE_SIZE
+)
 poses_d = make_board_poses(np.random.default_rng(4), 12, board_points=board, camera=cam_d)
 views_d = synthesize_views(cam_d, board, poses_d)
 observed = np.vstack(views_d)
@@ -379,7 +405,8 @@ print(f"closed-form fx = {K_closed_d[0, 0]:.2f} (true {cam_d.fx:.2f}): distortio
 # The final step minimises the reprojection error over every parameter at once — the intrinsics
 # $f_x, f_y, c_x, c_y, k_1, k_2$ and six pose parameters per view (rotation vector and translation):
 #
-# $$\min \sum_{\text{views } v}\sum_{\text{corners } i} \big\| q_{vi} - \pi(K, k, R_v, t_v, P_i)\big\|^2 .$$
+# $$\min \sum_{\text{views } v}\sum_{\text{corners } i} \big\| q_{vi} - \pi(K, k, R_v, t_v,
+# P_i)\big\|^2 .$$
 #
 # The prediction $\pi$ chains what you have seen: board point $P_i$ into the camera frame,
 # $p = R_v P_i + t_v$; normalise, $x = p_x / p_z$, $y = p_y / p_z$; distort,
@@ -391,12 +418,12 @@ print(f"closed-form fx = {K_closed_d[0, 0]:.2f} (true {cam_d.fx:.2f}): distortio
 # each step by reducing the normal equations to the intrinsics (a Schur complement, as in bundle
 # adjustment).
 #
-# **Exercise 6.** Write `zhang_residuals(params, board, image_points)` for the model with $k_1, k_2$:
-# `params = [fx, fy, cx, cy, k1, k2, rvec_1 (3), tvec_1 (3), ..., rvec_V, tvec_V]` (a flat array of
-# `6 + 6V` numbers), `board` is `(N, 3)`, `image_points` a list of `V` arrays `(N, 2)`. Return the
-# `(2NV,)` vector of **observed minus predicted** pixels, $(u - \hat u, v - \hat v)$ per corner,
-# corner after corner, view after view (numpy: `(q - q_hat).ravel()` per view, then concatenate).
-# Use `labkit.geometry.R_from_rvec` for the rotation.
+# **Exercise 6.** Write `zhang_residuals(params, board, image_points)` for the model with $k_1,
+# k_2$: `params = [fx, fy, cx, cy, k1, k2, rvec_1 (3), tvec_1 (3), ..., rvec_V, tvec_V]` (a flat
+# array of `6 + 6V` numbers), `board` is `(N, 3)`, `image_points` a list of `V` arrays `(N, 2)`.
+# Return the `(2NV,)` vector of **observed minus predicted** pixels, $(u - \hat u, v - \hat v)$ per
+# corner, corner after corner, view after view (numpy: `(q - q_hat).ravel()` per view, then
+# concatenate). Use `labkit.geometry.R_from_rvec` for the rotation.
 
 # %%
 from labkit.geometry import R_from_rvec
@@ -410,11 +437,11 @@ def zhang_residuals(params, board, image_points):
     fx, fy, cx, cy, k1, k2 = params[:6]
     out = []
     for v, q in enumerate(image_points):
-        rvec, tvec = params[6 + 6 * v: 9 + 6 * v], params[9 + 6 * v: 12 + 6 * v]
+        rvec, tvec = params[6 + 6 * v : 9 + 6 * v], params[9 + 6 * v : 12 + 6 * v]
         p = board @ R_from_rvec(rvec).T + tvec
         x, y = p[:, 0] / p[:, 2], p[:, 1] / p[:, 2]
-        r2 = x ** 2 + y ** 2
-        s = 1 + k1 * r2 + k2 * r2 ** 2
+        r2 = x**2 + y**2
+        s = 1 + k1 * r2 + k2 * r2**2
         pred = np.column_stack([fx * x * s + cx, fy * y * s + cy])
         out.append((np.asarray(q, dtype=float) - pred).ravel())
     return np.concatenate(out)
@@ -453,9 +480,16 @@ print(f"RMS reprojection error: {cal_d.rms:.1e} px")
 # %%
 noisy = synthesize_views(cam_d, board, poses_d, noise_px=0.3, rng=np.random.default_rng(5))
 cal_n = zhang.calibrate_zhang(board, noisy, IMAGE_SIZE, distortion="radial2")
-truth = dict(fx=cam_d.fx, fy=cam_d.fy, cx=cam_d.cx, cy=cam_d.cy, k1=cam_d.dist_coeffs[0], k2=cam_d.dist_coeffs[1])
+truth = dict(
+    fx=cam_d.fx,
+    fy=cam_d.fy,
+    cx=cam_d.cx,
+    cy=cam_d.cy,
+    k1=cam_d.dist_coeffs[0],
+    k2=cam_d.dist_coeffs[1],
+)
 print(f"{'':>4} {'truth':>11} {'estimate':>11} {'error':>9} {'1 sigma':>9} {'error/sigma':>11}")
-for name, value, s in zip(cal_n.param_names, cal_n.params, cal_n.std):
+for name, value, s in zip(cal_n.param_names, cal_n.params, cal_n.std, strict=True):
     e = value - truth[name]
     print(f"{name:>4} {truth[name]:11.5f} {value:11.5f} {e:9.5f} {s:9.5f} {e / s:11.2f}")
 print(f"RMS = {cal_n.rms:.3f} px")
@@ -482,7 +516,8 @@ plot_extrinsics(cal_n, fig.add_subplot(2, 2, 4, projection="3d"), frame="board")
 fig.tight_layout()
 
 # %%
-plot_std(cal_n);
+plot_std(cal_n)
+plt.show()
 
 # %% [markdown]
 # ### When it cannot work: all boards parallel
@@ -493,12 +528,17 @@ plot_std(cal_n);
 
 # %%
 from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import RigidTransform, R_from_euler
+from labkit.geometry import R_from_euler, RigidTransform
 
 R_same = R_from_euler("x", [20], degrees=True)
-parallel = [RigidTransform(R_same, [dx, dy, 600.0]) for dx, dy in [(-120, -80), (-60, -60), (-90, -20), (-40, -90)]]
+parallel = [
+    RigidTransform(R_same, [dx, dy, 600.0])
+    for dx, dy in [(-120, -80), (-60, -60), (-90, -20), (-40, -90)]
+]
 try:
-    zhang.calibrate_zhang(board, synthesize_views(cam, board, parallel), IMAGE_SIZE, distortion="none")
+    zhang.calibrate_zhang(
+        board, synthesize_views(cam, board, parallel), IMAGE_SIZE, distortion="none"
+    )
 except DegenerateConfigurationError as exc:
     print("DegenerateConfigurationError:", exc)
 
@@ -511,15 +551,18 @@ except DegenerateConfigurationError as exc:
 
 # %%
 import cv2
+
+from labkit.calib.stereo import align_corner_order, calibrate_stereo
 from labkit.data import dataset_path
 from labkit.targets import detect_board
-from labkit.calib.stereo import calibrate_stereo, align_corner_order
 
 folder = dataset_path("opencv_stereo_chessboard")
 names, left, right = [], [], []
 for path in sorted(folder.glob("left*.jpg")):
     det_l = detect_board(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE), (9, 6))
-    det_r = detect_board(cv2.imread(str(folder / path.name.replace("left", "right")), cv2.IMREAD_GRAYSCALE), (9, 6))
+    det_r = detect_board(
+        cv2.imread(str(folder / path.name.replace("left", "right")), cv2.IMREAD_GRAYSCALE), (9, 6)
+    )
     if det_l.found and det_r.found:
         names.append(path.stem[4:])
         left.append(det_l.corners)
@@ -536,7 +579,9 @@ fig, ax = plt.subplots(figsize=(6, 4.5))
 ax.imshow(img, cmap="gray")
 ax.plot(left[0][:, 0], left[0][:, 1], "r.-", ms=4, lw=0.6)
 ax.plot(*left[0][0], "yo", ms=7)
-ax.set_title("left01: detected corners (first corner in yellow)"); ax.axis("off");
+ax.set_title("left01: detected corners (first corner in yellow)")
+ax.axis("off")
+plt.show()
 
 # %% [markdown]
 # ### Calibrate each camera and the pair
@@ -571,31 +616,71 @@ print(st)
 
 # %%
 bouguet = {  # PROVENANCE.md: Bouguet's stereo calibration; the +- values are about 3 sigma
-    "left":  dict(fx=(533.52331, 0.83147), fy=(533.52699, 0.84055), cx=(341.60376, 1.23937), cy=(235.19287, 1.20470),
-                  k1=(-0.28838, 0.00621), k2=(0.09714, 0.02155), p1=(0.00109, 0.00028), p2=(-0.00030, 0.00034)),
-    "right": dict(fx=(536.81377, 0.87631), fy=(536.47649, 0.86541), cx=(326.28657, 1.31444), cy=(250.10121, 1.16609),
-                  k1=(-0.28943, 0.00486), k2=(0.10690, 0.00883), p1=(-0.00059, 0.00022), p2=(0.00014, 0.00055)),
+    "left": dict(
+        fx=(533.52331, 0.83147),
+        fy=(533.52699, 0.84055),
+        cx=(341.60376, 1.23937),
+        cy=(235.19287, 1.20470),
+        k1=(-0.28838, 0.00621),
+        k2=(0.09714, 0.02155),
+        p1=(0.00109, 0.00028),
+        p2=(-0.00030, 0.00034),
+    ),
+    "right": dict(
+        fx=(536.81377, 0.87631),
+        fy=(536.47649, 0.86541),
+        cx=(326.28657, 1.31444),
+        cy=(250.10121, 1.16609),
+        k1=(-0.28943, 0.00486),
+        k2=(0.10690, 0.00883),
+        p1=(-0.00059, 0.00022),
+        p2=(0.00014, 0.00055),
+    ),
 }
-opencv_left = dict(fx=535.9157, fy=535.9157, cx=342.2832, cy=235.5708, k1=-0.26637, k2=-0.03859, p1=0.00178, p2=-0.00028)
+opencv_left = dict(
+    fx=535.9157,
+    fy=535.9157,
+    cx=342.2832,
+    cy=235.5708,
+    k1=-0.26637,
+    k2=-0.03859,
+    p1=0.00178,
+    p2=-0.00028,
+)
 
 std = st.std_by_name
-print(f"{'':>9} {'labkit':>10} {'1 sigma':>8} {'3 sigma':>8} | {'Bouguet':>10} {'+-(~3s)':>8} | {'OpenCV yml':>10}")
+print(
+    f"{'':>9} {'labkit':>10} {'1 sigma':>8} {'3 sigma':>8} | "
+    f"{'Bouguet':>10} {'+-(~3s)':>8} | {'OpenCV yml':>10}"
+)
 for cam_name in ("left", "right"):
-    for j, p in enumerate(("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2")):
+    for p in ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"):
         ours = st.params[st.param_names.index(f"{cam_name}.{p}")]
         s = std[f"{cam_name}.{p}"]
         b, bs = bouguet[cam_name][p]
         ocv = f"{opencv_left[p]:10.4f}" if cam_name == "left" else ""
-        print(f"{cam_name + '.' + p:>9} {ours:10.4f} {s:8.4f} {3 * s:8.4f} | {b:10.4f} {bs:8.4f} | {ocv}")
+        print(
+            f"{cam_name + '.' + p:>9} {ours:10.4f} {s:8.4f} {3 * s:8.4f} | "
+            f"{b:10.4f} {bs:8.4f} | {ocv}"
+        )
 om_b, om_bs = [0.00669, 0.00452, -0.00350], [0.00270, 0.00308, 0.00029]
 T_b, T_bs = [-99.80198, 1.12443, 0.05041], [0.14200, 0.11352, 0.49773]
 for k in range(3):
-    print(f"{'om_' + 'xyz'[k]:>9} {st.rvec[k]:10.5f} {st.std_rvec[k]:8.5f} {3 * st.std_rvec[k]:8.5f} | {om_b[k]:10.5f} {om_bs[k]:8.5f} |")
+    print(
+        f"{'om_' + 'xyz'[k]:>9} {st.rvec[k]:10.5f} {st.std_rvec[k]:8.5f} "
+        f"{3 * st.std_rvec[k]:8.5f} | {om_b[k]:10.5f} {om_bs[k]:8.5f} |"
+    )
 for k in range(3):
-    print(f"{'T_' + 'xyz'[k] + ' mm':>9} {st.T[k]:10.4f} {st.std_T[k]:8.4f} {3 * st.std_T[k]:8.4f} | {T_b[k]:10.4f} {T_bs[k]:8.4f} |")
+    print(
+        f"{'T_' + 'xyz'[k] + ' mm':>9} {st.T[k]:10.4f} {st.std_T[k]:8.4f} "
+        f"{3 * st.std_T[k]:8.4f} | {T_b[k]:10.4f} {T_bs[k]:8.4f} |"
+    )
 print(f"baseline {st.baseline:.2f} mm, stereo RMS {st.rms:.3f} px")
-ratios = [abs(st.params[st.param_names.index(f"{c}.{p}")] - bouguet[c][p][0]) / bouguet[c][p][1]
-          for c in bouguet for p in bouguet[c]]
+ratios = [
+    abs(st.params[st.param_names.index(f"{c}.{p}")] - bouguet[c][p][0]) / bouguet[c][p][1]
+    for c in bouguet
+    for p in bouguet[c]
+]
 ratios += [abs(st.rvec[k] - om_b[k]) / om_bs[k] for k in range(3)]
 ratios += [abs(st.T[k] - T_b[k]) / T_bs[k] for k in range(3)]
 print(f"largest |labkit - Bouguet| / Bouguet's +-: {max(ratios):.2f} (< 1: within his ~3 sigma)")
@@ -622,10 +707,11 @@ print(f"ratio of baselines {st25.baseline / st.baseline:.6f} (25/30 = {25 / 30:.
 
 # %%
 crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 1000, 1e-15)
-obj32 = [board30.astype(np.float32)] * len(left)          # OpenCV wants float32 points
-img32 = [q.astype(np.float32) for q in left]               # (the detected corners are float32)
-rms_cv, K_cv, d_cv = cv2.calibrateCamera(obj32, img32, IMAGE_SIZE, None, None,
-                                         flags=cv2.CALIB_FIX_K3, criteria=crit)[:3]
+obj32 = [board30.astype(np.float32)] * len(left)  # OpenCV wants float32 points
+img32 = [q.astype(np.float32) for q in left]  # (the detected corners are float32)
+rms_cv, K_cv, d_cv = cv2.calibrateCamera(
+    obj32, img32, IMAGE_SIZE, None, None, flags=cv2.CALIB_FIX_K3, criteria=crit
+)[:3]
 print(f"RMS: labkit {cal_l.rms:.10f}   OpenCV {rms_cv:.10f}")
 print(f"largest relative difference in K: {np.abs(cal_l.K - K_cv).max() / K_cv[0, 0]:.1e}")
 print(f"largest difference in k1 k2 p1 p2: {np.abs(cal_l.dist[:4] - d_cv.ravel()[:4]).max():.1e}")

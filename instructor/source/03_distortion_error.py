@@ -23,8 +23,8 @@
 # 2. calibrate a camera twice on *training* images — with lab 01's DLT and with lab 02's Zhang
 #    method — and **predict a held-out test image** whose board pose is known;
 # 3. measure the mismatch in **three spaces**: distorted pixels (what the camera saw), undistorted
-#    (ideal) pixels (what a perfect pinhole would have seen), and **object space** (millimetres on the
-#    board);
+#    (ideal) pixels (what a perfect pinhole would have seen), and **object space** (millimetres on
+#    the board);
 # 4. see why the *formula* for "the error" matters, find a bad view that the RMS hides, map the
 #    **uncertainty** of the calibration over the image and check it by **cross-validation**;
 # 5. do it all on OpenCV's own sample images, where one view is bad and nobody flagged it.
@@ -36,18 +36,29 @@
 # %%
 # %matplotlib inline
 import warnings
-import numpy as np
+
 import matplotlib.pyplot as plt
+import numpy as np
+
 import labkit
 from labkit import diagnostics as dg
 from labkit.calib import zhang
 from labkit.calib.dlt import calibrate_dlt, project_with_P
-from labkit.geometry import RigidTransform, R_from_rvec
+from labkit.geometry import R_from_rvec, RigidTransform
 from labkit.models import BrownConrady, PinholeCamera
-from labkit.synthetic import make_chessboard, make_rig_points, make_board_poses, synthesize_views, render_board_image
 from labkit.plots.calibration import plot_per_view_rms, plot_residuals
-from labkit.plots.distortion import (plot_distortion_field, plot_distorted_grid, plot_uncertainty_map,
-                                     plot_crossval_map)
+from labkit.plots.distortion import (
+    plot_crossval_map,
+    plot_distortion_field,
+    plot_uncertainty_map,
+)
+from labkit.synthetic import (
+    make_board_poses,
+    make_chessboard,
+    make_rig_points,
+    render_board_image,
+    synthesize_views,
+)
 
 np.set_printoptions(precision=5, suppress=True)
 IMAGE_SIZE = (640, 480)
@@ -73,6 +84,7 @@ IMAGE_SIZE = (640, 480)
 # **Exercise 1.** Write `distort_normalized(x_n, dist)`: `(N, 2)` undistorted normalised points and
 # `dist = [k1, k2, p1, p2, k3]` in, `(N, 2)` distorted normalised points out.
 
+
 # %%
 def distort_normalized(x_n, dist):
     """(N, 2) undistorted normalised points, dist = [k1, k2, p1, p2, k3] -> (N, 2) distorted."""
@@ -80,10 +92,10 @@ def distort_normalized(x_n, dist):
     x_n = np.asarray(x_n, dtype=float)
     k1, k2, p1, p2, k3 = np.asarray(dist, dtype=float)
     x, y = x_n[:, 0], x_n[:, 1]
-    r2 = x ** 2 + y ** 2
-    radial = 1 + k1 * r2 + k2 * r2 ** 2 + k3 * r2 ** 3
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x ** 2)
-    yd = y * radial + p1 * (r2 + 2 * y ** 2) + 2 * p2 * x * y
+    r2 = x**2 + y**2
+    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x**2)
+    yd = y * radial + p1 * (r2 + 2 * y**2) + 2 * p2 * x * y
     return np.column_stack([xd, yd])
     ### END SOLUTION
 
@@ -98,7 +110,8 @@ labkit.check("distort_normalized")
 # %%
 x_demo = np.random.default_rng(0).uniform(-0.6, 0.6, size=(200, 2))
 lens = BrownConrady(k1=-0.28, k2=0.09, p1=0.0011, p2=-0.0006)
-print(f"largest difference from the library: {np.abs(distort_normalized(x_demo, lens.coeffs) - lens.distort(x_demo)).max():.1e}")
+diff = np.abs(distort_normalized(x_demo, lens.coeffs) - lens.distort(x_demo)).max()
+print(f"largest difference from the library: {diff:.1e}")
 
 # %% [markdown]
 # Bouguet's toolbox draws a lens as a **distortion field**: for each ideal pixel, an arrow to where
@@ -108,10 +121,16 @@ print(f"largest difference from the library: {np.abs(distort_normalized(x_demo, 
 # library's `BrownConrady.distort`, the same formula.)
 
 # %%
-truth = PinholeCamera(531.3, 528.5, 331.1, 241.9,
-                      distortion=BrownConrady(k1=-0.28, k2=0.09, p1=0.0011, p2=-0.0006), image_size=IMAGE_SIZE)
+truth = PinholeCamera(
+    531.3,
+    528.5,
+    331.1,
+    241.9,
+    distortion=BrownConrady(k1=-0.28, k2=0.09, p1=0.0011, p2=-0.0006),
+    image_size=IMAGE_SIZE,
+)
 fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))
-for ax, comp in zip(axes, ("radial", "tangential", "total")):
+for ax, comp in zip(axes, ("radial", "tangential", "total"), strict=True):
     plot_distortion_field(truth, ax, component=comp)
 fig.tight_layout()
 
@@ -132,6 +151,7 @@ fig.tight_layout()
 # **Exercise 2.** Write `undistort_normalized(x_d, dist)`, the inverse of exercise 1, accurate to
 # 1e-9 (iterate enough).
 
+
 # %%
 def undistort_normalized(x_d, dist):
     """(N, 2) distorted normalised points -> (N, 2) undistorted, by fixed-point iteration."""
@@ -141,10 +161,10 @@ def undistort_normalized(x_d, dist):
     x = x_d.copy()
     for _ in range(200):
         xx, yy = x[:, 0], x[:, 1]
-        r2 = xx ** 2 + yy ** 2
-        radial = 1 + k1 * r2 + k2 * r2 ** 2 + k3 * r2 ** 3
-        dx = 2 * p1 * xx * yy + p2 * (r2 + 2 * xx ** 2)
-        dy = p1 * (r2 + 2 * yy ** 2) + 2 * p2 * xx * yy
+        r2 = xx**2 + yy**2
+        radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+        dx = 2 * p1 * xx * yy + p2 * (r2 + 2 * xx**2)
+        dy = p1 * (r2 + 2 * yy**2) + 2 * p2 * xx * yy
         new = np.column_stack([(x_d[:, 0] - dx) / radial, (x_d[:, 1] - dy) / radial])
         if np.max(np.abs(new - x)) < 1e-15:
             return new
@@ -162,44 +182,54 @@ labkit.check("undistort_normalized")
 
 # %%
 d = truth.distortion
-corners = truth.normalized_from_pixels(np.array([[320.0, 240.0], [500.0, 350.0], [630.0, 470.0], [5.0, 5.0]]))
+corners = truth.normalized_from_pixels(
+    np.array([[320.0, 240.0], [500.0, 350.0], [630.0, 470.0], [5.0, 5.0]])
+)
 x_true = d.undistort(corners)
 for n_iter in (1, 3, 5, 10, 20):
     x = corners.copy()
     for _ in range(n_iter):
-        r2 = (x ** 2).sum(1, keepdims=True)
-        radial = 1 + d.k1 * r2 + d.k2 * r2 ** 2 + d.k3 * r2 ** 3
+        r2 = (x**2).sum(1, keepdims=True)
+        radial = 1 + d.k1 * r2 + d.k2 * r2**2 + d.k3 * r2**3
         x = (corners - (d.distort(x) - x * radial)) / radial
     err_px = np.abs(x - x_true).max(axis=1) * truth.fx
-    print(f"{n_iter:3d} iterations: error in px at centre, mid, corner, corner = {np.round(err_px, 4)}")
+    print(
+        f"{n_iter:3d} iterations: error in px at centre, mid, corner, corner = "
+        f"{np.round(err_px, 4)}"
+    )
 
 # %% [markdown]
 # # Part B — train, test, and three ways to measure the error
 #
 # We repeat the seed lab's experiment with a virtual camera (the one drawn above), so the truth is
-# known. **Training:** (1) a 3-D rig — the board at heights 0, 50 and 100 mm — for the DLT of lab 01;
-# its frame is the world frame; (2) ten free poses of the board for Zhang's method (lab 02), the first
-# one at the rig's base so that Zhang's calibration also knows where the world is. **Test:** one new
-# board pose, recorded in the world frame (as a robot would report it), that neither calibration saw.
-# All corners have 0.2 px of detection noise.
+# known. **Training:** (1) a 3-D rig — the board at heights 0, 50 and 100 mm — for the DLT of lab
+# 01; its frame is the world frame; (2) ten free poses of the board for Zhang's method (lab 02), the
+# first one at the rig's base so that Zhang's calibration also knows where the world is. **Test:**
+# one new board pose, recorded in the world frame (as a robot would report it), that neither
+# calibration saw. All corners have 0.2 px of detection noise.
 
 # %%
 rng = np.random.default_rng(3)
-board = make_chessboard((9, 6), 25.0)                   # (54, 3), z = 0, mm
+board = make_chessboard((9, 6), 25.0)  # (54, 3), z = 0, mm
 rig = make_rig_points((9, 6), 25.0, heights=(0.0, 50.0, 100.0))
-T_cam_world = make_board_poses(rng, 1, board_points=rig, camera=truth)[0]   # the rig's (world's) pose
+T_cam_world = make_board_poses(rng, 1, board_points=rig, camera=truth)[
+    0
+]  # the rig's (world's) pose
 q_rig = synthesize_views(truth, rig, [T_cam_world], noise_px=0.2, rng=rng)[0]
 
 train_poses = [T_cam_world] + make_board_poses(rng, 9, board_points=board, camera=truth)
 train = synthesize_views(truth, board, train_poses, noise_px=0.2, rng=rng)
 
-T_cam_test = make_board_poses(rng, 1, board_points=board, camera=truth, tilt_deg=(30, 40),
-                              distance=(300.0, 340.0))[0]
-T_world_test = T_cam_world.inverse @ T_cam_test         # "measured" pose of the test board in the world
+T_cam_test = make_board_poses(
+    rng, 1, board_points=board, camera=truth, tilt_deg=(30, 40), distance=(300.0, 340.0)
+)[0]
+T_world_test = T_cam_world.inverse @ T_cam_test  # "measured" pose of the test board in the world
 q_test = synthesize_views(truth, board, [T_cam_test], noise_px=0.2, rng=rng)[0]
 
-dlt = calibrate_dlt(rig, q_rig)                          # lab 01: P = K [R | t], no distortion
-cal = zhang.calibrate_zhang(board, train, IMAGE_SIZE, distortion="brown4")   # lab 02, with k1 k2 p1 p2
+dlt = calibrate_dlt(rig, q_rig)  # lab 01: P = K [R | t], no distortion
+cal = zhang.calibrate_zhang(
+    board, train, IMAGE_SIZE, distortion="brown4"
+)  # lab 02, with k1 k2 p1 p2
 print(dlt)
 print(cal)
 
@@ -216,9 +246,9 @@ print(cal)
 X_world = T_world_test.apply(board)
 pred_dlt = project_with_P(dlt.P, X_world)
 
-cam_zh = cal.camera                                          # K and k1 k2 p1 p2
+cam_zh = cal.camera  # K and k1 k2 p1 p2
 cam_zh_nodist = PinholeCamera.from_K(cal.K, image_size=IMAGE_SIZE)
-T_cam_test_zh = cal.T_cam_board[0] @ T_world_test            # world = board of training view 1
+T_cam_test_zh = cal.T_cam_board[0] @ T_world_test  # world = board of training view 1
 pred_zh = cam_zh.project(board, T_cam_world=T_cam_test_zh)
 cam_dlt = PinholeCamera.from_K(dlt.K, image_size=IMAGE_SIZE)
 T_cam_test_dlt = RigidTransform(dlt.R, dlt.t) @ T_world_test
@@ -227,8 +257,12 @@ fig, ax = plt.subplots(figsize=(7, 5))
 ax.plot(q_test[:, 0], q_test[:, 1], "k+", ms=7, label="observed (test view)")
 ax.plot(pred_dlt[:, 0], pred_dlt[:, 1], "r.", ms=4, label="predicted by the DLT")
 ax.plot(pred_zh[:, 0], pred_zh[:, 1], "c.", ms=4, label="predicted by Zhang (with distortion)")
-ax.set_xlim(-0.5, 639.5); ax.set_ylim(479.5, -0.5); ax.set_aspect("equal"); ax.legend(fontsize=8)
-ax.set_title("Held-out test view: observed and predicted corners");
+ax.set_xlim(-0.5, 639.5)
+ax.set_ylim(479.5, -0.5)
+ax.set_aspect("equal")
+ax.legend(fontsize=8)
+ax.set_title("Held-out test view: observed and predicted corners")
+plt.show()
 
 
 # %% [markdown]
@@ -247,9 +281,10 @@ ax.set_title("Held-out test view: observed and predicted corners");
 #    board coordinates.
 #
 # **Exercises 3–5.** Write the three functions. Each takes `(K, dist, rvec, tvec, board, q)`
-# (`rvec, tvec` the pose of the board in the camera, `board` `(N, 3)` with $z = 0$, `q` `(N, 2)`) and
-# returns `(N, 2)` residuals, observed minus predicted. Use `R_from_rvec(rvec)` and your functions
-# from exercises 1 and 2.
+# (`rvec, tvec` the pose of the board in the camera, `board` `(N, 3)` with $z = 0$, `q` `(N, 2)`)
+# and returns `(N, 2)` residuals, observed minus predicted. Use `R_from_rvec(rvec)` and your
+# functions from exercises 1 and 2.
+
 
 # %%
 def distorted_pixel_errors(K, dist, rvec, tvec, board, q):
@@ -287,7 +322,7 @@ labkit.check("undistorted_pixel_errors")
 
 # %%
 def object_space_errors(K, dist, rvec, tvec, board, q):
-    """Where the observed rays meet the board plane minus the true board (X, Y); (N, 2) board units."""
+    """Return where the observed rays meet the board minus the true board (X, Y), (N, 2)."""
     ### BEGIN SOLUTION
     K = np.asarray(K, dtype=float)
     q = np.asarray(q, dtype=float)
@@ -314,7 +349,9 @@ labkit.check("object_space_errors")
 # %%
 rows = {
     "DLT (no distortion model)": dg.errors_in_three_spaces(cam_dlt, board, q_test, T_cam_test_dlt),
-    "Zhang, distortion ignored": dg.errors_in_three_spaces(cam_zh_nodist, board, q_test, T_cam_test_zh),
+    "Zhang, distortion ignored": dg.errors_in_three_spaces(
+        cam_zh_nodist, board, q_test, T_cam_test_zh
+    ),
     "Zhang, with distortion": dg.errors_in_three_spaces(cam_zh, board, q_test, T_cam_test_zh),
     "truth (noise only)": dg.errors_in_three_spaces(truth, board, q_test, T_cam_test),
 }
@@ -325,31 +362,51 @@ for name, e in rows.items():
 
 fig, axes = plt.subplots(1, 4, figsize=(19, 3.8))
 e_dlt, e = rows["DLT (no distortion model)"], rows["Zhang, with distortion"]
-plot_residuals(image_points=[q_test], residuals=[e_dlt.distorted_px], image_size=IMAGE_SIZE, ax=axes[0])
+plot_residuals(
+    image_points=[q_test], residuals=[e_dlt.distorted_px], image_size=IMAGE_SIZE, ax=axes[0]
+)
 axes[0].set_title("DLT: pixel errors (" + axes[0].get_title().split("(")[1])
 plot_residuals(image_points=[q_test], residuals=[e.distorted_px], image_size=IMAGE_SIZE, ax=axes[1])
 axes[1].set_title("Zhang: distorted-pixel errors (" + axes[1].get_title().split("(")[1])
-plot_residuals(image_points=[dg.undistort_pixels(cam_zh, q_test)], residuals=[e.undistorted_px],
-               image_size=IMAGE_SIZE, ax=axes[2])
+plot_residuals(
+    image_points=[dg.undistort_pixels(cam_zh, q_test)],
+    residuals=[e.undistorted_px],
+    image_size=IMAGE_SIZE,
+    ax=axes[2],
+)
 axes[2].set_title("Zhang: undistorted-pixel errors (" + axes[2].get_title().split("(")[1])
 mag = 0.05 * np.ptp(board[:, 0]) / np.abs(e.object).max()
-axes[3].quiver(board[:, 0], board[:, 1], mag * e.object[:, 0], mag * e.object[:, 1], angles="xy",
-               scale_units="xy", scale=1, color="tab:green")
-axes[3].set_aspect("equal"); axes[3].invert_yaxis(); axes[3].set_xlabel("X (mm)"); axes[3].set_ylabel("Y (mm)")
-axes[3].set_title(f"Zhang: object-space errors x{mag:.0f} (largest {np.linalg.norm(e.object, axis=1).max():.2f} mm)")
+axes[3].quiver(
+    board[:, 0],
+    board[:, 1],
+    mag * e.object[:, 0],
+    mag * e.object[:, 1],
+    angles="xy",
+    scale_units="xy",
+    scale=1,
+    color="tab:green",
+)
+axes[3].set_aspect("equal")
+axes[3].invert_yaxis()
+axes[3].set_xlabel("X (mm)")
+axes[3].set_ylabel("Y (mm)")
+axes[3].set_title(
+    f"Zhang: object-space errors x{mag:.0f} "
+    f"(largest {np.linalg.norm(e.object, axis=1).max():.2f} mm)"
+)
 fig.tight_layout()
 
 # %% [markdown]
-# **Read the table.** The DLT's pinhole model cannot bend lines, so it is off by pixels, and millimetres
-# on the board (its one rig view, only 100 mm deep, also pins down the principal point poorly: compare
-# its $c_x$ with the truth, 331.1); the same happens if Zhang's distortion is simply
+# **Read the table.** The DLT's pinhole model cannot bend lines, so it is off by pixels, and
+# millimetres on the board (its one rig view, only 100 mm deep, also pins down the principal point
+# poorly: compare its $c_x$ with the truth, 331.1); the same happens if Zhang's distortion is simply
 # forgotten. With the distortion, the error falls close to the noise level (the truth row:
-# about $0.2\sqrt2 \approx 0.28$ px for 0.2 px per coordinate) in every space; the rest comes from the
-# uncertainty of the calibration and of the world pose, which Zhang's method takes from its first
-# training view — a held-out test shows both, the training RMS neither. Undistorted-pixel errors are a bit larger than distorted ones
-# near the edges: barrel distortion squeezes the edge of the image, and undistortion stretches the
-# noise with it. Object-space errors scale with the distance to the board (here $\approx$ 0.3 px ×
-# $Z / f$).
+# about $0.2\sqrt2 \approx 0.28$ px for 0.2 px per coordinate) in every space; the rest comes from
+# the uncertainty of the calibration and of the world pose, which Zhang's method takes from its
+# first training view — a held-out test shows both, the training RMS neither. Undistorted-pixel
+# errors are a bit larger than distorted ones near the edges: barrel distortion squeezes the edge of
+# the image, and undistortion stretches the noise with it. Object-space errors scale with the
+# distance to the board (here $\approx$ 0.3 px × $Z / f$).
 
 # %% [markdown]
 # ## "The" reprojection error: which formula?
@@ -357,8 +414,8 @@ fig.tight_layout()
 # Even the summary of the same residuals is not unique. `cv2.calibrateCamera` returns
 # $\sqrt{\sum\|e\|^2 / N}$. Others report the standard deviation per coordinate (÷ 2N), the mean of
 # the lengths $\|e\|$, or — in OpenCV's *old* Python tutorial, copied into countless blog posts —
-# $\frac1V\sum_v \|e_v\|_2 / N_v$, an L2 norm divided by $N$ instead of $\sqrt N$. The last one shrinks
-# with the number of corners, so a 9×6 board looks 7× better than it is:
+# $\frac1V\sum_v \|e_v\|_2 / N_v$, an L2 norm divided by $N$ instead of $\sqrt N$. The last one
+# shrinks with the number of corners, so a 9×6 board looks 7× better than it is:
 
 # %%
 f = dg.error_formulas(cal.residuals)
@@ -369,17 +426,20 @@ print(f"\nratio rms / tutorial = {f.rms / f.opencv_tutorial:.2f}  (sqrt(54) = {n
 # %% [markdown]
 # ## Per-view errors
 #
-# The overall RMS mixes all views. Per view, $\mathrm{RMS}_v = \sqrt{\frac{1}{N_v}\sum_i \|e_{vi}\|^2}$
-# (OpenCV's `perViewErrors`).
+# The overall RMS mixes all views. Per view, $\mathrm{RMS}_v = \sqrt{\frac{1}{N_v}\sum_i
+# \|e_{vi}\|^2}$ (OpenCV's `perViewErrors`).
 #
 # **Exercise 6.** Write `per_view_rms(residuals)`: a list of `(N_v, 2)` arrays in, the `(V,)` array
 # of per-view RMS values out.
+
 
 # %%
 def per_view_rms(residuals):
     """List of V (N_v, 2) residual arrays -> (V,) RMS of each view."""
     ### BEGIN SOLUTION
-    return np.array([np.sqrt(np.mean(np.sum(np.asarray(e, dtype=float) ** 2, axis=1))) for e in residuals])
+    return np.array(
+        [np.sqrt(np.mean(np.sum(np.asarray(e, dtype=float) ** 2, axis=1))) for e in residuals]
+    )
     ### END SOLUTION
 
 
@@ -391,8 +451,8 @@ labkit.check("per_view_rms")
 #
 # Lab 02 gave a standard deviation for each parameter. What matters to a user is the consequence in
 # pixels: if the intrinsics are off by their uncertainty, how far does a known direction move in the
-# image? Propagating the covariance $\Sigma$ through the Jacobian $J(q)$ of the projection w.r.t. the
-# intrinsics gives $C(q) = J \Sigma J^T$, and $\sigma(q) = \sqrt{\operatorname{tr} C(q)}$. (The
+# image? Propagating the covariance $\Sigma$ through the Jacobian $J(q)$ of the projection w.r.t.
+# the intrinsics gives $C(q) = J \Sigma J^T$, and $\sigma(q) = \sqrt{\operatorname{tr} C(q)}$. (The
 # direction is held fixed in the camera frame — the poses do not move; see
 # `labkit.diagnostics.uncertainty` for this choice.) A Monte-Carlo run — sample intrinsics from
 # $\mathcal N(\hat\theta, \Sigma)$, reproject — checks the linearisation. Correlations come with it:
@@ -403,12 +463,13 @@ umap = dg.projection_uncertainty_map(cal, step=20)
 pix = np.array([[320.0, 240.0], [100.0, 80.0], [20.0, 460.0], [620.0, 20.0]])
 mc = dg.monte_carlo_projection_sigma(cal, pix, n_samples=2000, rng=np.random.default_rng(0))
 lin = np.sqrt(np.trace(dg.projection_covariance(cal, pix), axis1=1, axis2=2))
-for p, a, b in zip(pix, lin, mc):
+for p, a, b in zip(pix, lin, mc, strict=True):
     print(f"pixel {p}: linear sigma {a:.4f} px, Monte Carlo {b:.4f} px")
 corr = dg.correlation_from_covariance(cal.covariance, cal.param_names, warn=False)
 print(corr.table())
 fig, ax = plt.subplots(figsize=(6.5, 4.5))
-plot_uncertainty_map(umap, ax);
+plot_uncertainty_map(umap, ax)
+plt.show()
 
 
 # %% [markdown]
@@ -419,7 +480,9 @@ plot_uncertainty_map(umap, ax);
 # $\sqrt{\operatorname{tr}(C_A + C_B)}$. Where they differ more, something is not modelled.
 #
 # **Exercise 7.** Write `cross_validation_difference(K_a, dist_a, K_b, dist_b, q)`: for pixels
-# `q` `(N, 2)` of camera A, the ray that A sees there (undistort), re-projected by camera B, minus `q`.
+# `q` `(N, 2)` of camera A, the ray that A sees there (undistort), re-projected by camera B, minus
+# `q`.
+
 
 # %%
 def cross_validation_difference(K_a, dist_a, K_b, dist_b, q):
@@ -441,15 +504,18 @@ labkit.check("cross_validation_difference")
 cv = dg.cross_validate_subsets(board, train, IMAGE_SIZE, distortion="brown4", step=20)
 print(cv)
 fig, ax = plt.subplots(figsize=(6.5, 4.5))
-plot_crossval_map(cv, ax);
+plot_crossval_map(cv, ax)
+plt.show()
 
 # %% [markdown]
 # Finally, **model choice by held-out error**: does adding $k_3$ help? Every view is predicted by a
-# calibration made without it (its pose refitted, so only the intrinsics are judged). The truth has no
-# $k_3$: the extra parameter lowers the training error a little, never the held-out error.
+# calibration made without it (its pose refitted, so only the intrinsics are judged). The truth has
+# no $k_3$: the extra parameter lowers the training error a little, never the held-out error.
 
 # %%
-mc_models = dg.compare_models_heldout(board, train, IMAGE_SIZE, models=("radial2", "brown4", "brown5"))
+mc_models = dg.compare_models_heldout(
+    board, train, IMAGE_SIZE, models=("radial2", "brown4", "brown5")
+)
 print(mc_models.table())
 print("best by held-out error:", mc_models.best)
 
@@ -459,36 +525,46 @@ print("best by held-out error:", mc_models.best)
 # For whole images, build a map that says, for each pixel of the undistorted output, where to sample
 # the distorted input ($x = K^{-1}(u, v, 1)$, distort, apply $K$), then resample (`cv2.remap`). The
 # library's `dg.undistort_maps` agrees with `cv2.initUndistortRectifyMap`. A straightness score —
-# the RMS distance of the corners of each board row and column from a fitted straight line — measures
-# the result.
+# the RMS distance of the corners of each board row and column from a fitted straight line —
+# measures the result.
 
 # %%
 import cv2
+
 from labkit.targets import detect_board
 
 T_show = RigidTransform.from_rvec_tvec([0.1, -0.25, 0.05], [-115.0, -70.0, 330.0])
-img, true_corners = render_board_image(truth, T_show, (9, 6), 25.0, rng=np.random.default_rng(1), noise_std=2.0)
+img, true_corners = render_board_image(
+    truth, T_show, (9, 6), 25.0, rng=np.random.default_rng(1), noise_std=2.0
+)
 und = dg.undistort_image(img, cam_zh)
 scores = []
 for im in (img, und):
     det = detect_board(im, (9, 6))
     scores.append(dg.line_straightness(dg.board_lines(det.corners, (9, 6))))
 mu, mv = dg.undistort_maps(cam_zh)
-cu, cv_ = cv2.initUndistortRectifyMap(cam_zh.K, cam_zh.dist_coeffs, None, cam_zh.K, IMAGE_SIZE, cv2.CV_32FC1)
-print(f"largest difference from cv2.initUndistortRectifyMap: {max(np.abs(mu - cu).max(), np.abs(mv - cv_).max()):.1e} px "
-      "(OpenCV stores float32)")
+cu, cv_ = cv2.initUndistortRectifyMap(
+    cam_zh.K, cam_zh.dist_coeffs, None, cam_zh.K, IMAGE_SIZE, cv2.CV_32FC1
+)
+print(
+    "largest difference from cv2.initUndistortRectifyMap: "
+    f"{max(np.abs(mu - cu).max(), np.abs(mv - cv_).max()):.1e} px "
+    "(OpenCV stores float32)"
+)
 fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
-for ax, im, title, s in zip(axes, (img, und), ("as captured", "undistorted"), scores):
-    ax.imshow(im, cmap="gray"); ax.axis("off"); ax.set_title(f"{title}: lines off straight by {s:.2f} px RMS")
+for ax, im, title, s in zip(axes, (img, und), ("as captured", "undistorted"), scores, strict=True):
+    ax.imshow(im, cmap="gray")
+    ax.axis("off")
+    ax.set_title(f"{title}: lines off straight by {s:.2f} px RMS")
 fig.tight_layout()
 
 # %% [markdown]
 # # Part C — OpenCV's own sample, and the view nobody flagged
 #
-# OpenCV ships 13 left-camera images of a 9×6 board (`left01`…`left14`, no `left10`) and the result of
-# its own sample program, `left_intrinsics.yml`: **RMS 0.39 px**, $k_3 = +0.24$. The same file lists
-# the per-view errors. Let us reproduce that run exactly as the sample does it: the classic corner
-# detector, then `cornerSubPix` with an 11×11 half-window, then the 5-coefficient model.
+# OpenCV ships 13 left-camera images of a 9×6 board (`left01`…`left14`, no `left10`) and the result
+# of its own sample program, `left_intrinsics.yml`: **RMS 0.39 px**, $k_3 = +0.24$. The same file
+# lists the per-view errors. Let us reproduce that run exactly as the sample does it: the classic
+# corner detector, then `cornerSubPix` with an 11×11 half-window, then the 5-coefficient model.
 
 # %%
 from labkit.data import dataset_path
@@ -500,25 +576,33 @@ images = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in paths]
 crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 1e-4)
 sample_corners = []
 for im in images:  # what OpenCV's calibration sample does
-    ok, c = cv2.findChessboardCorners(im, (9, 6), cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    ok, c = cv2.findChessboardCorners(
+        im, (9, 6), cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    )
     c = cv2.cornerSubPix(im, c, (11, 11), (-1, -1), crit)
     sample_corners.append(c.reshape(-1, 2).astype(float))
 board30 = make_chessboard((9, 6), 30.0)
 cal_s = zhang.calibrate_zhang(board30, sample_corners, IMAGE_SIZE, distortion="brown5")
 print(cal_s)
-print("OpenCV's yml: rms 0.3926, k3 = +0.2384, per view", np.array([0.193, 1.182, 0.173, 0.193, 0.160, 0.180,
-      0.231, 0.242, 0.296, 0.167, 0.202, 0.381, 0.174]))
+print(
+    "OpenCV's yml: rms 0.3926, k3 = +0.2384, per view",
+    np.array(
+        [0.193, 1.182, 0.173, 0.193, 0.160, 0.180, 0.231, 0.242, 0.296, 0.167, 0.202, 0.381, 0.174]
+    ),
+)
 
 
 # %% [markdown]
 # The RMS is small — but per view? Flag outliers **robustly**: the mean and standard deviation of
-# 13 numbers are dragged up by the outlier itself, the median and the median absolute deviation (MAD)
-# are not. The robust z-score is $z_v = 0.6745\,(e_v - \operatorname{med} e)/\operatorname{MAD}$,
-# $\operatorname{MAD} = \operatorname{med}|e - \operatorname{med} e|$; flag $z_v > 3.5$ (Iglewicz and
-# Hoaglin). If the MAD is zero (more than half the values equal) use the mean absolute deviation times
-# $\sqrt{\pi/2}$ as the spread instead; if that is zero too, flag nothing.
+# 13 numbers are dragged up by the outlier itself, the median and the median absolute deviation
+# (MAD) are not. The robust z-score is $z_v = 0.6745\,(e_v - \operatorname{med}
+# e)/\operatorname{MAD}$, $\operatorname{MAD} = \operatorname{med}|e - \operatorname{med} e|$; flag
+# $z_v > 3.5$ (Iglewicz and Hoaglin). If the MAD is zero (more than half the values equal) use the
+# mean absolute deviation times $\sqrt{\pi/2}$ as the spread instead; if that is zero too, flag
+# nothing.
 #
 # **Exercise 8.** Write `flag_outlier_views(values, threshold=3.5)` returning a boolean array.
+
 
 # %%
 def flag_outlier_views(values, threshold=3.5):
@@ -542,17 +626,33 @@ labkit.check("flag_outlier_views")
 
 # %%
 view_flags, view_z = dg.robust_outlier_flags(cal_s.per_view_rms)
-print("flagged views:", [names[i] for i in np.flatnonzero(view_flags)], " robust z:", np.round(view_z, 1))
-loo = dg.leave_one_out(board30, sample_corners, IMAGE_SIZE, distortion="brown5", params=("fx", "cx", "k1", "k3"))
+print(
+    "flagged views:",
+    [names[i] for i in np.flatnonzero(view_flags)],
+    " robust z:",
+    np.round(view_z, 1),
+)
+loo = dg.leave_one_out(
+    board30, sample_corners, IMAGE_SIZE, distortion="brown5", params=("fx", "cx", "k1", "k3")
+)
 print(loo.table(names))
 fig, axes = plt.subplots(1, 2, figsize=(14, 4.5))
 plot_per_view_rms(cal_s, axes[0], labels=names)
 i = int(np.argmax(cal_s.per_view_rms))
 axes[1].imshow(images[i], cmap="gray")
 r = cal_s.residuals[i]
-axes[1].quiver(sample_corners[i][:, 0], sample_corners[i][:, 1], 20 * r[:, 0], 20 * r[:, 1], color="r",
-               angles="xy", scale_units="xy", scale=1)
-axes[1].set_title(f"left{names[i]}: residuals x20"); axes[1].axis("off")
+axes[1].quiver(
+    sample_corners[i][:, 0],
+    sample_corners[i][:, 1],
+    20 * r[:, 0],
+    20 * r[:, 1],
+    color="r",
+    angles="xy",
+    scale_units="xy",
+    scale=1,
+)
+axes[1].set_title(f"left{names[i]}: residuals x20")
+axes[1].axis("off")
 fig.tight_layout()
 
 # %% [markdown]
@@ -560,9 +660,9 @@ fig.tight_layout()
 # out moves $f_x$ by two standard deviations — more than any other view.
 #
 # **Why is that view bad?** Its residuals are large and *systematic* (all pointing the same way
-# along the lower rows): a detection problem, not noise. `cornerSubPix` with half-window 11 looks at a
-# 23×23 px patch around each corner and assumes that only that corner is inside it. In `left02` the
-# board is close and strongly slanted, and neighbouring corners come as close as 24 px — the
+# along the lower rows): a detection problem, not noise. `cornerSubPix` with half-window 11 looks at
+# a 23×23 px patch around each corner and assumes that only that corner is inside it. In `left02`
+# the board is close and strongly slanted, and neighbouring corners come as close as 24 px — the
 # smallest spacing of all 13 views — so the patch reaches the next corners and their edges pull the
 # refined position. Compare with the corners of OpenCV's other detector, `findChessboardCornersSB`
 # (used by `labkit.targets.detect_board`), for several window sizes:
@@ -571,20 +671,33 @@ fig.tight_layout()
 spacing = []
 for c in sample_corners:
     g = c.reshape(6, 9, 2)
-    spacing.append(min(np.linalg.norm(np.diff(g, axis=0), axis=2).min(), np.linalg.norm(np.diff(g, axis=1), axis=2).min()))
-print("closest corners per view (px):", {n: round(float(v), 1) for n, v in zip(names, spacing)})
+    spacing.append(
+        min(
+            np.linalg.norm(np.diff(g, axis=0), axis=2).min(),
+            np.linalg.norm(np.diff(g, axis=1), axis=2).min(),
+        )
+    )
+print(
+    "closest corners per view (px):",
+    {n: round(float(v), 1) for n, v in zip(names, spacing, strict=True)},
+)
 i02 = names.index("02")
-ok, c0 = cv2.findChessboardCorners(images[i02], (9, 6), cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+ok, c0 = cv2.findChessboardCorners(
+    images[i02], (9, 6), cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+)
 sb = detect_board(images[i02], (9, 6)).corners
 for half in (11, 7, 5):
     c = cv2.cornerSubPix(images[i02], c0.copy(), (half, half), (-1, -1), crit).reshape(-1, 2)
-    print(f"left02, half-window {half:2d}: largest distance from the SB corners {np.linalg.norm(c - sb, axis=1).max():.2f} px")
+    print(
+        f"left02, half-window {half:2d}: largest distance from the SB corners "
+        f"{np.linalg.norm(c - sb, axis=1).max():.2f} px"
+    )
 
 # %% [markdown]
 # The sample used the same window for every image and printed only the overall RMS, which one bad
 # view among 13 barely moves. The bad view still bends the fit: $k_3$ (about 0 for this lens, as
-# Bouguet's calibration shows) comes out at +0.25, and $k_2$ and $k_3$ are so correlated that the data
-# cannot tell them apart:
+# Bouguet's calibration shows) comes out at +0.25, and $k_2$ and $k_3$ are so correlated that the
+# data cannot tell them apart:
 
 # %%
 with warnings.catch_warnings(record=True) as caught:
@@ -596,25 +709,27 @@ print(rep.table())
 
 # %% [markdown]
 # **The fix:** a corner window scaled to the square size (labkit's `detect_board` uses 0.4 × the
-# corner spacing). Same images, same model — every view is now alike and the RMS drops from 0.41 to 0.18 px. And is $k_3$
-# worth having? Judge by held-out error, not by the training RMS:
+# corner spacing). Same images, same model — every view is now alike and the RMS drops from 0.41 to
+# 0.18 px. And is $k_3$ worth having? Judge by held-out error, not by the training RMS:
 
 # %%
 good = [detect_board(im, (9, 6)).corners for im in images]
 cal_g = zhang.calibrate_zhang(board30, good, IMAGE_SIZE, distortion="brown5")
 print(cal_g)
 print("per view:", np.round(cal_g.per_view_rms, 3))
-print("k3 = %.3f +- %.3f (1 sigma)" % (cal_g.params[-1], cal_g.std[-1]))
-cmp_real = dg.compare_models_heldout(board30, good, IMAGE_SIZE, models=("radial2", "brown4", "brown5"))
+print(f"k3 = {cal_g.params[-1]:.3f} +- {cal_g.std[-1]:.3f} (1 sigma)")
+cmp_real = dg.compare_models_heldout(
+    board30, good, IMAGE_SIZE, models=("radial2", "brown4", "brown5")
+)
 print(cmp_real.table())
 
 # %% [markdown]
 # ## Explore: what do the coefficients do?
 #
-# Move the sliders: the left panel is the complete distortion field, the right one a grid of straight
-# lines as the lens bends it. Try $k_1 = -0.3$ alone (barrel), then add $k_2$; make $k_3$ large and see
-# the field change sign at the edge (an over-fitted $k_3$ does that outside the area the boards
-# covered); the $p$ terms shift the centre of the pattern.
+# Move the sliders: the left panel is the complete distortion field, the right one a grid of
+# straight lines as the lens bends it. Try $k_1 = -0.3$ alone (barrel), then add $k_2$; make $k_3$
+# large and see the field change sign at the edge (an over-fitted $k_3$ does that outside the area
+# the boards covered); the $p$ terms shift the centre of the pattern.
 
 # %%
 from labkit.widgets.distortion_sliders import distortion_sliders
@@ -632,8 +747,8 @@ distortion_sliders(k1=-0.28, k2=0.09)
 #   that the data cannot determine ($k_3$ here) shows up as a high correlation and as no gain in
 #   held-out error.
 #
-# **Post-lab questions** (from the seed lab): what error did you expect and why? What did you get, in
-# each space, and why? Which calibration would you use for a robot, and where in the image?
+# **Post-lab questions** (from the seed lab): what error did you expect and why? What did you get,
+# in each space, and why? Which calibration would you use for a robot, and where in the image?
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the library on fresh random cases.

@@ -43,8 +43,9 @@
 import datetime as dt
 import time
 
-import numpy as np
 import matplotlib.pyplot as plt
+import numpy as np
+
 import labkit
 from labkit.geometry import R_from_euler, rotation_angle_deg
 from labkit.models import Equisolid
@@ -73,7 +74,8 @@ from labkit.plots import sky as skyplots
 # %%
 fig, ax = plt.subplots(figsize=(6, 4))
 skyplots.plot_fisheye_models(ax=ax)
-ax.set_title("image radius of a ray at angle θ, same f");
+ax.set_title("image radius of a ray at angle θ, same f")
+plt.show()
 
 
 # %% [markdown]
@@ -86,16 +88,19 @@ ax.set_title("image radius of a ray at angle θ, same f");
 # The cases keep every pixel inside the circle $r \le 2f$ where $\arcsin$ is defined (at
 # $r = \sqrt2 f$, $\theta = 90°$: the horizon).
 
+
 # %%
 def equisolid_pixel_to_direction(q, f, cx, cy):
-    """(N, 2) pixels -> (N, 3) unit ray directions for the equisolid model r = 2 f sin(theta / 2)."""
+    """(N, 2) pixels -> (N, 3) unit ray directions, equisolid model r = 2 f sin(theta / 2)."""
     ### BEGIN SOLUTION
     q = np.asarray(q, dtype=float)
     du, dv = q[:, 0] - cx, q[:, 1] - cy
     r = np.hypot(du, dv)
     theta = 2.0 * np.arcsin(np.clip(r / (2.0 * f), 0.0, 1.0))
     phi = np.arctan2(dv, du)
-    return np.column_stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)])
+    return np.column_stack(
+        [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)]
+    )
     ### END SOLUTION
 
 
@@ -113,14 +118,25 @@ labkit.check("equisolid_pixel_to_direction")
 row = np.column_stack([np.arange(300.0, 600.0, 10.0), np.full(30, 299.5)])
 rays = equisolid_pixel_to_direction(row, 212.13, 299.5, 299.5)
 fig, ax = plt.subplots(figsize=(5, 3))
-ax.plot(row[:, 0] - 299.5, np.degrees(np.arccos(np.clip(rays[:, 2], -1, 1))), "o-", ms=3,
-        label="equisolid (your function)")
-ax.plot(row[:, 0] - 299.5, np.degrees((row[:, 0] - 299.5) / 212.13), "k--", lw=1,
-        label="equidistant, θ = r / f")
+ax.plot(
+    row[:, 0] - 299.5,
+    np.degrees(np.arccos(np.clip(rays[:, 2], -1, 1))),
+    "o-",
+    ms=3,
+    label="equisolid (your function)",
+)
+ax.plot(
+    row[:, 0] - 299.5,
+    np.degrees((row[:, 0] - 299.5) / 212.13),
+    "k--",
+    lw=1,
+    label="equidistant, θ = r / f",
+)
 ax.set_xlabel("distance from the centre r (px)")
 ax.set_ylabel("angle from the axis θ (deg)")
 ax.legend(fontsize=8)
-ax.grid(alpha=0.3);
+ax.grid(alpha=0.3)
+plt.show()
 
 
 # %% [markdown]
@@ -131,9 +147,9 @@ ax.grid(alpha=0.3);
 # "longitude" and "latitude" on the sky, fixed to the stars. The Earth turns under that grid
 # once per *sidereal* day (23 h 56 min). The **Greenwich mean sidereal time** GMST is the right
 # ascension crossing the Greenwich meridian (the north–south line through the zenith) at that
-# moment; at longitude $\lambda$ the local sidereal time is $\mathrm{LST} = \mathrm{GMST} + \lambda$,
-# and the *hour angle* $H = \mathrm{LST} - \alpha$ says how far west of the local meridian the
-# star has turned.
+# moment; at longitude $\lambda$ the local sidereal time is $\mathrm{LST} = \mathrm{GMST} +
+# \lambda$, and the *hour angle* $H = \mathrm{LST} - \alpha$ says how far west of the local meridian
+# the star has turned.
 # Simply, with the Julian date JD (days counted continuously; JD 2451545.0 is 2000-01-01 12:00 UT,
 # `labkit.sky.jd_from_datetime` converts a `datetime`),
 #
@@ -150,6 +166,7 @@ ax.grid(alpha=0.3);
 # **degrees**; `lat_deg`, `lon_deg` (degrees, longitude east-positive) and `jd` are numbers.
 # GMST grows by about 361° a day, so it is a large number of degrees: that is fine, $\sin$
 # and $\cos$ do not mind — but convert to radians before calling them.
+
 
 # %%
 def radec_to_enu(ra_deg, dec_deg, lat_deg, lon_deg, jd):
@@ -178,24 +195,41 @@ labkit.check("radec_to_enu")
 # because "10:00" in Alaska and in UTC are nine hours apart.
 
 # %%
-from labkit.sky import (POKER_FLAT, Site, load_bright_stars, star_directions, enu_from_radec_simple,
-                        jd_from_datetime, baseline_enu, R_rect_enu_from_baseline)
 from labkit.calib.posture import angular_errors_deg
+from labkit.sky import (
+    POKER_FLAT,
+    R_rect_enu_from_baseline,
+    Site,
+    baseline_enu,
+    enu_from_radec_simple,
+    jd_from_datetime,
+    load_bright_stars,
+    star_directions,
+)
 
 stars = load_bright_stars(max_magnitude=5.0)
-night = dt.datetime(2012, 2, 1, 10, 0, tzinfo=dt.timezone.utc)      # 01:00 local time, Alaska
+night = dt.datetime(2012, 2, 1, 10, 0, tzinfo=dt.timezone.utc)  # 01:00 local time, Alaska
 site_a = POKER_FLAT
-north, east = 3000 * np.cos(np.radians(70)), 3000 * np.sin(np.radians(70))   # B: 3 km at bearing 70 deg
+north, east = (
+    3000 * np.cos(np.radians(70)),
+    3000 * np.sin(np.radians(70)),
+)  # B: 3 km at bearing 70 deg
 # one degree of latitude is about 111.32 km; a degree of longitude is cos(latitude) times shorter
-site_b = Site(site_a.lat_deg + north / 111_320, site_a.lon_deg + east / (111_320 * np.cos(np.radians(site_a.lat_deg))),
-              site_a.height_m, "B")
+site_b = Site(
+    site_a.lat_deg + north / 111_320,
+    site_a.lon_deg + east / (111_320 * np.cos(np.radians(site_a.lat_deg))),
+    site_a.height_m,
+    "B",
+)
 dirs_a = star_directions(stars, night, site_a)
 dirs_b = star_directions(stars, night, site_b)
 print(stars)
 print(dirs_a)
 print("baseline A->B in A's ENU frame (m):", baseline_enu(site_a, site_b).round(1))
 
-simple = enu_from_radec_simple(stars.ra_deg, stars.dec_deg, site_a.lat_deg, site_a.lon_deg, jd_from_datetime(night))
+simple = enu_from_radec_simple(
+    stars.ra_deg, stars.dec_deg, site_a.lat_deg, site_a.lon_deg, jd_from_datetime(night)
+)
 no_refr = star_directions(stars, night, site_a, refraction=False)
 up = no_refr.alt_deg > 0
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
@@ -207,7 +241,8 @@ ax[1].plot(no_refr.alt_deg[up], angular_errors_deg(dirs_a.enu[up], no_refr.enu[u
 ax[1].set_xlabel("altitude (deg)")
 ax[1].set_ylabel("refraction (arcmin)")
 ax[1].set_yscale("log")
-ax[1].set_title("refraction lifts low stars");
+ax[1].set_title("refraction lifts low stars")
+plt.show()
 
 # %% [markdown]
 # Left: the simple formula (your `radec_to_enu`) is off by up to about 10′ — mostly the
@@ -237,30 +272,49 @@ ax[1].set_title("refraction lifts low stars");
 # brightness.
 
 # %%
-from labkit.sky.render import render_sky
 from labkit.sky.detect import detect_stars
+from labkit.sky.render import render_sky
 
 W = H = 600
-R0 = np.diag([-1.0, -1.0, 1.0])                                      # level, north up
+R0 = np.diag([-1.0, -1.0, 1.0])  # level, north up
 truth = {
-    "A": dict(R=R_from_euler("zxy", [12.0, 0.8, -0.5], degrees=True) @ R0,
-              cam=Equisolid(f=206.0, cx=302.4, cy=297.1), dirs=dirs_a),
-    "B": dict(R=R_from_euler("zxy", [-7.0, -0.4, 1.1], degrees=True) @ R0,
-              cam=Equisolid(f=209.5, cx=296.2, cy=303.8), dirs=dirs_b),
+    "A": dict(
+        R=R_from_euler("zxy", [12.0, 0.8, -0.5], degrees=True) @ R0,
+        cam=Equisolid(f=206.0, cx=302.4, cy=297.1),
+        dirs=dirs_a,
+    ),
+    "B": dict(
+        R=R_from_euler("zxy", [-7.0, -0.4, 1.1], degrees=True) @ R0,
+        cam=Equisolid(f=209.5, cx=296.2, cy=303.8),
+        dirs=dirs_b,
+    ),
 }
 rng = np.random.default_rng(2012)
 images, detections = {}, {}
 for name, t in truth.items():
-    sky = render_sky(t["dirs"], stars.vmag, t["R"], t["cam"], (W, H), rng=rng, hr=stars.hr,
-                     psf_sigma_px=0.9, n_hot_pixels=20)
+    sky = render_sky(
+        t["dirs"],
+        stars.vmag,
+        t["R"],
+        t["cam"],
+        (W, H),
+        rng=rng,
+        hr=stars.hr,
+        psf_sigma_px=0.9,
+        n_hot_pixels=20,
+    )
     images[name] = sky
     detections[name] = detect_stars(sky.image)
     print(name, sky, "->", detections[name])
 
 fig, axes = plt.subplots(1, 2, figsize=(10, 5))
-for ax, name in zip(axes, "AB"):
-    skyplots.plot_star_overlay(images[name].image, detections[name].pixels[:150], ax=ax,
-                                       title=f"camera {name}: 150 brightest detections")
+for ax, name in zip(axes, "AB", strict=True):
+    skyplots.plot_star_overlay(
+        images[name].image,
+        detections[name].pixels[:150],
+        ax=ax,
+        title=f"camera {name}: 150 brightest detections",
+    )
 
 
 # %% [markdown]
@@ -287,6 +341,7 @@ for ax, name in zip(axes, "AB"):
 # through a *mirrored* image — an axis flipped by mistake — where $UV^\top$ is exactly a
 # reflection: the determinant fix still returns the best *rotation*.
 
+
 # %%
 def wahba_svd(v_cam, v_ref, weights):
     """Rotation R (det +1) minimising sum_k w_k |v_cam_k - R v_ref_k|^2."""
@@ -305,9 +360,10 @@ labkit.check("wahba_svd")
 
 # %% [markdown]
 # **Exercise 4.** Write `angular_error_deg(v_a, v_b)`: for two `(N, 3)` arrays, the `(N,)` angles
-# in degrees between corresponding rows (not necessarily unit length). `np.arccos` of a dot product loses
-# precision for tiny angles and gives NaN just above 1; $\operatorname{atan2}(|a\times b|,\ a\cdot b)$
-# is exact everywhere.
+# in degrees between corresponding rows (not necessarily unit length). `np.arccos` of a dot product
+# loses precision for tiny angles and gives NaN just above 1; $\operatorname{atan2}(|a\times b|,\
+# a\cdot b)$ is exact everywhere.
+
 
 # %%
 def angular_error_deg(v_a, v_b):
@@ -344,17 +400,29 @@ labkit.check("angular_error_deg")
 # true posture (known because the night is synthetic).
 
 # %%
-from labkit.calib.posture import identify_and_calibrate, depth_error
+from labkit.calib.posture import depth_error, identify_and_calibrate
 
-tentative = Equisolid(f=W / 2 / np.sqrt(2), cx=(W - 1) / 2, cy=(H - 1) / 2)   # horizon on the image circle
+tentative = Equisolid(
+    f=W / 2 / np.sqrt(2), cx=(W - 1) / 2, cy=(H - 1) / 2
+)  # horizon on the image circle
 print("tentative intrinsics:", tentative)
 results = {}
 for name, t in truth.items():
     for setting, fit in (("rotation only", ("rotation",)), ("joint", ("rotation", "f", "center"))):
-        res, matches = identify_and_calibrate(detections[name], t["dirs"], stars.vmag, R0, tentative,
-                                              image_size=(W, H), fit=fit, roll_search_deg=180)
+        res, matches = identify_and_calibrate(
+            detections[name],
+            t["dirs"],
+            stars.vmag,
+            R0,
+            tentative,
+            image_size=(W, H),
+            fit=fit,
+            roll_search_deg=180,
+        )
         results[name, setting] = (res, matches)
-        print(f"{name} {setting:14s} {res}  posture error {rotation_angle_deg(res.R, t['R']):.4f} deg")
+        print(
+            f"{name} {setting:14s} {res}  posture error {rotation_angle_deg(res.R, t['R']):.4f} deg"
+        )
 
 # %% [markdown]
 # With tentative intrinsics no rotation can absorb a wrong focal length (a radial scale) or
@@ -368,10 +436,16 @@ for name, t in truth.items():
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
-for ax, setting, scale in zip(axes, ("rotation only", "joint"), (10, 300)):
+for ax, setting, scale in zip(axes, ("rotation only", "joint"), (10, 300), strict=True):
     res, m = results["A", setting]
-    skyplots.plot_residual_field(m.pixels, res.residuals, scale=scale, center=res.center, ax=ax,
-                                 title=f"camera A, {setting}: {len(m.pixels)} stars, mean {res.mean_pixel_error:.2f} px")
+    skyplots.plot_residual_field(
+        m.pixels,
+        res.residuals,
+        scale=scale,
+        center=res.center,
+        ax=ax,
+        title=f"camera A, {setting}: {len(m.pixels)} stars, mean {res.mean_pixel_error:.2f} px",
+    )
     fig.colorbar(ax.collections[-1], ax=ax, shrink=0.7, label="residual (px)")
 
 # %% [markdown]
@@ -382,12 +456,13 @@ for ax, setting, scale in zip(axes, ("rotation only", "joint"), (10, 300)):
 # centre (pixels); `pixels` is `(N, 2)` measured star pixels and `directions` the `(N, 3)`
 # catalogue ENU unit vectors $m_k$ (the $r_k$ of Wahba's problem; renamed so as not to clash
 # with the radius $r$). Rotate them into the camera, $p_k = R\,m_k$ (rows: `directions @ R.T`);
-# then $\theta = \operatorname{atan2}(\sqrt{p_x^2+p_y^2}, p_z)$, $\varphi = \operatorname{atan2}(p_y, p_x)$,
-# $r = 2f\sin(\theta/2)$, predicted pixel $(c_x + r\cos\varphi,\ c_y + r\sin\varphi)$. Return
-# `(predicted - pixels).ravel()`, shape `(2N,)`, ordered $(u_0, v_0, u_1, v_1, \dots)$.
+# then $\theta = \operatorname{atan2}(\sqrt{p_x^2+p_y^2}, p_z)$, $\varphi =
+# \operatorname{atan2}(p_y, p_x)$, $r = 2f\sin(\theta/2)$, predicted pixel $(c_x + r\cos\varphi,\
+# c_y + r\sin\varphi)$. Return `(predicted - pixels).ravel()`, shape `(2N,)`, ordered $(u_0, v_0,
+# u_1, v_1, \dots)$.
 
 # %%
-from scipy.spatial.transform import Rotation    # Rotation.from_rotvec(r).as_matrix()
+from scipy.spatial.transform import Rotation  # Rotation.from_rotvec(r).as_matrix()
 
 
 # %%
@@ -419,17 +494,18 @@ labkit.check("star_residuals")
 # $\arctan(b/R) \approx 1.7°$ for $R = 100$ km, $b = 3$ km. If B's ray is off by a small angle
 # $\delta$, the intersection slides along A's ray. Since $R = b\tan\beta$,
 #
-# $$\delta R \approx \frac{dR}{d\beta}\,\delta = \frac{b}{\cos^2\beta}\,\delta = \frac{R^2 + b^2}{b}\,\delta \approx \frac{R^2}{b}\,\delta
-# \qquad (\delta \text{ in radians}).$$
+# $$\delta R \approx \frac{dR}{d\beta}\,\delta = \frac{b}{\cos^2\beta}\,\delta = \frac{R^2 +
+# b^2}{b}\,\delta \approx \frac{R^2}{b}\,\delta \qquad (\delta \text{ in radians}).$$
 #
 # **Exercise 6.** Write `stereo_depth_error(range_km, baseline_km, angular_error_deg)` returning
 # the first-order $\delta R = \frac{R^2 + b^2}{b}\,\delta$ as a plain Python `float` (keep the
 # $b^2$). Range and baseline are in km, so is the result; the angle comes in **degrees** and
 # the formula needs **radians**.
 
+
 # %%
 def stereo_depth_error(range_km, baseline_km, angular_error_deg):
-    """First-order range error (km, a float) (R^2 + b^2) / b * delta of a two-station triangulation."""
+    """Return the first-order range error (km, a float) (R^2 + b^2) / b * delta."""
     ### BEGIN SOLUTION
     d = np.radians(angular_error_deg)
     return float((range_km**2 + baseline_km**2) / baseline_km * d)
@@ -461,13 +537,24 @@ rows = [("paper, camera A", 0.84, "~15", "?"), ("paper, camera B", 0.57, "~10", 
 for name in "AB":
     for setting in ("rotation only", "joint"):
         res, _ = results[name, setting]
-        rows.append((f"ours, camera {name}, {setting}", res.mean_angular_error_deg, f"{res.mean_pixel_error:.3f}",
-                     f"{rotation_angle_deg(res.R, truth[name]['R']):.4f}"))
-print(f"{'':32s} {'mean angle':>10s} {'mean px':>8s} {'posture':>8s}   depth error at 100 km, b = 3 km (km)")
+        rows.append(
+            (
+                f"ours, camera {name}, {setting}",
+                res.mean_angular_error_deg,
+                f"{res.mean_pixel_error:.3f}",
+                f"{rotation_angle_deg(res.R, truth[name]['R']):.4f}",
+            )
+        )
+print(
+    f"{'':32s} {'mean angle':>10s} {'mean px':>8s} {'posture':>8s}   "
+    "depth error at 100 km, b = 3 km (km)"
+)
 print(f"{'':32s} {'(deg)':>10s} {'':>8s} {'(deg)':>8s}   {'linear':>8s} {'near':>7s} {'far':>7s}")
 for label, ang, px, post in rows:
-    print(f"{label:32s} {ang:10.4f} {px:>8s} {post:>8s}   {depth_error(100, 3, ang):8.2f} "
-          f"{depth_error(100, 3, ang, kind='near'):7.2f} {depth_error(100, 3, ang, kind='far'):7.2f}")
+    print(
+        f"{label:32s} {ang:10.4f} {px:>8s} {post:>8s}   {depth_error(100, 3, ang):8.2f} "
+        f"{depth_error(100, 3, ang, kind='near'):7.2f} {depth_error(100, 3, ang, kind='far'):7.2f}"
+    )
 
 # %% [markdown]
 # ## 6. Four ways to solve Wahba's problem
@@ -479,7 +566,7 @@ for label, ang, px, post in rows:
 # vectors). A Monte Carlo run with 20 stars and 0.05° of noise:
 
 # %%
-from labkit.calib.posture import solve_wahba, WAHBA_METHODS
+from labkit.calib.posture import WAHBA_METHODS, solve_wahba
 
 mc_rng = np.random.default_rng(1)
 trials, n_stars, sigma = 100, 20, np.radians(0.05)
@@ -512,12 +599,14 @@ for m in WAHBA_METHODS:
 # biases the fit — and the bias looks like a wrong focal length (it is radial).
 
 # %%
-from labkit.sky import refraction_bennett_deg
 from labkit.calib.posture import calibrate_star_posture
+from labkit.sky import refraction_bennett_deg
 
 alt = np.linspace(0.5, 60, 200)
 fig, ax = plt.subplots(1, 2, figsize=(10, 3.4))
-ax[0].semilogy(alt, 60 * refraction_bennett_deg(alt, pressure_hpa=dirs_a.pressure_hpa, temperature_c=0.0))
+ax[0].semilogy(
+    alt, 60 * refraction_bennett_deg(alt, pressure_hpa=dirs_a.pressure_hpa, temperature_c=0.0)
+)
 ax[0].set_xlabel("altitude (deg)")
 ax[0].set_ylabel("refraction (arcmin)")
 ax[0].set_title("Saemundsson's formula")
@@ -525,19 +614,25 @@ ax[0].set_title("Saemundsson's formula")
 res, m = results["A", "joint"]
 flat = star_directions(stars, night, site_a, refraction=False).enu
 cat_idx = m.catalog_index
-print(f"{'model of the sky':28s} {'min alt':>7s} {'stars':>5s} {'rms (px)':>8s} {'f error (px)':>12s}")
+print(
+    f"{'model of the sky':28s} {'min alt':>7s} {'stars':>5s} {'rms (px)':>8s} {'f error (px)':>12s}"
+)
 for min_alt in (5.0, 10.0, 20.0):
     keep = dirs_a.alt_deg[cat_idx] >= min_alt
     for label, v in (("with refraction", dirs_a.enu), ("without refraction", flat)):
         r = calibrate_star_posture(m.pixels[keep], v[cat_idx][keep], image_size=(W, H))
-        print(f"{label:28s} {min_alt:7.0f} {keep.sum():5d} {r.rms:8.3f} {r.f - truth['A']['cam'].f:12.3f}")
+        print(
+            f"{label:28s} {min_alt:7.0f} {keep.sum():5d} {r.rms:8.3f} "
+            f"{r.f - truth['A']['cam'].f:12.3f}"
+        )
 alts = dirs_a.alt_deg[cat_idx]
 r_flat = calibrate_star_posture(m.pixels, flat[cat_idx], image_size=(W, H))
 ax[1].plot(alts, r_flat.pixel_errors, ".", ms=3, label="fit ignoring refraction")
 ax[1].plot(alts, res.pixel_errors, ".", ms=3, label="fit with refraction")
 ax[1].set_xlabel("star altitude (deg)")
 ax[1].set_ylabel("pixel error")
-ax[1].legend(fontsize=8);
+ax[1].legend(fontsize=8)
+plt.show()
 
 # %% [markdown]
 # Ignoring refraction costs about a tenth of a pixel for the lowest stars (right) and biases
@@ -556,6 +651,7 @@ ax[1].legend(fontsize=8);
 
 # %%
 import cv2
+
 from labkit.sky.projection import project_directions
 
 R_rect_enu = R_rect_enu_from_baseline(baseline_enu(site_a, site_b))
@@ -564,15 +660,22 @@ res, _ = results["A", "joint"]
 ideal = Equisolid(f=W / 2 / np.sqrt(2), cx=(W - 1) / 2, cy=(H - 1) / 2)
 yy, xx = np.mgrid[0:H, 0:W]
 rays = ideal.unproject(np.column_stack([xx.ravel(), yy.ravel()]).astype(float), invalid="nan")
-rays[~np.isfinite(rays).all(axis=1)] = [0.0, 0.0, -1.0]     # outside the ideal image circle
-rays_enu = rays @ R_rect_enu                                 # rectified -> ENU (rows: v @ R)
+rays[~np.isfinite(rays).all(axis=1)] = [0.0, 0.0, -1.0]  # outside the ideal image circle
+rays_enu = rays @ R_rect_enu  # rectified -> ENU (rows: v @ R)
 src, vis = project_directions(rays_enu, res.R, res.model, image_size=(W, H), max_theta_deg=90.0)
 map_xy = np.where(vis[:, None], src, -1.0).reshape(H, W, 2).astype(np.float32)
-rectified = cv2.remap(images["A"].image, map_xy[..., 0], map_xy[..., 1], cv2.INTER_LINEAR,
-                      borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+rectified = cv2.remap(
+    images["A"].image,
+    map_xy[..., 0],
+    map_xy[..., 1],
+    cv2.INTER_LINEAR,
+    borderMode=cv2.BORDER_CONSTANT,
+    borderValue=0,
+)
 fig, axes = plt.subplots(1, 2, figsize=(10, 5))
 skyplots.plot_star_overlay(images["A"].image, ax=axes[0], title="camera A as captured")
-skyplots.plot_star_overlay(rectified, ax=axes[1], title="rectified: baseline A→B to the right");
+skyplots.plot_star_overlay(rectified, ax=axes[1], title="rectified: baseline A→B to the right")
+plt.show()
 
 # %% [markdown]
 # ## 9. Explore: the sky chart
@@ -586,8 +689,17 @@ skyplots.plot_star_overlay(rectified, ax=axes[1], title="rectified: baseline A�
 from labkit.widgets.sky_chart import sky_chart
 
 bright_names = {i: stars.label(i) for i in np.flatnonzero(stars.vmag < 1.5)}
-sky_chart(detections["A"].pixels[:200], dirs_a, stars.vmag, R0, tentative, image_size=(W, H),
-          image=images["A"].image, names=bright_names, max_magnitude=3.5)
+sky_chart(
+    detections["A"].pixels[:200],
+    dirs_a,
+    stars.vmag,
+    R0,
+    tentative,
+    image_size=(W, H),
+    image=images["A"].image,
+    names=bright_names,
+    max_magnitude=3.5,
+)
 
 # %% [markdown]
 # ## What you did

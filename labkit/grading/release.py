@@ -214,7 +214,7 @@ def read_master(master_path: Path) -> Any:
 
 
 def master_notebook_bytes(master_path: Path) -> bytes:
-    """The master as ``.ipynb`` bytes (solutions kept), e.g. to grade it as a submission."""
+    """Return the master as ``.ipynb`` bytes (solutions kept), e.g. to grade it as a submission."""
     nb = read_master(master_path)
     nb.metadata.pop("jupytext", None)
     return (nbformat.writes(nb) + "\n").encode("utf-8")

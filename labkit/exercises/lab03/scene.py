@@ -75,7 +75,7 @@ def make_intrinsics(rng: np.random.Generator) -> NDArray[np.float64]:
 def make_error_case(
     rng: np.random.Generator, *, noise_px: float = 0.3, n: tuple[int, int] = (7, 5)
 ):
-    """A seeded view: ``K, dist, rvec, tvec, board (N, 3), q (N, 2)`` with noisy, distorted pixels.
+    """Make a seeded view: ``K, dist, rvec, tvec, board (N, 3), q (N, 2)``, noisy distorted pixels.
 
     Examples
     --------

@@ -70,7 +70,7 @@ _NO_UNDISTORT = (
 
 
 def distort_normalized_reference(x_n: ArrayLike, dist: ArrayLike) -> NDArray[np.float64]:
-    """Reference for ``distort_normalized``: ``(N, 2)`` undistorted -> distorted normalised.
+    """Compute ``distort_normalized`` (reference): undistorted -> distorted, ``(N, 2)``.
 
     Examples
     --------
@@ -81,7 +81,7 @@ def distort_normalized_reference(x_n: ArrayLike, dist: ArrayLike) -> NDArray[np.
 
 
 def undistort_normalized_reference(x_d: ArrayLike, dist: ArrayLike) -> NDArray[np.float64]:
-    """Reference for ``undistort_normalized``: the inverse of :func:`distort_normalized_reference`.
+    """Compute ``undistort_normalized`` (reference): the inverse of the above.
 
     Examples
     --------
@@ -92,28 +92,28 @@ def undistort_normalized_reference(x_d: ArrayLike, dist: ArrayLike) -> NDArray[n
 
 
 def distorted_pixel_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
-    """Reference for ``distorted_pixel_errors``: observed minus projected pixels, ``(N, 2)``."""
+    """Compute ``distorted_pixel_errors`` (reference): observed minus projected, ``(N, 2)``."""
     return distorted_pixel_residuals(
         camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def undistorted_pixel_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
-    """Reference for ``undistorted_pixel_errors``: ideal observed minus ideal projected pixels."""
+    """Compute ``undistorted_pixel_errors`` (reference): ideal observed minus ideal projected."""
     return undistorted_pixel_residuals(
         camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def object_space_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
-    """Reference for ``object_space_errors``: back-projected minus true board (X, Y)."""
+    """Compute ``object_space_errors`` (reference): back-projected minus true board (X, Y)."""
     return object_space_residuals(
         camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def per_view_rms_reference(residuals: Sequence[ArrayLike]) -> NDArray[np.float64]:
-    """Reference for ``per_view_rms``: ``sqrt(mean ||e||^2)`` of each view.
+    """Compute ``per_view_rms`` (reference): ``sqrt(mean ||e||^2)`` of each view.
 
     Examples
     --------
@@ -124,7 +124,7 @@ def per_view_rms_reference(residuals: Sequence[ArrayLike]) -> NDArray[np.float64
 
 
 def flag_outlier_views_reference(values: ArrayLike, threshold: float = 3.5) -> NDArray[np.bool_]:
-    """Reference for ``flag_outlier_views``: robust z-score above ``threshold``.
+    """Compute ``flag_outlier_views`` (reference): robust z-score above ``threshold``.
 
     Examples
     --------
@@ -135,7 +135,7 @@ def flag_outlier_views_reference(values: ArrayLike, threshold: float = 3.5) -> N
 
 
 def cross_validation_difference_reference(K_a, dist_a, K_b, dist_b, q) -> NDArray[np.float64]:
-    """Reference for ``cross_validation_difference``: ``project_B(unproject_A(q)) - q``."""
+    """Compute ``cross_validation_difference`` (reference): ``project_B(unproject_A(q)) - q``."""
     a, b = camera_from_arrays(K_a, dist_a), camera_from_arrays(K_b, dist_b)
     qq = np.asarray(q, dtype=float)
     return b.project(a.unproject(qq)) - qq
@@ -321,11 +321,17 @@ LAB = Lab(
             atol=1e-12,
             banned=_NO_DISTORT,
             hints=(
-                "x, y = x_n[:, 0], x_n[:, 1]; r2 = x**2 + y**2; radial = 1 + k1 r2 + k2 r2^2 + k3 r2^3.",
-                "x_d = x radial + 2 p1 x y + p2 (r2 + 2 x^2);  y_d = y radial + p1 (r2 + 2 y^2) + 2 p2 x y.",
-                "The order of dist is OpenCV's: k1, k2, p1, p2, k3 = dist. Return np.column_stack([x_d, y_d]).",
+                "x, y = x_n[:, 0], x_n[:, 1]; r2 = x**2 + y**2; radial = 1 + k1 r2 + k2 r2^2 + k3 "
+                "r2^3.",
+                "x_d = x radial + 2 p1 x y + p2 (r2 + 2 x^2);  y_d = y radial + p1 (r2 + 2 y^2) + "
+                "2 p2 x y.",
+                "The order of dist is OpenCV's: k1, k2, p1, p2, k3 = dist. Return "
+                "np.column_stack([x_d, y_d]).",
             ),
-            why="Every tool (OpenCV, Bouguet, MATLAB) uses this model; you cannot judge errors without it.",
+            why=(
+                "Every tool (OpenCV, Bouguet, MATLAB) uses this model; you cannot judge errors "
+                "without it."
+            ),
         ),
         Exercise(
             name="undistort_normalized",
@@ -338,14 +344,20 @@ LAB = Lab(
             atol=1e-9,
             banned=_NO_UNDISTORT + ("labkit.diagnostics.undistort_maps.undistort_pixels",),
             hints=(
-                "There is no closed form. Start with x = x_d and improve it: distortion is small, so "
+                "There is no closed form. Start with x = x_d and improve it: distortion is small, "
+                "so "
                 "x is close to x_d.",
-                "Write x_d = x radial(x) + tangential(x). Solve for x: x = (x_d - tangential(x)) / radial(x), "
+                "Write x_d = x radial(x) + tangential(x). Solve for x: x = (x_d - tangential(x)) / "
+                "radial(x), "
                 "evaluated at the current x.",
-                "Repeat that update 50-100 times (or until the change is below 1e-14); this is what "
+                "Repeat that update 50-100 times (or until the change is below 1e-14); this is "
+                "what "
                 "cv2.undistortPoints does, with only 5 iterations by default.",
             ),
-            why="Undistorted (ideal) coordinates are where a perfect pinhole camera would have seen the point.",
+            why=(
+                "Undistorted (ideal) coordinates are where a perfect pinhole camera would have "
+                "seen the point."
+            ),
         ),
         Exercise(
             name="distorted_pixel_errors",
@@ -358,8 +370,10 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Board to camera: p = board @ R.T + tvec with R = labkit.geometry.R_from_rvec(rvec).",
-                "x_n = p[:, :2] / p[:, 2:]; x_d = distort_normalized(x_n, dist); pixels = x_d @ K[:2, :2].T + K[:2, 2].",
+                "Board to camera: p = board @ R.T + tvec with R = "
+                "labkit.geometry.R_from_rvec(rvec).",
+                "x_n = p[:, :2] / p[:, 2:]; x_d = distort_normalized(x_n, dist); pixels = x_d @ "
+                "K[:2, :2].T + K[:2, 2].",
                 "Return q - pixels (observed minus predicted), shape (N, 2).",
             ),
             why="This is the error every tool reports; the next two show what it hides.",
@@ -375,9 +389,11 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Observed side: x_d = (q - [cx, cy]) / [fx, fy] (zero skew), x = undistort_normalized(x_d, dist), "
+                "Observed side: x_d = (q - [cx, cy]) / [fx, fy] (zero skew), x = "
+                "undistort_normalized(x_d, dist), "
                 "ideal observed pixels = K applied to x.",
-                "Predicted side: the pinhole projection without distortion, K applied to p[:, :2] / p[:, 2:].",
+                "Predicted side: the pinhole projection without distortion, K applied to p[:, :2] "
+                "/ p[:, 2:].",
                 "Return ideal observed - ideal predicted, shape (N, 2).",
             ),
             why="Weng's and Zhang's way of comparing: both sides moved to the ideal pinhole image.",
@@ -393,12 +409,18 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Ray of each observed pixel in the camera frame: d = (x, 1) with x the undistorted normalised point.",
-                "The board plane in the camera frame has normal n = R[:, 2] and contains tvec: s = (n @ tvec) / (d @ n), "
+                "Ray of each observed pixel in the camera frame: d = (x, 1) with x the undistorted "
+                "normalised point.",
+                "The board plane in the camera frame has normal n = R[:, 2] and contains tvec: s = "
+                "(n @ tvec) / (d @ n), "
                 "the ray meets it at s d.",
-                "Back to the board frame: (s d - tvec) @ R; return its first two columns minus board[:, :2].",
+                "Back to the board frame: (s d - tvec) @ R; return its first two columns minus "
+                "board[:, :2].",
             ),
-            why="An error in millimetres on the target is what a robot or a measurement cares about.",
+            why=(
+                "An error in millimetres on the target is what a robot or a measurement cares "
+                "about."
+            ),
         ),
         Exercise(
             name="per_view_rms",
@@ -412,7 +434,8 @@ LAB = Lab(
             banned=("labkit.diagnostics.views.per_view_stats",),
             hints=(
                 "For one view e of shape (N, 2): sqrt(mean(e[:, 0]**2 + e[:, 1]**2)).",
-                "Not per coordinate: divide the sum of squared lengths by N, not by 2N (OpenCV's definition).",
+                "Not per coordinate: divide the sum of squared lengths by N, not by 2N (OpenCV's "
+                "definition).",
                 "Return np.array([... for e in residuals]).",
             ),
             why="One overall RMS hides a bad view; per-view errors show it.",
@@ -428,12 +451,15 @@ LAB = Lab(
             atol=1e-7,
             banned=("labkit.diagnostics.crossval.projection_difference_map",),
             hints=(
-                "Camera A's ray at pixel q: x_d = K_a^-1 q, then x = undistort_normalized(x_d, dist_a).",
+                "Camera A's ray at pixel q: x_d = K_a^-1 q, then x = undistort_normalized(x_d, "
+                "dist_a).",
                 "Camera B images that ray at K_b distort_normalized(x, dist_b).",
                 "Return (that pixel) - q, shape (N, 2).",
             ),
-            why="Two calibrations from different views should agree within their uncertainty; where they do not, "
-            "neither can be trusted.",
+            why=(
+                "Two calibrations from different views should agree within their uncertainty; "
+                "where they do not, neither can be trusted."
+            ),
         ),
         Exercise(
             name="flag_outlier_views",
@@ -445,11 +471,17 @@ LAB = Lab(
             banned=("labkit.diagnostics.views.robust_outlier_flags",),
             hints=(
                 "med = np.median(values); mad = np.median(np.abs(values - med)).",
-                "Robust z-score z = 0.6745 (values - med) / mad; flag z > threshold (one-sided: only too-large errors).",
-                "If mad == 0 use the mean absolute deviation times sqrt(pi / 2) instead of mad / 0.6745 "
-                "(z = (values - med) / (mean|values - med| sqrt(pi/2))); if that is 0 too, flag nothing.",
+                "Robust z-score z = 0.6745 (values - med) / mad; flag z > threshold (one-sided: "
+                "only too-large errors).",
+                "If mad == 0 use the mean absolute deviation times sqrt(pi / 2) instead of mad / "
+                "0.6745 "
+                "(z = (values - med) / (mean|values - med| sqrt(pi/2))); if that is 0 too, flag "
+                "nothing.",
             ),
-            why="Mean and standard deviation are dragged by the outlier itself; the median and MAD are not.",
+            why=(
+                "Mean and standard deviation are dragged by the outlier itself; the median and MAD "
+                "are not."
+            ),
         ),
     ),
 )
