@@ -29,6 +29,7 @@ __all__ = [
     "LabScaffold",
     "lab_number",
     "slug_from_title",
+    "clone_around",
     "plan_lab",
     "write_lab",
     "add_arguments",
@@ -154,6 +155,29 @@ def _find_clone(root: Path) -> Path:
             "run labkit new-lab inside the clone or pass --root DIR"
         )
     return root
+
+
+def clone_around(start: Path) -> Path | None:
+    """Return the clone holding ``start``, or None.
+
+    The clone is the nearest folder upwards with ``instructor/source`` and
+    ``labkit/exercises``. Unlike ``labkit release``, this never falls back to the clone labkit
+    was installed from: a new lab is written only where the author is working.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> root = Path(tempfile.mkdtemp())
+    >>> for d in ("instructor/source", "labkit/exercises"):
+    ...     (root / d).mkdir(parents=True)
+    >>> clone_around(root / "instructor" / "source") == root, clone_around(root.parent)
+    (True, None)
+    """
+    here = Path(start).resolve()
+    for d in (here, *here.parents):
+        if (d / "instructor" / "source").is_dir() and (d / "labkit" / "exercises").is_dir():
+            return d
+    return None
 
 
 def plan_lab(root: Path, number: str | int, title: str, *, name: str | None = None) -> LabScaffold:
@@ -586,9 +610,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``labkit new-lab``."""
-    from labkit.grading.release import find_repo_root
-
-    root = args.root if args.root is not None else find_repo_root()
+    root = args.root if args.root is not None else clone_around(Path.cwd())
     if root is None:
         print(
             "labkit new-lab: no clone of the course repository here (no instructor/source "

@@ -114,6 +114,18 @@ def test_refuses_when_any_part_of_the_lab_exists_and_writes_nothing(tmp_path, ex
     assert (root / existing).read_text() == "# keep me\n"
 
 
+def test_cli_writes_only_into_the_clone_around_the_current_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # not a clone, even though labkit is installed from one
+    assert main(["new-lab", NN, "--title", "Galvo"]) == 2
+    assert "run it inside the clone or pass --root" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+    root = _clone(tmp_path)
+    monkeypatch.chdir(root / "instructor" / "source")
+    assert main(["new-lab", NN, "--title", "Galvo"]) == 0
+    assert (root / "tests" / f"test_lab{NN}.py").is_file()
+    assert not (ROOT / "tests" / f"test_lab{NN}.py").exists()
+
+
 def test_cli_reports_success_and_errors(tmp_path, capsys):
     root = _clone(tmp_path)
     assert main(["new-lab", NN, "--title", "Galvo scanner", "--root", str(root)]) == 0

@@ -345,14 +345,11 @@ LAB = Lab(
             banned=_NO_UNDISTORT + ("labkit.diagnostics.undistort_maps.undistort_pixels",),
             hints=(
                 "There is no closed form. Start with x = x_d and improve it: distortion is small, "
-                "so "
-                "x is close to x_d.",
-                "Write x_d = x radial(x) + tangential(x). Solve for x: x = (x_d - tangential(x)) / "
-                "radial(x), "
-                "evaluated at the current x.",
+                "so x is close to x_d.",
+                "Write x_d = x radial(x) + tangential(x). Solve for x: x = (x_d - tangential(x)) "
+                "/ radial(x), evaluated at the current x.",
                 "Repeat that update 50-100 times (or until the change is below 1e-14); this is "
-                "what "
-                "cv2.undistortPoints does, with only 5 iterations by default.",
+                "what cv2.undistortPoints does, with only 5 iterations by default.",
             ),
             why=(
                 "Undistorted (ideal) coordinates are where a perfect pinhole camera would have "
@@ -390,8 +387,7 @@ LAB = Lab(
             banned=_ERR_BANNED,
             hints=(
                 "Observed side: x_d = (q - [cx, cy]) / [fx, fy] (zero skew), x = "
-                "undistort_normalized(x_d, dist), "
-                "ideal observed pixels = K applied to x.",
+                "undistort_normalized(x_d, dist), ideal observed pixels = K applied to x.",
                 "Predicted side: the pinhole projection without distortion, K applied to p[:, :2] "
                 "/ p[:, 2:].",
                 "Return ideal observed - ideal predicted, shape (N, 2).",
@@ -409,11 +405,10 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Ray of each observed pixel in the camera frame: d = (x, 1) with x the undistorted "
-                "normalised point.",
-                "The board plane in the camera frame has normal n = R[:, 2] and contains tvec: s = "
-                "(n @ tvec) / (d @ n), "
-                "the ray meets it at s d.",
+                "Ray of each observed pixel in the camera frame: d = (x, 1) with x the "
+                "undistorted normalised point.",
+                "The board plane in the camera frame has normal n = R[:, 2] and contains tvec: s "
+                "= (n @ tvec) / (d @ n), the ray meets it at s d.",
                 "Back to the board frame: (s d - tvec) @ R; return its first two columns minus "
                 "board[:, :2].",
             ),
@@ -474,9 +469,8 @@ LAB = Lab(
                 "Robust z-score z = 0.6745 (values - med) / mad; flag z > threshold (one-sided: "
                 "only too-large errors).",
                 "If mad == 0 use the mean absolute deviation times sqrt(pi / 2) instead of mad / "
-                "0.6745 "
-                "(z = (values - med) / (mean|values - med| sqrt(pi/2))); if that is 0 too, flag "
-                "nothing.",
+                "0.6745 (z = (values - med) / (mean|values - med| sqrt(pi/2))); if that is 0 too, "
+                "flag nothing.",
             ),
             why=(
                 "Mean and standard deviation are dragged by the outlier itself; the median and MAD "
