@@ -16,6 +16,10 @@ Shipped sets:
 - ``bsc5``: the Yale Bright Star Catalogue (9,096 stars); ``bsc5.csv`` is the compact
   form (hr, name, bayer, flamsteed, constellation, ra_deg, dec_deg, vmag, temp_k; J2000),
   regenerated from ``bsc5-short.json`` by ``scripts/convert_bsc5.py``.
+- ``surround_view_4fisheye``: four 960x640 fisheye frames of one car (front, back, left,
+  right) with their ``cv2.fisheye`` intrinsics and ground homographies (MIT), and
+  ``labkit_floor_matches.csv``, lab 07's floor correspondences between neighbouring cameras
+  (written by ``scripts/make_floor_matches.py``).
 """
 
 from __future__ import annotations

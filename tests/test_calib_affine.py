@@ -159,3 +159,36 @@ def test_inputs_are_not_mutated(rng):
     np.testing.assert_array_equal(src, s0)
     np.testing.assert_array_equal(dst, d0)
     assert "inliers=" in repr(fit_affine(src[:10], dst[:10]))
+
+
+@pytest.mark.parametrize(
+    ("model", "A"),
+    [
+        ("similarity", [[0.95, -0.12, 40.0], [0.12, 0.95, -3.0]]),
+        ("translation", [[1.0, 0.0, 470.0], [0.0, 1.0, -12.5]]),
+    ],
+)
+def test_constrained_models_recover_their_maps(rng, model, A):
+    src = rng.uniform(-200, 200, (30, 2))
+    dst = apply_affine(A, src)
+    fit = fit_affine(src, dst, model=model)
+    np.testing.assert_allclose(fit.A, A, atol=1e-9)
+    assert fit.model == model and len(fit.params) == len(fit.param_names)
+    noisy = dst + 0.5 * rng.normal(size=dst.shape)
+    noisy[:4] += 60.0
+    robust = ransac_affine(src, noisy, threshold=2.5, rng=rng, model=model)
+    assert not robust.inliers[:4].any()
+    with pytest.raises(ValueError, match=r"\(K, "):
+        ransac_affine(src, dst, samples=[[0, 1, 2]], model="translation")
+
+
+def test_constrained_model_covariance_matches_monte_carlo():
+    A = [[1.0, 0.0, 5.0], [0.0, 1.0, 2.0]]
+    est, pred = [], []
+    for seed in range(300):
+        g = np.random.default_rng(seed)
+        src = g.uniform(0, 100, (20, 2))
+        fit = fit_affine(src, apply_affine(A, src) + g.normal(size=(20, 2)), model="translation")
+        est.append(fit.params[0])
+        pred.append(fit.std["tx"])
+    assert np.std(est) == pytest.approx(np.mean(pred), rel=0.15)  # 1 / sqrt(20)

@@ -131,3 +131,18 @@ def test_ransac_then_ring_on_matches_with_outliers(rng):
     ring = align_ring(inl)
     assert ring.rms < 0.5
     np.testing.assert_allclose(ring.period, 2 * np.pi * f, rtol=5e-3)
+
+
+@pytest.mark.parametrize("model", ["similarity", "translation"])
+def test_constrained_ring_models(model, rng):
+    rig = make_ring_rig(4, radius=0.0)
+    f = 150.0
+    matches = _cyl_matches(rig, f)
+    ring = align_ring(matches, model=model)
+    assert ring.model == model and ring.rms < EXACT_PX
+    for k, A in enumerate(ring.affines):
+        np.testing.assert_allclose(A, [[1, 0, k * f * np.pi / 2], [0, 1, 0]], atol=EXACT_PX)
+    x = rng.normal(size=len(ring.params))
+    J = ring_jacobian(x, matches, model=model)
+    Jn = numerical_jacobian(lambda v: ring_residuals(v, matches, model=model).ravel(), x)
+    np.testing.assert_allclose(J, Jn, atol=1e-5)

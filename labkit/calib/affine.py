@@ -42,6 +42,11 @@ from labkit.errors import DegenerateConfigurationError
 
 __all__ = [
     "AFFINE_PARAM_NAMES",
+    "MOTION_MODELS",
+    "check_model",
+    "model_basis",
+    "affine_from_model_params",
+    "model_params_from_affine",
     "AffineFit",
     "fit_affine",
     "ransac_affine",
@@ -54,6 +59,87 @@ __all__ = [
 
 #: Names of the six affine parameters, row by row (:attr:`AffineFit.params` order).
 AFFINE_PARAM_NAMES: tuple[str, ...] = ("a11", "a12", "a13", "a21", "a22", "a23")
+
+#: The motion models: parameter names and the minimal number of correspondences.
+#: ``affine`` is Eq. 5 (6 parameters); ``similarity`` is ``[[a, -b, tx], [b, a, ty]]``
+#: (rotation, uniform scale, shift); ``translation`` is ``[[1, 0, tx], [0, 1, ty]]``.
+MOTION_MODELS: dict[str, tuple[tuple[str, ...], int]] = {
+    "affine": (AFFINE_PARAM_NAMES, 3),
+    "similarity": (("a", "b", "tx", "ty"), 2),
+    "translation": (("tx", "ty"), 1),
+}
+
+
+def check_model(model: str) -> str:
+    """Validate a motion model name (:data:`MOTION_MODELS`).
+
+    Examples
+    --------
+    >>> check_model("translation")
+    'translation'
+    """
+    if model not in MOTION_MODELS:
+        raise ValueError(f"expected `model` in {sorted(MOTION_MODELS)}, got {model!r}")
+    return model
+
+
+def model_basis(model: str = "affine") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    r"""Write the model as :math:`A(\theta) = A_0 + \sum_i \theta_i B_i`: ``(A_0, B)``.
+
+    Returns
+    -------
+    A0 : (2, 3) ndarray
+    B : (k, 2, 3) ndarray
+
+    Examples
+    --------
+    >>> A0, B = model_basis("translation")
+    >>> A0.tolist(), B.shape
+    ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], (2, 2, 3))
+    """
+    check_model(model)
+    if model == "affine":
+        return np.zeros((2, 3)), np.eye(6).reshape(6, 2, 3)
+    if model == "similarity":
+        B = np.zeros((4, 2, 3))
+        B[0] = [[1, 0, 0], [0, 1, 0]]
+        B[1] = [[0, -1, 0], [1, 0, 0]]
+        B[2, 0, 2] = B[3, 1, 2] = 1.0
+        return np.zeros((2, 3)), B
+    B = np.zeros((2, 2, 3))
+    B[0, 0, 2] = B[1, 1, 2] = 1.0
+    return np.eye(2, 3), B
+
+
+def affine_from_model_params(theta: ArrayLike, model: str = "affine") -> NDArray[np.float64]:
+    """``(2, 3)`` matrix of a model's parameters (:data:`MOTION_MODELS` order).
+
+    Examples
+    --------
+    >>> affine_from_model_params([0.0, 1.0, 5.0, 0.0], "similarity")   # 90 degrees, shift 5
+    array([[ 0., -1.,  5.],
+           [ 1.,  0.,  0.]])
+    """
+    A0, B = model_basis(model)
+    t = check_matrix(np.reshape(np.asarray(theta, dtype=float), -1), (B.shape[0],), name="theta")
+    return A0 + np.tensordot(t, B, axes=1)
+
+
+def model_params_from_affine(A: ArrayLike, model: str = "affine") -> NDArray[np.float64]:
+    """Return the model's parameters closest to ``A`` (exact when ``A`` is of that model).
+
+    Examples
+    --------
+    >>> model_params_from_affine([[1.0, 0.0, 7.0], [0.0, 1.0, -2.0]], "translation")
+    array([ 7., -2.])
+    """
+    M = _affine(A)
+    check_model(model)
+    if model == "affine":
+        return M.reshape(-1).copy()
+    if model == "similarity":
+        return np.array([(M[0, 0] + M[1, 1]) / 2, (M[1, 0] - M[0, 1]) / 2, M[0, 2], M[1, 2]])
+    return M[:, 2].copy()
 
 
 def _affine(A: ArrayLike, name: str = "A") -> NDArray[np.float64]:
@@ -150,9 +236,9 @@ class AffineFit:
         The correspondences the fit used (all of them for :func:`fit_affine`; RANSAC's
         consensus set).
     param_names, params, covariance
-        The six entries of ``A`` row by row and their covariance from the least-squares
-        fit on the inliers (``sigma^2 (X^T X)^{-1}`` per row, ``sigma^2`` from the residuals;
-        NaN with only 3 inliers).
+        The model's parameters (for ``affine`` the six entries of ``A`` row by row) and
+        their covariance from the least-squares fit on the inliers (``sigma^2 (D^T D)^{-1}``,
+        ``sigma^2`` from the residuals; NaN without redundant correspondences).
     std : dict
         1 sigma per parameter.
     camera, poses
@@ -161,6 +247,10 @@ class AffineFit:
         RANSAC's winning minimal sample (indices into the correspondences).
     n_samples : int
         Minimal samples tried (0 for :func:`fit_affine`).
+    threshold : float or None
+        RANSAC's inlier threshold (pixels).
+    model : str
+        The motion model (:data:`MOTION_MODELS`).
     """
 
     A: NDArray[np.float64]
@@ -175,6 +265,7 @@ class AffineFit:
     best_sample: NDArray[np.intp] | None = None
     n_samples: int = 0
     threshold: float | None = field(default=None)
+    model: str = "affine"
 
     @property
     def std(self) -> dict[str, float]:
@@ -241,34 +332,65 @@ def _solve(
     return A, XtX_inv
 
 
+def _solve_model(
+    s: NDArray[np.float64], d: NDArray[np.float64], model: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Least squares for any model: ``(A, (D^T D)^-1)``; ``None`` if it is not determined."""
+    if model == "affine":
+        sol = _solve(s, d)
+        if sol is None:
+            return None
+        return sol[0], np.asarray(np.kron(np.eye(2), sol[1]), dtype=np.float64)
+    A0, B = model_basis(model)
+    c = s.mean(axis=0)
+    s1 = np.column_stack([s - c, np.ones(s.shape[0])])  # centred: better conditioned
+    D = np.stack([(s1 @ Bi.T).reshape(-1) for Bi in B], axis=1)  # column i: B_i [s - c; 1]
+    rhs = (d - apply_affine(A0, s)).reshape(-1)
+    norms = np.linalg.norm(D, axis=0)
+    if np.any(norms == 0):
+        return None
+    U, S, Vt = np.linalg.svd(D / norms, full_matrices=False)
+    if S[-1] < 1e-10 * S[0]:
+        return None
+    theta_c = (Vt.T @ ((U.T @ rhs) / S)) / norms
+    # the centred basis in the original coordinates: B_i [s - c; 1] = [L_i, t_i - L_i c] [s; 1]
+    Bt = np.stack([np.column_stack([Bi[:, :2], Bi[:, 2] - Bi[:, :2] @ c]) for Bi in B])
+    A = A0 + np.tensordot(theta_c, Bt, axes=1)
+    T = np.stack([model_params_from_affine(b, model) for b in Bt], axis=1)  # theta = T theta_c
+    return A, T @ np.linalg.pinv(D.T @ D) @ T.T
+
+
 def _result(
     A: NDArray[np.float64],
-    XtX_inv: NDArray[np.float64],
+    cov_unit: NDArray[np.float64],
     s: NDArray[np.float64],
     d: NDArray[np.float64],
     inliers: NDArray[np.bool_],
+    model: str,
     **extra: Any,
 ) -> AffineFit:
     res = d - apply_affine(A, s)
     n = int(inliers.sum())
     sq = (res[inliers] ** 2).sum()
     rms = float(np.sqrt(sq / n))
-    dof = 2 * n - 6
+    names = MOTION_MODELS[model][0]
+    dof = 2 * n - len(names)
     sigma2 = sq / dof if dof > 0 else np.nan
-    cov = np.kron(np.eye(2), XtX_inv) * sigma2
     res.setflags(write=False)
     return AffineFit(
         A=A,
         residuals=res,
         rms=rms,
         inliers=inliers,
-        params=A.reshape(-1).copy(),
-        covariance=cov,
+        params=model_params_from_affine(A, model),
+        covariance=cov_unit * sigma2,
+        param_names=names,
+        model=model,
         **extra,
     )
 
 
-def fit_affine(src: ArrayLike, dst: ArrayLike) -> AffineFit:
+def fit_affine(src: ArrayLike, dst: ArrayLike, *, model: str = "affine") -> AffineFit:
     r"""Least-squares affine map ``dst ~ A src`` (Eq. 5) from N >= 3 correspondences.
 
     Parameters
@@ -277,6 +399,11 @@ def fit_affine(src: ArrayLike, dst: ArrayLike) -> AffineFit:
         Points in the first image.
     dst : (N, 2) array_like
         The same scene points in the second image.
+    model : {'affine', 'similarity', 'translation'}, keyword-only
+        The full affine map of Eq. 5 (default), or a constrained one
+        (:data:`MOTION_MODELS`): fewer parameters, fewer correspondences needed (2, 1),
+        and no shear or stretch to extrapolate when the correspondences cover only a thin
+        band of the overlap.
 
     Returns
     -------
@@ -296,7 +423,9 @@ def fit_affine(src: ArrayLike, dst: ArrayLike) -> AffineFit:
     design matrix :math:`X = [u_1\ v_1\ 1]`; both are solved at once by the SVD of ``X``
     after Hartley's normalisation of both point sets (centroid at the origin, mean distance
     :math:`\sqrt2`), never by the normal equations (Hartley & Zisserman, *Multiple View
-    Geometry*, 2nd ed., sec. 4.4).
+    Geometry*, 2nd ed., sec. 4.4). The constrained models are linear in their parameters
+    too, :math:`A(\theta) = A_0 + \sum_i \theta_i B_i` (:func:`model_basis`), and solved
+    the same way after centring the source points.
 
     Examples
     --------
@@ -305,19 +434,23 @@ def fit_affine(src: ArrayLike, dst: ArrayLike) -> AffineFit:
     >>> fit.A.round(12) + 0.0
     array([[  1.,   0., 300.],
            [  0.,   1.,  -2.]])
+    >>> fit_affine(src, src + [300.0, -2.0], model="translation").params.round(12) + 0.0
+    array([300.,  -2.])
     >>> fit_affine([[0, 0], [1, 1], [2, 2]], [[0, 0], [1, 1], [2, 2]])
     Traceback (most recent call last):
     ...
-    labkit.errors.DegenerateConfigurationError: the source points are collinear: an affine map is not determined across their line; pick correspondences that span the overlap in both directions
+    labkit.errors.DegenerateConfigurationError: the source points are collinear: the affine map is not determined by them; pick correspondences that span the overlap in both directions
     """  # noqa: E501
-    s, d = _pairs(src, dst, 3)
-    sol = _solve(s, d)
+    model = check_model(model)
+    s, d = _pairs(src, dst, MOTION_MODELS[model][1])
+    sol = _solve_model(s, d, model)
     if sol is None:
+        what = "collinear" if model == "affine" else "coincident"
         raise DegenerateConfigurationError(
-            "the source points are collinear: an affine map is not determined across their "
-            "line; pick correspondences that span the overlap in both directions"
+            f"the source points are {what}: the {model} map is not determined by them; pick "
+            "correspondences that span the overlap in both directions"
         )
-    return _result(*sol, s, d, np.ones(s.shape[0], dtype=bool))
+    return _result(*sol, s, d, np.ones(s.shape[0], dtype=bool), model)
 
 
 def minimal_samples(
@@ -352,6 +485,7 @@ def ransac_affine(
     max_samples: int = 2000,
     confidence: float = 0.99,
     refine: bool = True,
+    model: str = "affine",
 ) -> AffineFit:
     r"""Robust affine registration: RANSAC, then least squares on the consensus set.
 
@@ -363,9 +497,10 @@ def ransac_affine(
         A correspondence supports a candidate map when
         :math:`\|dst_i - A\,src_i\| \le` ``threshold`` (pixels; OpenCV's
         ``ransacReprojThreshold``).
-    samples : (K, 3) array_like of int, keyword-only, optional
-        The candidate minimal samples, tried in this order: deterministic. Samples whose
-        three source points are collinear are skipped.
+    samples : (K, m) array_like of int, keyword-only, optional
+        The candidate minimal samples (``m = 3`` correspondences for the affine model),
+        tried in this order: deterministic. Degenerate samples (three collinear source
+        points) are skipped.
     rng : Generator or int, keyword-only, optional
         Draws the samples when ``samples`` is not given (required then), stopping
         adaptively once ``confidence`` is reached (OpenCV's rule
@@ -376,6 +511,8 @@ def ransac_affine(
     refine : bool, keyword-only
         Refit by least squares on the winning consensus set (default); False returns the
         winning minimal sample's exact map.
+    model : str, keyword-only
+        Motion model (:data:`MOTION_MODELS`); its minimal sample size ``m``.
 
     Returns
     -------
@@ -400,20 +537,22 @@ def ransac_affine(
     >>> fit.n_inliers, bool(np.all(~fit.inliers[:5])), round(fit.rms, 9)
     (25, True, 0.0)
     """
-    s, d = _pairs(src, dst, 3)
+    model = check_model(model)
+    m = MOTION_MODELS[model][1]
+    s, d = _pairs(src, dst, m)
     thr = check_positive(threshold, name="threshold")
     n = s.shape[0]
     if samples is not None:
         S = np.asarray(samples)
-        if S.ndim != 2 or S.shape[1] != 3 or S.shape[0] < 1 or S.dtype.kind not in "iu":
+        if S.ndim != 2 or S.shape[1] != m or S.shape[0] < 1 or S.dtype.kind not in "iu":
             raise ValueError(
-                f"expected `samples` as a (K, 3) array of integer indices, got shape "
-                f"{S.shape} dtype {S.dtype}"
+                f"expected `samples` as a (K, {m}) array of integer indices ({m} "
+                f"correspondences per sample for the {model} model), got shape {S.shape} "
+                f"dtype {S.dtype}"
             )
         if S.min() < 0 or S.max() >= n:
             raise ValueError(f"`samples` holds indices outside 0..{n - 1}")
         draws: Any = iter(S.astype(np.intp))
-        budget = S.shape[0]
         adaptive = False
     else:
         if rng is None:
@@ -421,18 +560,18 @@ def ransac_affine(
                 "pass either the candidate `samples` (deterministic) or an `rng` to draw them"
             )
         g = check_rng(rng)
-        draws = (g.choice(n, size=3, replace=False) for _ in range(int(max_samples)))
-        budget = int(max_samples)
+        draws = (g.choice(n, size=m, replace=False) for _ in range(int(max_samples)))
         adaptive = True
+    budget = int(max_samples)
     best_count, best_mask, best_A, best_sample = -1, None, None, None
     tried = 0
     for idx in draws:
         if adaptive and tried >= budget:
             break
         tried += 1
-        if len(set(idx.tolist())) < 3:
+        if len(set(idx.tolist())) < m:
             continue
-        sol = _solve(s[idx], d[idx])
+        sol = _solve_model(s[idx], d[idx], model)
         if sol is None:
             continue
         A = sol[0]
@@ -445,30 +584,28 @@ def ransac_affine(
                 w = count / n
                 if w >= 1.0:
                     break
-                need = np.log(1 - confidence) / np.log(max(1e-12, 1 - w**3))
+                need = np.log(1 - confidence) / np.log(max(1e-12, 1 - w**m))
                 budget = min(budget, int(np.ceil(need)))
     if best_mask is None or best_A is None:
         raise DegenerateConfigurationError(
-            "every candidate sample has three collinear source points: no affine map to test; "
-            "draw samples from correspondences that span the overlap"
+            "every candidate sample is degenerate (three collinear source points): no map "
+            "to test; draw samples from correspondences that span the overlap"
         )
-    if refine:
-        sol = _solve(s[best_mask], d[best_mask])
-        if sol is None:
-            raise DegenerateConfigurationError(
-                "the consensus set is collinear: the refit is not determined across its line"
-            )
-        A, XtX_inv = sol
-    else:
+    sol = _solve_model(s[best_mask], d[best_mask], model)
+    if sol is None:
+        raise DegenerateConfigurationError(
+            "the consensus set is collinear: the refit is not determined across its line"
+        )
+    A, cov_unit = sol
+    if not refine:
         A = best_A
-        X = np.column_stack([s[best_mask], np.ones(best_count)])
-        XtX_inv = np.linalg.pinv(X.T @ X)
     return _result(
         A,
-        XtX_inv,
+        cov_unit,
         s,
         d,
         best_mask,
+        model,
         best_sample=np.asarray(best_sample, dtype=np.intp),
         n_samples=tried,
         threshold=thr,

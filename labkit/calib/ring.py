@@ -43,10 +43,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_points
 from labkit.calib.affine import (
-    AFFINE_PARAM_NAMES,
+    MOTION_MODELS,
+    affine_from_model_params,
     apply_affine,
+    check_model,
     compose_affines,
     fit_affine,
+    model_basis,
+    model_params_from_affine,
 )
 from labkit.calib.glsdc import glsdc
 from labkit.errors import DegenerateConfigurationError
@@ -104,50 +108,61 @@ def check_ring_matches(
     return out
 
 
-def ring_param_names(n_cameras: int) -> tuple[str, ...]:
-    """Names of the ring's parameters: ``A1.a11 ... A{n-1}.a23`` then ``W``.
+def ring_param_names(n_cameras: int, model: str = "affine") -> tuple[str, ...]:
+    """Names of the ring's parameters: camera 1's, ..., camera n-1's, then ``W``.
 
     Examples
     --------
     >>> ring_param_names(2)
     ('A1.a11', 'A1.a12', 'A1.a13', 'A1.a21', 'A1.a22', 'A1.a23', 'W')
+    >>> ring_param_names(3, "translation")
+    ('A1.tx', 'A1.ty', 'A2.tx', 'A2.ty', 'W')
     """
-    return tuple(f"A{k}.{a}" for k in range(1, n_cameras) for a in AFFINE_PARAM_NAMES) + ("W",)
+    names = MOTION_MODELS[check_model(model)][0]
+    return tuple(f"A{k}.{a}" for k in range(1, n_cameras) for a in names) + ("W",)
 
 
-def ring_params(affines: Sequence[ArrayLike], period: float) -> NDArray[np.float64]:
+def ring_params(
+    affines: Sequence[ArrayLike], period: float, model: str = "affine"
+) -> NDArray[np.float64]:
     """Pack ``A_1 ... A_{n-1}`` (each ``(2, 3)``; ``affines[0]`` must be the identity) and ``W``.
 
     Examples
     --------
     >>> ring_params([np.eye(2, 3), [[1, 0, 5], [0, 1, 0]]], 10.0)
     array([ 1.,  0.,  5.,  0.,  1.,  0., 10.])
+    >>> ring_params([np.eye(2, 3), [[1, 0, 5], [0, 1, 0]]], 10.0, "translation")
+    array([ 5.,  0., 10.])
     """
     A = [np.asarray(a, dtype=float).reshape(2, 3) for a in affines]
     if not np.allclose(A[0], np.eye(2, 3), atol=1e-12):
         raise ValueError("affines[0] must be the identity: camera 0 defines the strip's frame")
-    return np.concatenate([*(a.reshape(-1) for a in A[1:]), [float(period)]])
+    theta = [model_params_from_affine(a, model) for a in A[1:]]
+    return np.concatenate([*theta, [float(period)]])
 
 
 def affines_from_ring_params(
-    params: ArrayLike, n_cameras: int
+    params: ArrayLike, n_cameras: int, model: str = "affine"
 ) -> tuple[list[NDArray[np.float64]], float]:
     """Unpack :func:`ring_params`: ``[A_0 = I, A_1, ..., A_{n-1}]`` and the period ``W``.
 
     Examples
     --------
     >>> A, W = affines_from_ring_params([1, 0, 5, 0, 1, 0, 10.0], 2)
-    >>> A[1][0, 2], W
-    (np.float64(5.0), 10.0)
+    >>> float(A[1][0, 2]), W
+    (5.0, 10.0)
     """
     x = as_float_array(params, "params").reshape(-1)
-    want = 6 * (n_cameras - 1) + 1
+    k = len(MOTION_MODELS[check_model(model)][0])
+    want = k * (n_cameras - 1) + 1
     if x.shape[0] != want:
         raise ValueError(
-            f"expected {want} ring parameters for {n_cameras} cameras (6 per camera after the "
-            f"first, then W), got {x.shape[0]}"
+            f"expected {want} ring parameters for {n_cameras} cameras ({k} per camera after "
+            f"the first, then W), got {x.shape[0]}"
         )
-    affines = [np.eye(2, 3)] + [x[6 * k : 6 * k + 6].reshape(2, 3) for k in range(n_cameras - 1)]
+    affines = [np.eye(2, 3)] + [
+        affine_from_model_params(x[k * i : k * i + k], model) for i in range(n_cameras - 1)
+    ]
     return affines, float(x[-1])
 
 
@@ -155,7 +170,9 @@ def _closing(affines: list[NDArray[np.float64]], period: float) -> NDArray[np.fl
     return compose_affines([[1.0, 0.0, period], [0.0, 1.0, 0.0]], affines[0])
 
 
-def ring_residuals(params: ArrayLike, matches: Matches) -> NDArray[np.float64]:
+def ring_residuals(
+    params: ArrayLike, matches: Matches, *, model: str = "affine"
+) -> NDArray[np.float64]:
     r"""Residuals of the ring alignment, pair after pair: ``(sum N_k, 2)``, strip pixels.
 
     Parameters
@@ -165,6 +182,9 @@ def ring_residuals(params: ArrayLike, matches: Matches) -> NDArray[np.float64]:
         (:func:`ring_params`).
     matches : list of n (p_k, q_k) pairs
         Pair ``k``: ``(N_k, 2)`` points in camera ``k`` and in camera ``(k + 1) mod n``.
+    model : str, keyword-only
+        Motion model of every :math:`A_k` (:data:`~labkit.calib.affine.MOTION_MODELS`);
+        ``params`` then holds that model's parameters per camera.
 
     Returns
     -------
@@ -186,7 +206,7 @@ def ring_residuals(params: ArrayLike, matches: Matches) -> NDArray[np.float64]:
            [0., 0.]])
     """
     pairs = check_ring_matches(matches)
-    affines, W = affines_from_ring_params(params, len(pairs))
+    affines, W = affines_from_ring_params(params, len(pairs), model)
     closing = _closing(affines, W)
     out = []
     for k, (p, q) in enumerate(pairs):
@@ -195,8 +215,14 @@ def ring_residuals(params: ArrayLike, matches: Matches) -> NDArray[np.float64]:
     return np.vstack(out)
 
 
-def ring_jacobian(params: ArrayLike, matches: Matches) -> NDArray[np.float64]:
-    """``(2 sum N_k, 6 (n - 1) + 1)`` derivative of ``ring_residuals(...).ravel()``.
+def ring_jacobian(
+    params: ArrayLike, matches: Matches, *, model: str = "affine"
+) -> NDArray[np.float64]:
+    r"""``(2 sum N_k, k (n - 1) + 1)`` derivative of ``ring_residuals(...).ravel()``.
+
+    ``k`` parameters per camera (6 for the affine model); the residuals are linear in them,
+    :math:`\partial (A q) / \partial \theta_i = B_i [q; 1]`
+    (:func:`~labkit.calib.affine.model_basis`).
 
     Examples
     --------
@@ -207,25 +233,24 @@ def ring_jacobian(params: ArrayLike, matches: Matches) -> NDArray[np.float64]:
     """
     pairs = check_ring_matches(matches)
     n = len(pairs)
-    affines_from_ring_params(params, n)  # validates the length
+    affines_from_ring_params(params, n, model)  # validates the length
+    _, B = model_basis(model)
+    k = B.shape[0]
     m = sum(p.shape[0] for p, _ in pairs)
-    J = np.zeros((2 * m, 6 * (n - 1) + 1))
+    J = np.zeros((2 * m, k * (n - 1) + 1))
     row = 0
-    for k, (p, q) in enumerate(pairs):
+    for pair, (p, q) in enumerate(pairs):
         N = p.shape[0]
-        rx = slice(2 * row, 2 * (row + N), 2)
-        ry = slice(2 * row + 1, 2 * (row + N), 2)
-        for cam, pts, sign in ((k + 1, q, 1.0), (k, p, -1.0)):
+        rows = slice(2 * row, 2 * (row + N))
+        for cam, pts, sign in ((pair + 1, q, 1.0), (pair, p, -1.0)):
             if cam == n:
-                J[rx, -1] += sign  # the closing map's W
+                J[2 * row : 2 * (row + N) : 2, -1] += sign  # the closing map's W
                 continue
             if cam == 0:
                 continue  # A_0 is fixed
-            c = 6 * (cam - 1)
-            J[rx, c : c + 2] += sign * pts
-            J[rx, c + 2] += sign
-            J[ry, c + 3 : c + 5] += sign * pts
-            J[ry, c + 5] += sign
+            h = np.column_stack([pts, np.ones(N)])
+            for i in range(k):
+                J[rows, k * (cam - 1) + i] += sign * (h @ B[i].T).reshape(-1)
         row += N
     return J
 
@@ -317,6 +342,8 @@ class RingAlignment:
         ``None`` and ``()``: no camera model or pose is estimated.
     iterations : int
     converged : bool
+    model : str
+        The motion model of the maps.
     """
 
     affines: tuple[NDArray[np.float64], ...]
@@ -332,6 +359,7 @@ class RingAlignment:
     converged: bool
     camera: Any = None
     poses: tuple[Any, ...] = ()
+    model: str = "affine"
 
     @property
     def std(self) -> dict[str, float]:
@@ -354,6 +382,7 @@ class RingAlignment:
 def align_ring(
     matches: Matches,
     *,
+    model: str = "affine",
     initial: tuple[Sequence[ArrayLike], float] | None = None,
     max_iter: int = 20,
 ) -> RingAlignment:
@@ -363,6 +392,8 @@ def align_ring(
     ----------
     matches : list of n (p_k, q_k) pairs
         Correspondences of each overlap (:func:`ring_residuals`), RANSAC inliers.
+    model : {'affine', 'similarity', 'translation'}, keyword-only
+        Motion model of every camera's map (Eq. 5's affine by default).
     initial : (affines, period), keyword-only, optional
         Start; default the chain of pairwise least-squares fits (:func:`chain_affines`).
     max_iter : int, keyword-only
@@ -392,30 +423,31 @@ def align_ring(
     """
     pairs = check_ring_matches(matches)
     n = len(pairs)
+    model = check_model(model)
     m = sum(p.shape[0] for p, _ in pairs)
-    n_par = 6 * (n - 1) + 1
+    n_par = len(MOTION_MODELS[model][0]) * (n - 1) + 1
     if 2 * m < n_par:
         raise DegenerateConfigurationError(
             f"{m} correspondences give {2 * m} equations for {n_par} unknowns ({n} cameras): "
             "give each overlap at least 3 non-collinear correspondences"
         )
     if initial is None:
-        G = [fit_affine(q, p).A for p, q in pairs]
+        G = [fit_affine(q, p, model=model).A for p, q in pairs]
         A0, closing = chain_affines(G)
         W0 = ring_drift(closing)[0]
     else:
         A0 = [np.asarray(a, dtype=float).reshape(2, 3) for a in initial[0]]
         W0 = float(initial[1])
-    x0 = ring_params(A0, W0)
+    x0 = ring_params(A0, W0, model)
     sol = glsdc(
-        lambda x: ring_residuals(x, pairs).ravel(),
+        lambda x: ring_residuals(x, pairs, model=model).ravel(),
         x0,
-        jacobian=lambda x: ring_jacobian(x, pairs),
+        jacobian=lambda x: ring_jacobian(x, pairs, model=model),
         max_iter=max_iter,
         tol=1e-10,
     )
-    affines, W = affines_from_ring_params(sol.x, n)
-    res = ring_residuals(sol.x, pairs)
+    affines, W = affines_from_ring_params(sol.x, n, model)
+    res = ring_residuals(sol.x, pairs, model=model)
     sizes = np.cumsum([p.shape[0] for p, _ in pairs])[:-1]
     per = tuple(np.split(res, sizes))
     for r in per:
@@ -428,9 +460,10 @@ def align_ring(
         rms=float(np.sqrt((res**2).sum(axis=1).mean())),
         per_pair_rms=np.array([np.sqrt((r**2).sum(axis=1).mean()) for r in per]),
         drift=ring_drift(closing),
-        param_names=ring_param_names(n),
+        param_names=ring_param_names(n, model),
         params=sol.x.copy(),
         covariance=sol.covariance,
         iterations=sol.iterations,
         converged=sol.converged,
+        model=model,
     )

@@ -1,0 +1,728 @@
+"""Lab 07's specification: eight exercises from the fisheye pixel to the circular view.
+
+1. ``cylinder_to_fisheye`` Eqs. 1-4 with ``atan2`` (2 points)
+2. ``equidistant_cylinder_map`` the remap tables of a pitched equidistant camera (2)
+3. ``fit_affine_lstsq`` Eq. 5 by least squares (2)
+4. ``ransac_affine_samples`` RANSAC with given candidate samples, so grading is
+   deterministic (3)
+5. ``ring_residuals`` the ring alignment's residuals with the zero-drift closure (3)
+6. ``feather_blend`` Eq. 6, row by row (2)
+7. ``polar_map`` the circular view's table, Eqs. 7-8 with ``atan2`` (2)
+8. ``compose_maps`` two lookup tables into one, bilinearly (2)
+
+References are the library's own functions (:mod:`labkit.imaging`, :mod:`labkit.calib`);
+the mistake catalogue is :mod:`labkit.exercises.lab07.mistakes`. A failing answer that
+matches a catalogued mistake's output on the case is told which mistake it is.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from labkit.calib.affine import apply_affine, fit_affine, ransac_affine
+from labkit.calib.ring import ring_residuals as _ring_residuals_lib
+from labkit.exercises.lab07.mistakes import MISTAKES
+from labkit.imaging.blend import feather_blend as _feather_blend_lib
+from labkit.imaging.cylinder import (
+    cylinder_map,
+    directions_from_cylinder,
+    fisheye_from_cylinder,
+    levelling_rotation,
+)
+from labkit.imaging.lut import Lut, compose_luts
+from labkit.imaging.polar import polar_map as _polar_map_lib
+from labkit.labformat import Case, Exercise, Lab, Outcome, compare_outputs
+from labkit.models import Equidistant
+
+__all__ = [
+    "LAB",
+    "cylinder_to_fisheye_reference",
+    "equidistant_cylinder_map_reference",
+    "fit_affine_lstsq_reference",
+    "ransac_affine_samples_reference",
+    "ring_residuals_reference",
+    "feather_blend_reference",
+    "polar_map_reference",
+    "compose_maps_reference",
+]
+
+
+# ------------------------------------------------------------------------ references
+def cylinder_to_fisheye_reference(
+    q_cyl: ArrayLike, f: float, cx: float, cy: float
+) -> NDArray[np.float64]:
+    """Solve ``cylinder_to_fisheye``: :func:`~labkit.imaging.cylinder.fisheye_from_cylinder`.
+
+    Examples
+    --------
+    >>> cylinder_to_fisheye_reference([[0.0, 0.0]], 300.0, 479.5, 319.5)
+    array([[479.5, 319.5]])
+    """
+    return fisheye_from_cylinder(q_cyl, f, cx, cy)
+
+
+def equidistant_cylinder_map_reference(
+    width: int, height: int, f: float, cx: float, cy: float, R_cam_level: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Solve ``equidistant_cylinder_map``: :func:`~labkit.imaging.cylinder.cylinder_map`.
+
+    Examples
+    --------
+    >>> mx, my = equidistant_cylinder_map_reference(3, 1, 100.0, 50.0, 40.0, np.eye(3))
+    >>> mx.round(9).tolist(), my.tolist()
+    ([[49.0, 50.0, 51.0]], [[40.0, 40.0, 40.0]])
+    """
+    lut = cylinder_map(
+        Equidistant(f, cx, cy), (int(width), int(height)), f, R_cam_level=R_cam_level
+    )
+    return np.array(lut.map_x), np.array(lut.map_y)
+
+
+def fit_affine_lstsq_reference(src: ArrayLike, dst: ArrayLike) -> NDArray[np.float64]:
+    """Solve ``fit_affine_lstsq``: the ``A`` of :func:`~labkit.calib.affine.fit_affine`.
+
+    Examples
+    --------
+    >>> src = [[0, 0], [1, 0], [0, 1]]
+    >>> fit_affine_lstsq_reference(src, np.add(src, [5.0, 0.0])).round(12) + 0.0
+    array([[1., 0., 5.],
+           [0., 1., 0.]])
+    """
+    return fit_affine(src, dst).A
+
+
+def ransac_affine_samples_reference(
+    src: ArrayLike, dst: ArrayLike, samples: ArrayLike, threshold: float
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Solve ``ransac_affine_samples``: :func:`~labkit.calib.affine.ransac_affine`.
+
+    Examples
+    --------
+    >>> src = np.array([[0.0, 0], [9, 0], [0, 9], [9, 9], [4, 5]])
+    >>> dst = src + 2.0
+    >>> dst[4] += 30.0
+    >>> A, inl = ransac_affine_samples_reference(src, dst, [[0, 1, 4], [0, 1, 2]], 1.0)
+    >>> inl.tolist()
+    [True, True, True, True, False]
+    """
+    fit = ransac_affine(src, dst, threshold=threshold, samples=np.asarray(samples))
+    return fit.A, np.array(fit.inliers)
+
+
+def ring_residuals_reference(params: ArrayLike, matches: Any) -> NDArray[np.float64]:
+    """Solve ``ring_residuals``: :func:`~labkit.calib.ring.ring_residuals`.
+
+    Examples
+    --------
+    >>> p = np.array([[10.0, 0.0]])
+    >>> ring_residuals_reference([1, 0, 5, 0, 1, 0, 10.0], [(p, p - [5.0, 0.0])] * 2)
+    array([[0., 0.],
+           [0., 0.]])
+    """
+    return _ring_residuals_lib(params, [(p, q) for p, q in matches])
+
+
+def feather_blend_reference(
+    left: ArrayLike, right: ArrayLike, left_valid: ArrayLike, right_valid: ArrayLike
+) -> NDArray[np.float64]:
+    """Solve ``feather_blend``: :func:`~labkit.imaging.blend.feather_blend`.
+
+    Examples
+    --------
+    >>> feather_blend_reference([[1.0, 1.0]], [[3.0, 3.0]], [[1, 1]], [[0, 1]])
+    array([[1., 2.]])
+    """
+    return _feather_blend_lib(left, right, left_valid, right_valid)
+
+
+def polar_map_reference(
+    strip_width: int, strip_height: int, size: int, r_inner: float, r_outer: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Solve ``polar_map``: :func:`~labkit.imaging.polar.polar_map`, ``-1`` outside the ring.
+
+    Examples
+    --------
+    >>> mx, my = polar_map_reference(9, 3, 5, 0.5, 2.5)
+    >>> mx[2].tolist()
+    [4.0, 4.0, -1.0, 0.0, 0.0]
+    """
+    lut = _polar_map_lib(
+        (int(strip_width), int(strip_height)),
+        (int(size), int(size)),
+        r_inner=r_inner,
+        r_outer=r_outer,
+    )
+    return np.where(lut.valid, lut.map_x, -1.0), np.where(lut.valid, lut.map_y, -1.0)
+
+
+def compose_maps_reference(
+    outer_x: ArrayLike, outer_y: ArrayLike, inner_x: ArrayLike, inner_y: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Solve ``compose_maps``: :func:`~labkit.imaging.lut.compose_luts`, ``-1`` for none.
+
+    Examples
+    --------
+    >>> ix, iy = np.meshgrid(2.0 * np.arange(3.0), np.arange(2.0))
+    >>> cx, cy = compose_maps_reference([[0.5, 9.0]], [[0.0, 0.0]], ix, iy)
+    >>> cx.tolist(), cy.tolist()
+    ([[1.0, -1.0]], [[0.0, -1.0]])
+    """
+    ox = np.asarray(outer_x, dtype=float)
+    oy = np.asarray(outer_y, dtype=float)
+    none = (ox == -1.0) & (oy == -1.0)
+    lut = compose_luts(
+        Lut(np.where(none, np.nan, ox), np.where(none, np.nan, oy)),
+        Lut(np.asarray(inner_x, dtype=float), np.asarray(inner_y, dtype=float)),
+    )
+    return np.where(lut.valid, lut.map_x, -1.0), np.where(lut.valid, lut.map_y, -1.0)
+
+
+# ------------------------------------------------------------------------ judging
+def _same(a: Any, b: Any, rtol: float, atol: float) -> bool:
+    """Tell whether an answer matches a mistake: same structure and values (NaN = NaN)."""
+    if isinstance(b, (tuple, list)):
+        return (
+            isinstance(a, (tuple, list))
+            and len(a) == len(b)
+            and all(_same(x, y, rtol, atol) for x, y in zip(a, b, strict=True))
+        )
+    try:
+        A, B = np.asarray(a), np.asarray(b)
+        if A.shape != B.shape:
+            return False
+        if B.dtype == bool or A.dtype == bool:
+            return bool(np.array_equal(A, B))
+        return bool(
+            np.allclose(A.astype(float), B.astype(float), rtol=rtol, atol=atol, equal_nan=True)
+        )
+    except (TypeError, ValueError):
+        return False
+
+
+def _recognising(name: str, rtol: float, atol: float) -> Callable[[Any, Any, Case], Outcome]:
+    """Compare as usual, then name the catalogued mistake a failing answer matches."""
+
+    def compare(got: Any, expected: Any, case: Case) -> Outcome:
+        out = compare_outputs(got, expected, rtol=rtol, atol=atol)
+        if out.passed:
+            return out
+        said = []
+        tol = (max(rtol, 1e-6), max(atol, 1e-7))
+        for m in MISTAKES[name]:
+            try:
+                wrong = m.implementation(
+                    *copy.deepcopy(case.args), **copy.deepcopy(dict(case.kwargs))
+                )
+            except Exception:  # noqa: BLE001 - a mistake may crash on some case
+                continue
+            if _same(wrong, expected, *tol):
+                continue  # this case cannot tell the mistake from the right answer
+            if _same(got, wrong, *tol):
+                said.append(m.explain)
+        return Outcome(False, " ".join([out.message, *said]))
+
+    return compare
+
+
+# ------------------------------------------------------------------------ 1 cylinder
+def _rays_within(
+    rng: np.random.Generator, n: int, f: float, lo: float, hi: float
+) -> NDArray[np.float64]:
+    """``n`` cylinder points whose rays are ``lo``..``hi`` degrees from the optical axis."""
+    out: list[NDArray[np.float64]] = []
+    while sum(len(o) for o in out) < n:
+        q = np.column_stack(
+            [rng.uniform(-np.pi, np.pi, 8 * n) * f, rng.uniform(-2.5, 2.5, 8 * n) * f]
+        )
+        th = np.degrees(np.arccos(np.clip(directions_from_cylinder(q, f)[:, 2], -1, 1)))
+        out.append(q[(th >= lo) & (th <= hi)])
+    return np.vstack(out)[:n]
+
+
+def _c2f_public() -> Sequence[Case]:
+    f = 300.0
+    rng = np.random.default_rng(70)
+    basic = np.array(
+        [[0.0, 0.0], [f * np.pi / 4, 0.0], [f * np.pi / 2, 0.0], [0.0, -f * np.tan(np.radians(30))]]
+    )
+    return (
+        Case(args=(basic, f, 479.5, 319.5), label="on the axis, 45 and 90 deg right, 30 deg up"),
+        Case(
+            args=(_rays_within(rng, 25, 302.45, 1.0, 80.0), 302.45, 496.64, 331.2),
+            label="25 rays up to 80 deg from the axis",
+        ),
+        Case(
+            args=(_rays_within(rng, 12, 250.0, 95.0, 170.0), 250.0, 480.0, 320.0),
+            label="12 rays 95 to 170 deg from the axis (a 190 deg lens sees them)",
+        ),
+    )
+
+
+def _c2f_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    cases = []
+    for lo, hi in ((0.5, 80.0), (92.0, 175.0), (0.0, 175.0)):
+        f = float(rng.uniform(150, 600))
+        cx, cy = (float(v) for v in rng.uniform(200, 800, 2))
+        q = _rays_within(rng, int(rng.integers(5, 40)), f, lo, hi)
+        if lo == 0.0:
+            q = np.vstack([[0.0, 0.0], q])
+        cases.append(Case(args=(q, f, cx, cy)))
+    return cases
+
+
+# ------------------------------------------------------------------------ 2 cylinder map
+def _ecm_public() -> Sequence[Case]:
+    return (
+        Case(args=(9, 5, 100.0, 319.5, 239.5, np.eye(3)), label="9 x 5 cylinder, level camera"),
+        Case(
+            args=(12, 8, 5.0, 40.0, 30.0, levelling_rotation(30.0)),
+            label="12 x 8, 126 deg wide, camera pitched 30 deg down",
+        ),
+        Case(
+            args=(16, 10, 6.0, 47.5, 31.5, levelling_rotation(40.0, -5.0)),
+            label="16 x 10, 143 deg wide, pitched 40 deg, rolled -5 deg",
+        ),
+    )
+
+
+def _ecm_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    cases = []
+    for _ in range(3):
+        w, h = (int(v) for v in rng.integers(4, 24, 2))
+        f = float((w - 1) / 2 / np.radians(rng.uniform(40, 120)))
+        R = levelling_rotation(float(rng.uniform(-20, 60)), float(rng.uniform(-10, 10)))
+        cases.append(
+            Case(args=(w, h, f, float(rng.uniform(0, 900)), float(rng.uniform(0, 600)), R))
+        )
+    return cases
+
+
+# ------------------------------------------------------------------------ 3 affine
+def _affine_pair(
+    rng: np.random.Generator, n: int, noise: float, scale: float = 200.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    A = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) + rng.normal(0, 0.05, (2, 3))
+    A[:, 2] = rng.uniform(-2 * scale, 2 * scale, 2)
+    src = rng.uniform(-scale, scale, (n, 2))
+    return src, apply_affine(A, src) + noise * rng.normal(size=(n, 2))
+
+
+def _fa_public() -> Sequence[Case]:
+    sq = np.array([[0.0, 0.0], [40.0, 0.0], [0.0, 40.0], [40.0, 40.0]])
+    rng = np.random.default_rng(73)
+    return (
+        Case(args=(sq, sq + [471.2, -3.0]), label="4 corners shifted by (471.2, -3): a pure shift"),
+        Case(args=_affine_pair(rng, 12, 0.5), label="12 points (the paper's number), 0.5 px noise"),
+        Case(args=_affine_pair(rng, 40, 1.0, scale=900.0), label="40 points, large coordinates"),
+    )
+
+
+def _fa_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    return [
+        Case(args=_affine_pair(rng, int(rng.integers(n0, n0 + 30)), noise))
+        for n0, noise in ((4, 0.0), (8, 0.3), (30, 2.0))
+    ]
+
+
+# ------------------------------------------------------------------------ 4 RANSAC
+def _ransac_case(
+    rng: np.random.Generator,
+    n: int,
+    n_out: int,
+    noise: float,
+    k: int,
+    threshold: float,
+    collinear_first: bool = False,
+) -> tuple[Any, ...]:
+    src, dst = _affine_pair(rng, n, noise)
+    if collinear_first:  # sample 0 will be these three collinear source points
+        A = fit_affine(src[3:], dst[3:]).A
+        src[:3] = [[-50.0, -50.0], [0.0, 0.0], [50.0, 50.0]]
+        dst[:3] = apply_affine(A, src[:3])
+    bad = rng.choice(np.arange(3, n) if collinear_first else n, size=n_out, replace=False)
+    dst[bad] += rng.choice([-1, 1], (n_out, 2)) * rng.uniform(15, 60, (n_out, 2))
+    samples = np.array([rng.choice(n, 3, replace=False) for _ in range(k)], dtype=np.int64)
+    if collinear_first:
+        samples[0] = [0, 1, 2]
+    return src, dst, samples, threshold
+
+
+def _ties_case(rng: np.random.Generator) -> tuple[Any, ...]:
+    """Two motions with equally many points: the first sample's motion must win."""
+    a_src, a_dst = _affine_pair(rng, 10, 0.0)
+    b_src, b_dst = _affine_pair(rng, 10, 0.0)
+    src, dst = np.vstack([a_src, b_src]), np.vstack([a_dst, b_dst])
+    samples = np.array([[0, 1, 2], [10, 11, 12], [3, 4, 5], [13, 14, 15]], dtype=np.int64)
+    return src, dst, samples, 1.0
+
+
+def _rs_public() -> Sequence[Case]:
+    rng = np.random.default_rng(74)
+    return (
+        Case(
+            args=_ransac_case(rng, 30, 8, 0.9, 40, 2.0, collinear_first=True),
+            label="30 matches, 8 wrong, 0.9 px noise, threshold 2 px, 40 samples (the first "
+            "is collinear: skip it)",
+        ),
+        Case(args=_ransac_case(rng, 60, 25, 0.3, 80, 3.0), label="60 matches, 25 wrong"),
+    )
+
+
+def _rs_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    return [
+        Case(
+            args=_ransac_case(
+                rng, int(rng.integers(20, 70)), int(rng.integers(3, 15)), 0.4, 60, 2.0
+            )
+        ),
+        Case(args=_ransac_case(rng, 40, 10, 0.7, 80, 1.2)),
+        Case(args=_ties_case(rng)),
+    ]
+
+
+# ------------------------------------------------------------------------ 5 ring
+def _ring_case(rng: np.random.Generator, n: int, noise: float) -> tuple[Any, ...]:
+    f = float(rng.uniform(100, 300))
+    step = 2 * np.pi * f / n
+    matches = []
+    for _ in range(n):
+        p = np.column_stack([rng.uniform(0.3, 0.7, 8) * step, rng.uniform(-80, 80, 8)])
+        matches.append((p, p - [step, 0.0] + noise * rng.normal(size=p.shape)))
+    blocks = []
+    for k in range(1, n):
+        A = np.array([[1.0, 0.0, k * step], [0.0, 1.0, 0.0]]) + rng.normal(0, 0.01, (2, 3))
+        A[:, 2] += rng.normal(0, 2.0, 2)
+        blocks.append(A.reshape(-1))
+    params = np.concatenate([*blocks, [2 * np.pi * f + rng.normal(0, 3.0)]])
+    return params, matches
+
+
+def _rr_public() -> Sequence[Case]:
+    W = 2 * np.pi * 100.0
+    p = np.array([[W / 4, 3.0], [W / 4 + 10.0, -20.0], [W / 4 - 5.0, 40.0]])
+    exact = (np.array([1, 0, W / 2, 0, 1, 0, W]), [(p, p - [W / 2, 0.0]), (p, p - [W / 2, 0.0])])
+    rng = np.random.default_rng(75)
+    return (
+        Case(args=exact, label="2 cameras back to back, exact maps: all residuals 0"),
+        Case(args=_ring_case(rng, 4, 0.5), label="4 cameras, maps slightly off, 0.5 px noise"),
+    )
+
+
+def _rr_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    return [Case(args=_ring_case(rng, n, 0.3)) for n in (3, int(rng.integers(4, 7)), 2)]
+
+
+# ------------------------------------------------------------------------ 6 feathering
+def _blend_case(rng: np.random.Generator, h: int, w: int, colour: bool = False) -> tuple[Any, ...]:
+    shape = (h, w, 3) if colour else (h, w)
+    ripple = 30 * np.sin(np.arange(w) / 3.0)
+    L = rng.uniform(40, 120, shape) + (ripple[None, :, None] if colour else ripple[None, :])
+    R = L * rng.uniform(1.1, 1.5) + rng.normal(0, 2, shape)  # brighter: a gain mismatch
+    s = rng.integers(w // 4, w // 2, h)
+    e = s + rng.integers(1, w // 3, h)
+    cols = np.arange(w)[None, :]
+    lv = cols <= e[:, None]
+    rv = cols >= s[:, None]
+    return L, R, lv, rv
+
+
+def _fb_public() -> Sequence[Case]:
+    L, R = np.full((1, 12), 100.0), np.full((1, 12), 160.0)
+    lv = np.arange(12)[None] <= 7
+    rv = np.arange(12)[None] >= 3
+    rng = np.random.default_rng(76)
+    return (
+        Case(args=(L, R, lv, rv), label="one row, grey 100 then 160, overlap of 5 pixels"),
+        Case(args=_blend_case(rng, 12, 40), label="12 x 40, the overlap moves from row to row"),
+    )
+
+
+def _fb_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    return [
+        Case(args=_blend_case(rng, int(rng.integers(3, 20)), int(rng.integers(12, 60)), colour=c))
+        for c in (False, True, False)
+    ]
+
+
+# ------------------------------------------------------------------------ 7 polar map
+def _pm_public() -> Sequence[Case]:
+    return (
+        Case(args=(9, 3, 5, 0.55, 2.45), label="strip 9 x 3 into a 5 x 5 view"),
+        Case(
+            args=(361, 50, 41, 5.3, 19.7), label="strip 361 x 50 (1 column per degree) into 41 x 41"
+        ),
+    )
+
+
+def _pm_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    cases = []
+    for _ in range(3):
+        size = int(rng.integers(10, 60))
+        ro = float(rng.uniform(0.3, 0.5) * size) + 0.013
+        ri = float(rng.uniform(0.0, 0.5) * ro) + 0.017
+        cases.append(
+            Case(args=(int(rng.integers(20, 400)), int(rng.integers(5, 80)), size, ri, ro))
+        )
+    return cases
+
+
+# ------------------------------------------------------------------------ 8 compose
+def _compose_case(
+    rng: np.random.Generator, h: int, w: int, m: int
+) -> tuple[NDArray[np.float64], ...]:
+    jj, ii = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    inner_x = 300.0 + 12.0 * jj + 1.5 * ii + 0.8 * np.sin(ii) * jj  # smooth, not affine
+    inner_y = 200.0 - 0.5 * jj + 9.0 * ii + 0.3 * jj * ii
+    ox = rng.uniform(-1.5, w + 0.5, (m, m))
+    oy = rng.uniform(-1.5, h + 0.5, (m, m))
+    none = rng.random((m, m)) < 0.1
+    ox[none] = oy[none] = -1.0
+    return ox, oy, inner_x, inner_y
+
+
+def _cm_public() -> Sequence[Case]:
+    jj, ii = np.meshgrid(np.arange(3.0), np.arange(3.0))
+    ox = np.array([[0.5, 1.25, 2.0], [0.0, 2.5, -1.0]])
+    oy = np.array([[0.0, 1.75, 2.0], [1.0, 0.5, -1.0]])
+    rng = np.random.default_rng(77)
+    return (
+        Case(
+            args=(ox, oy, 10.0 * jj + ii, 100.0 + jj - 2.0 * ii),
+            label="affine 3 x 3 inner maps; one position outside, one without source (-1)",
+        ),
+        Case(args=_compose_case(rng, 8, 8, 7), label="8 x 8 smooth inner maps, 7 x 7 outer"),
+    )
+
+
+def _cm_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    return [
+        Case(args=_compose_case(rng, h, w, int(rng.integers(3, 12))))
+        for h, w in ((6, 6), (5, 9), (11, 7))
+    ]
+
+
+_FISHEYE_BANS = (
+    "cv2.fisheye.projectPoints",
+    "cv2.fisheye.distortPoints",
+    "cv2.fisheye.undistortPoints",
+    "cv2.fisheye.initUndistortRectifyMap",
+    "cv2.fisheye.undistortImage",
+    "labkit.models.fisheye.Equidistant.project",
+    "labkit.models.fisheye.KannalaBrandt.project",
+)
+
+LAB = Lab(
+    number="07",
+    name="surround_view",
+    title="Surround view from wide-angle cameras",
+    exercises=(
+        Exercise(
+            name="cylinder_to_fisheye",
+            title="Cylinder coordinates -> equidistant fisheye pixels (Eqs. 1-4, atan2)",
+            points=2.0,
+            reference=cylinder_to_fisheye_reference,
+            public_cases=_c2f_public,
+            hidden_cases=_c2f_hidden,
+            rtol=1e-9,
+            atol=1e-7,
+            compare=_recognising("cylinder_to_fisheye", 1e-9, 1e-7),
+            hints=(
+                "Work with alpha = x_q / f (the azimuth) and rho = sqrt((y_q / f)^2 + "
+                "sin(alpha)^2) (Eq. 4): rho is the ray's distance from the optical axis for "
+                "the ray (sin alpha, y_q / f, cos alpha).",
+                "theta, the angle from the optical axis, is np.arctan2(rho, np.cos(alpha)): "
+                "the arctan2 form stays right beyond 90 degrees, Eq. 3's tan^-1(rho / cos) "
+                "does not. lambda = theta / rho, with the limit 1 where rho = 0.",
+                "x_f = f lambda sin(alpha), y_f = lambda y_q (Eqs. 1-2); return "
+                "np.column_stack([cx + x_f, cy + y_f]).",
+            ),
+            banned=_FISHEYE_BANS + ("labkit.imaging.cylinder.fisheye_from_cylinder_seed",),
+            why="Every pixel of the cylinder image looks up its colour in the fisheye image "
+            "through this map; a 190 degree lens makes the beyond-90-degree case real.",
+        ),
+        Exercise(
+            name="equidistant_cylinder_map",
+            title="The remap tables of a pitched equidistant camera",
+            points=2.0,
+            reference=equidistant_cylinder_map_reference,
+            public_cases=_ecm_public,
+            hidden_cases=_ecm_hidden,
+            rtol=1e-9,
+            atol=1e-7,
+            compare=_recognising("equidistant_cylinder_map", 1e-9, 1e-7),
+            hints=(
+                "Build the pixel grid with jj, ii = np.meshgrid(np.arange(width), "
+                "np.arange(height)) (shape (height, width)); x_q = jj - (width - 1) / 2, "
+                "y_q = ii - (height - 1) / 2.",
+                "The ray of a cylinder pixel in the level frame is d = (sin(x_q / f), y_q / f, "
+                "cos(x_q / f)); in the camera it is R_cam_level @ d; with the rays stacked "
+                "on the last axis: v = d @ R_cam_level.T.",
+                "Project equidistantly: theta = arctan2(hypot(vx, vy), vz), phi = arctan2(vy, "
+                "vx), map_x = cx + f theta cos(phi), map_y = cy + f theta sin(phi).",
+            ),
+            banned=_FISHEYE_BANS + ("labkit.imaging.cylinder.cylinder_map", "cv2.PyRotationWarper"),
+            why="The offline stage of a surround view is exactly this: one table per camera, "
+            "computed once, applied to every frame.",
+        ),
+        Exercise(
+            name="fit_affine_lstsq",
+            title="The affine map of Eq. 5 by least squares",
+            points=2.0,
+            reference=fit_affine_lstsq_reference,
+            public_cases=_fa_public,
+            hidden_cases=_fa_hidden,
+            rtol=1e-7,
+            atol=1e-7,
+            compare=_recognising("fit_affine_lstsq", 1e-7, 1e-7),
+            hints=(
+                "Each row of A is an independent least-squares problem with the same design "
+                "matrix X = [u, v, 1] (one row per correspondence, built from src).",
+                "sol, *_ = np.linalg.lstsq(X, dst, rcond=None) solves both at once: sol has "
+                "shape (3, 2), one column per output coordinate.",
+                "A = sol.T, shape (2, 3), so that dst ~ src @ A[:, :2].T + A[:, 2].",
+            ),
+            banned=(
+                "cv2.estimateAffine2D",
+                "cv2.estimateAffinePartial2D",
+                "cv2.getAffineTransform",
+                "labkit.calib.affine.fit_affine",
+                "labkit.calib.affine.ransac_affine",
+            ),
+            why="The paper registers neighbouring cameras with 12 hand-picked correspondences "
+            "and this fit.",
+        ),
+        Exercise(
+            name="ransac_affine_samples",
+            title="RANSAC for the affine map, with given candidate samples",
+            points=3.0,
+            reference=ransac_affine_samples_reference,
+            public_cases=_rs_public,
+            hidden_cases=_rs_hidden,
+            rtol=1e-7,
+            atol=1e-7,
+            compare=_recognising("ransac_affine_samples", 1e-7, 1e-7),
+            hints=(
+                "For each row idx of samples: skip it if the three src points are collinear "
+                "(the determinant of [src[idx], 1] is ~0), else solve A exactly from the three "
+                "correspondences.",
+                "Its inliers: np.linalg.norm(dst - (src @ A[:, :2].T + A[:, 2]), axis=1) <= "
+                "threshold. Keep the sample with the most inliers; on a tie keep the first.",
+                "Finally refit A by least squares on the winning inliers (your "
+                "fit_affine_lstsq) and return (A, inliers) with inliers the winner's mask.",
+            ),
+            banned=(
+                "cv2.estimateAffine2D",
+                "cv2.estimateAffinePartial2D",
+                "labkit.calib.affine.ransac_affine",
+                "labkit.calib.affine.fit_affine",
+            ),
+            why="Automatic matches always include wrong ones; one of them is enough to ruin a "
+            "least-squares fit.",
+        ),
+        Exercise(
+            name="ring_residuals",
+            title="The ring alignment's residuals, with zero drift",
+            points=3.0,
+            reference=ring_residuals_reference,
+            public_cases=_rr_public,
+            hidden_cases=_rr_hidden,
+            rtol=1e-9,
+            atol=1e-8,
+            compare=_recognising("ring_residuals", 1e-9, 1e-8),
+            hints=(
+                "n = len(matches). A_0 is the identity; A_k (k = 1 .. n - 1) is "
+                "params[6(k - 1):6k].reshape(2, 3); W = params[-1].",
+                "Camera 0 comes back after a full turn as A_n = [[1, 0, W], [0, 1, 0]]: that "
+                "is the zero-drift constraint (no vertical offset after the turn).",
+                "For pair k with (p, q) = matches[k]: e = apply(A_{k+1}, q) - apply(A_k, p), "
+                "apply(A, x) = x @ A[:, :2].T + A[:, 2]; np.vstack the pairs in order.",
+            ),
+            banned=("labkit.calib.ring.ring_residuals", "labkit.calib.ring.align_ring"),
+            why="Chaining pairwise maps lets their errors add up around the ring; these "
+            "residuals let the adjustment share them out instead.",
+        ),
+        Exercise(
+            name="feather_blend",
+            title="Row-wise feathering (Eq. 6)",
+            points=2.0,
+            reference=feather_blend_reference,
+            public_cases=_fb_public,
+            hidden_cases=_fb_hidden,
+            rtol=1e-9,
+            atol=1e-8,
+            compare=_recognising("feather_blend", 1e-9, 1e-8),
+            hints=(
+                "Start from the images where only one has content: np.where(left_valid, "
+                "left, 0) + np.where(right_valid & ~left_valid, right, 0).",
+                "In each row find the overlap: cols = np.flatnonzero(left_valid[r] & "
+                "right_valid[r]); s, e = cols[0], cols[-1]; n = e - s + 1.",
+                "There w = (x - s + 0.5) / n is the RIGHT image's weight (d / l, measured "
+                "from the overlap's border to the pixel's centre): w * right + (1 - w) * left.",
+            ),
+            banned=(
+                "labkit.imaging.blend.feather_blend",
+                "labkit.imaging.blend.feather_weights",
+                "cv2.detail.FeatherBlender",
+            ),
+            why="Neighbouring cameras never expose alike; feathering turns the step into a "
+            "gentle ramp.",
+        ),
+        Exercise(
+            name="polar_map",
+            title="The circular view's lookup table (Eqs. 7-8, atan2)",
+            points=2.0,
+            reference=polar_map_reference,
+            public_cases=_pm_public,
+            hidden_cases=_pm_hidden,
+            rtol=1e-9,
+            atol=1e-8,
+            compare=_recognising("polar_map", 1e-9, 1e-8),
+            hints=(
+                "Pixel (row i, column j) of the S x S view is at x = j - (S - 1) / 2, "
+                "y = i - (S - 1) / 2 from the centre: np.mgrid[0:S, 0:S].",
+                "r = np.hypot(x, y); theta = np.mod(np.arctan2(y, x), 2 * np.pi) (Eq. 8's "
+                "atan(y / x) cannot tell opposite quadrants apart).",
+                "column = theta / (2 pi) (W - 1), row = (r_outer - r) / (r_outer - r_inner) "
+                "(H - 1); -1 in both maps where r < r_inner or r > r_outer.",
+            ),
+            banned=(
+                "cv2.warpPolar",
+                "labkit.imaging.polar.polar_map",
+                "labkit.imaging.polar.polar_coordinates",
+            ),
+            why="The circular view fits 360 degrees on an ordinary screen around the vehicle.",
+        ),
+        Exercise(
+            name="compose_maps",
+            title="Two lookup tables into one (bilinear)",
+            points=2.0,
+            reference=compose_maps_reference,
+            public_cases=_cm_public,
+            hidden_cases=_cm_hidden,
+            rtol=1e-9,
+            atol=1e-8,
+            compare=_recognising("compose_maps", 1e-9, 1e-8),
+            hints=(
+                "Valid outer positions: 0 <= x <= w - 1 and 0 <= y <= h - 1 of the inner maps "
+                "(h, w = inner_x.shape); everything else (and -1) gives -1.",
+                "x0 = floor(x) (at most w - 1), x1 = min(x0 + 1, w - 1), a = x - x0; the same "
+                "for y. Arrays are indexed [row, column] = [y, x].",
+                "Each inner map at (x, y): (1-a)(1-b) m[y0, x0] + a(1-b) m[y0, x1] + (1-a)b "
+                "m[y1, x0] + ab m[y1, x1]; return (composed_x, composed_y).",
+            ),
+            banned=(
+                "cv2.remap",
+                "scipy.ndimage.map_coordinates",
+                "labkit.imaging.lut.compose_luts",
+                "labkit.imaging.lut.bilinear_sample",
+                "labkit.imaging.lut.remap_bilinear",
+            ),
+            why="Composed offline, the whole chain costs one remap per camera per frame online.",
+        ),
+    ),
+)
