@@ -48,6 +48,7 @@ __all__ = [
     "render_surround",
     "board_corners",
     "overlap_matches",
+    "shade_rays",
     "R_y",
     "KB_WIDE",
 ]
@@ -427,10 +428,29 @@ def _wall_albedo(s: NDArray[np.float64], height: NDArray[np.float64]) -> NDArray
     return np.where(mortar, 0.9, tone) * (0.85 + 0.15 * np.sin(2 * np.pi * s / 3.7))
 
 
-def _shade(
-    scene: SurroundScene, origin: NDArray[np.float64], d: NDArray[np.float64]
-) -> NDArray[np.float32]:
-    """Radiance (RGB in [0, 1]) of rays ``origin + t d`` (d: (N, 3) rig frame; NaN: none)."""
+def shade_rays(scene: SurroundScene, origin: ArrayLike, d: ArrayLike) -> NDArray[np.float32]:
+    """Colour (RGB in [0, 1]) the scene gives rays ``origin + t d``: the truth of any view.
+
+    Parameters
+    ----------
+    scene : SurroundScene
+    origin : (3,) array_like
+        Where the rays start (rig frame, metres).
+    d : (N, 3) array_like
+        Unit ray directions (rig frame); NaN rows are black.
+
+    Returns
+    -------
+    (N, 3) ndarray of float32
+
+    Examples
+    --------
+    >>> scene = make_surround_scene(make_ring_rig(4))
+    >>> shade_rays(scene, [0.0, 0.0, 0.0], [[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]]).shape
+    (2, 3)
+    """
+    origin = np.asarray(origin, dtype=float).reshape(3)
+    d = np.asarray(d, dtype=float).reshape(-1, 3)
     N = d.shape[0]
     colour = np.zeros((N, 3), dtype=np.float32)
     live = np.flatnonzero(np.all(np.isfinite(d), axis=1))
@@ -548,9 +568,9 @@ def render_surround(
     if g.shape != (rig.n,) or np.any(g <= 0):
         raise ValueError(f"expected {rig.n} positive `gains`, got {gains!r}")
     noise = check_positive(noise_std, name="noise_std", allow_zero=True)
-    gen = check_rng(rng) if noise > 0 else None
     if noise > 0 and rng is None:
         raise ValueError("`noise_std` > 0 needs `rng`")
+    gen = check_rng(rng) if noise > 0 else None
     w, h = rig.image_size
     offs = (np.arange(supersample) + 0.5) / supersample - 0.5
     jj, ii = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
@@ -564,7 +584,7 @@ def render_surround(
                 v = rig.cameras[k].unproject(q, invalid="nan")
                 theta = np.degrees(np.arccos(np.clip(v[:, 2], -1.0, 1.0)))
                 v[~(theta <= rig.max_theta_deg)] = np.nan
-                acc += _shade(scene, rig.positions[k], transform_rows(v, R_rig_cam))
+                acc += shade_rays(scene, rig.positions[k], transform_rows(v, R_rig_cam))
         img = acc.reshape(h, w, 3) / np.float32(supersample**2) * np.float32(255.0 * g[k])
         if gen is not None:
             img = img + gen.normal(0.0, noise, img.shape).astype(np.float32)

@@ -554,13 +554,16 @@ def build_circular_view(
     image_sizes: Sequence[tuple[int, int] | None] | None = None,
     max_theta_deg: float | None = None,
     feather: bool = True,
+    strip_weights: NDArray[np.floating[Any]] | None = None,
 ) -> SurroundView:
     """Build the circular view (Eqs. 7-8) of the strip, composed down to the fisheye images.
 
     The strip's top row lies on ``r_outer`` (default: the view's inscribed circle), its
     bottom row on ``r_inner``; ``theta0_deg = 90`` puts azimuth -180 (behind camera 0)
     straight down, so camera 0 looks up. Weights are the strip's feathering weights,
-    sampled at each output pixel's strip position.
+    sampled at each output pixel's strip position (pass ``strip_weights``, the
+    :attr:`SurroundView.weights` of the same chain's :func:`build_strip_view`, to reuse
+    them; ``feather`` is then ignored).
 
     Returns
     -------
@@ -582,11 +585,21 @@ def build_circular_view(
         cameras, R_cam_level, affines, X, Y, geometry, image_sizes, max_theta_deg
     )
     # feathering weights live on the strip: sample them at the output's strip positions
-    Xs, Ys = geometry.grid()
-    strip_luts = _masks_and_luts(
-        cameras, R_cam_level, affines, Xs, Ys, geometry, image_sizes, max_theta_deg
-    )
-    Ws = feather_weights(np.stack([lut.valid for lut in strip_luts]), wrap=True, feather=feather)
+    if strip_weights is None:
+        Xs, Ys = geometry.grid()
+        strip_luts = _masks_and_luts(
+            cameras, R_cam_level, affines, Xs, Ys, geometry, image_sizes, max_theta_deg
+        )
+        Ws = feather_weights(
+            np.stack([lut.valid for lut in strip_luts]), wrap=True, feather=feather
+        )
+    else:
+        Ws = np.asarray(strip_weights, dtype=np.float64)
+        if Ws.shape != (len(cameras), geometry.height, geometry.width):
+            raise ValueError(
+                f"expected `strip_weights` of shape {(len(cameras), *geometry.size[::-1])}, "
+                f"got {Ws.shape}"
+            )
     Wc = []
     for k, lut in enumerate(luts):
         wk, ok = bilinear_sample(Ws[k], np.where(inside, u, np.nan), np.where(inside, v, np.nan))
