@@ -48,6 +48,7 @@ _SUBMODULES = {
 }
 _NOTEBOOK_API = {
     "check": "labkit.grading.notebook",
+    "ready": "labkit.grading.notebook",
     "hint": "labkit.grading.notebook",
     "show_solution": "labkit.grading.notebook",
 }

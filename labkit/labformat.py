@@ -24,10 +24,10 @@ Examples
 ...     public_cases=lambda: [Case(args=(np.array([2.0, 3.0]),), label="two numbers")],
 ... )
 >>> case = ex.public_cases()[0]
->>> ex.judge(5.0, ex.reference(*case.args), case)
-Outcome(passed=True, message='')
+>>> ex.judge(5.0, ex.reference(*case.args), case).passed
+True
 >>> ex.judge(6.0, ex.reference(*case.args), case).message
-'value: expected 5, got 6, off by 1 (tolerance atol=1e-09, rtol=1e-07)'
+'value: expected 5, got 6, off by 1 (tolerance atol=1e-09, rtol=1e-07).'
 >>> lab = Lab("99", "demo", "A demo lab", (ex,))
 >>> lab.notebook, lab.total_points, ex.reference_name
 ('99_demo.ipynb', 1.0, 'numpy.sum')
@@ -35,6 +35,7 @@ Outcome(passed=True, message='')
 
 from __future__ import annotations
 
+import copy
 import importlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -42,7 +43,19 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["Case", "Outcome", "Exercise", "Lab", "compare_outputs", "resolve_dotted"]
+from labkit.answers import Outcome, compare_outputs, diagnose, frozen
+
+__all__ = [
+    "Case",
+    "Outcome",
+    "Mistake",
+    "Exercise",
+    "Lab",
+    "compare_outputs",
+    "diagnose",
+    "frozen",
+    "resolve_dotted",
+]
 
 
 @dataclass(frozen=True)
@@ -55,31 +68,98 @@ class Case:
         Plain data only (see the module docstring).
     label : str
         Short description shown to the student for public cases ("8 points, no noise").
+    category : str
+        For hidden cases: what kind of case it is ("a board tilted 70°", "noise 1 px"),
+        shown in the feedback when it fails. Never an input or an expected value.
+    requires : tuple of str
+        Concepts the case tests ("normalisation"): some catalogued :class:`Mistake` that
+        ``lacks`` each of them must fail this case (``tests/test_mistakes.py`` checks it).
 
     Examples
     --------
     >>> case = Case(args=(np.eye(3),), kwargs={"tol": 1e-9}, label="identity")
     >>> case.label, dict(case.kwargs)
     ('identity', {'tol': 1e-09})
+    >>> Case(label="noisy", category="noise 1 px", requires=("normalisation",)).requires
+    ('normalisation',)
     """
 
     args: tuple[Any, ...] = ()
     kwargs: Mapping[str, Any] = field(default_factory=dict)
     label: str = ""
+    category: str = ""
+    requires: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if isinstance(self.requires, str):
+            raise TypeError(f"requires must be a tuple of concepts, e.g. ({self.requires!r},)")
 
 
 @dataclass(frozen=True)
-class Outcome:
-    """The verdict on one case: passed or not, and a message that teaches.
+class Mistake:
+    """A catalogued wrong implementation of an exercise, and what the feedback must name.
+
+    Parameters
+    ----------
+    name : str
+        Short identifier ("transposed", "degrees", "in_place").
+    implementation : callable
+        The wrong implementation, with the exercise's signature, written as a student would.
+        Self-contained: it may use NumPy as ``np`` and imports in its body, nothing else of
+        its module and no other exercise (its source is pasted into a notebook to test the
+        grader).
+    names : tuple of str
+        Substrings (case-insensitive) that must all appear in what the student is told
+        about the failing cases. Required when ``loses_points``.
+    loses_points : bool, keyword-only
+        False for an equivalent answer that must be accepted (full marks).
+    lacks : tuple of str, keyword-only
+        Concepts this implementation lacks, matched against :attr:`Case.requires`.
+    explain : str, keyword-only
+        If set, the comparison recognises this mistake: a failing answer that matches the
+        implementation's output on the case gets this sentence (value-free: it is shown for
+        hidden cases too).
+    public : bool, keyword-only
+        The public cases catch it (default). False: only hidden cases can; say why in ``note``.
+    note : str, keyword-only
+        For the catalogue's reader (why it is a typical mistake, why only hidden cases catch it).
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is empty, or a mistake that loses points names nothing.
 
     Examples
     --------
-    >>> Outcome(False, "expected shape (3,), got shape (2,)").passed
-    False
-    """
+    >>> m = Mistake("negated", lambda x: -x, names=("sign",))
+    >>> m.loses_points, m.implementation(2.0)
+    (True, -2.0)
+    >>> Mistake("vague", lambda x: x)
+    Traceback (most recent call last):
+    ...
+    ValueError: mistake 'vague': say what the message must name (names=("...",)) or set loses_points=False
+    """  # noqa: E501
 
-    passed: bool
-    message: str = ""
+    name: str
+    implementation: Callable[..., Any]
+    names: tuple[str, ...] = ()
+    loses_points: bool = field(default=True, kw_only=True)
+    lacks: tuple[str, ...] = field(default=(), kw_only=True)
+    explain: str = field(default="", kw_only=True)
+    public: bool = field(default=True, kw_only=True)
+    note: str = field(default="", kw_only=True)
+
+    def __post_init__(self) -> None:
+        if not self.name:
+            raise ValueError("a mistake needs a name")
+        for attr in ("names", "lacks"):
+            if isinstance(getattr(self, attr), str):
+                raise TypeError(f"mistake {self.name!r}: {attr} must be a tuple of str")
+        if self.loses_points and not self.names:
+            raise ValueError(
+                f"mistake {self.name!r}: say what the message must name "
+                '(names=("...",)) or set loses_points=False'
+            )
 
 
 @dataclass(frozen=True)
@@ -114,11 +194,18 @@ class Exercise:
         e.g. ``"cv2.calibrateCamera"``. The reference itself is always banned.
     why : str
         One sentence on why the exercise matters, shown with the hints.
+    mistakes : tuple of Mistake
+        The catalogue of wrong implementations students really write; each must lose points
+        and be named by the feedback (``tests/test_mistakes.py``), and those with an
+        ``explain`` are recognised by :meth:`judge`.
+    time_limit : float
+        Seconds ``labkit.check`` gives the student's function for all public cases together.
 
     Raises
     ------
     ValueError
-        If ``name`` is not a Python identifier, ``kind`` is unknown or ``points < 0``.
+        If ``name`` is not a Python identifier, ``kind`` is unknown, ``points < 0``, two
+        mistakes share a name, or a variable exercise lists mistakes.
 
     Examples
     --------
@@ -144,6 +231,8 @@ class Exercise:
     hints: tuple[str, ...] = ()
     banned: tuple[str, ...] = ()
     why: str = ""
+    mistakes: tuple[Mistake, ...] = ()
+    time_limit: float = 20.0
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -152,6 +241,11 @@ class Exercise:
             raise ValueError(f"kind must be 'function' or 'variable', got {self.kind!r}")
         if self.points < 0:
             raise ValueError(f"points must be >= 0, got {self.points}")
+        names = [m.name for m in self.mistakes]
+        if len(set(names)) != len(names):
+            raise ValueError(f"exercise {self.name!r}: two mistakes share a name in {names}")
+        if self.mistakes and self.kind != "function":
+            raise ValueError(f"exercise {self.name!r}: only function exercises list mistakes")
 
     @property
     def reference_name(self) -> str:
@@ -159,11 +253,81 @@ class Exercise:
         ref = self.reference
         return f"{getattr(ref, '__module__', '?')}.{getattr(ref, '__qualname__', '?')}"
 
-    def judge(self, got: Any, expected: Any, case: Case) -> Outcome:
-        """Compare a student's output with the reference output for ``case``."""
-        if self.compare is not None:
-            return self.compare(got, expected, case)
-        return compare_outputs(got, expected, rtol=self.rtol, atol=self.atol)
+    def judge(
+        self,
+        got: Any,
+        expected: Any,
+        case: Case,
+        *,
+        mistake_outputs: Mapping[str, Any] | None = None,
+    ) -> Outcome:
+        """Compare a student's output with the reference output for ``case``.
+
+        The exercise's ``compare`` (default :func:`compare_outputs`) decides; a failing
+        answer that matches a catalogued mistake with an ``explain`` gets that sentence.
+
+        Parameters
+        ----------
+        got, expected
+            The student's output and the reference's.
+        case : Case
+            The case (its inputs are needed to recognise mistakes).
+        mistake_outputs : mapping, keyword-only, optional
+            ``{mistake name: its output on this case}`` computed beforehand (the judge does
+            it once per batch, :meth:`mistake_outputs`); computed here when missing.
+        """
+        out = (
+            self.compare(got, expected, case)
+            if self.compare is not None
+            else compare_outputs(got, expected, rtol=self.rtol, atol=self.atol)
+        )
+        if out.passed or not any(m.explain for m in self.mistakes):
+            return out
+        if mistake_outputs is None:
+            mistake_outputs = self.mistake_outputs(case)
+        said = []
+        rtol, atol = max(self.rtol, 1e-6), max(self.atol, 1e-9)
+        for m in self.mistakes:
+            if not m.explain or m.name not in mistake_outputs:
+                continue
+            wrong = mistake_outputs[m.name]
+            try:
+                if compare_outputs(wrong, expected, rtol=rtol, atol=atol).passed:
+                    continue  # this case cannot tell the mistake from the right answer
+                if compare_outputs(got, wrong, rtol=rtol, atol=atol).passed:
+                    said.append(m.explain)
+            except Exception:  # noqa: BLE001 - recognising is a bonus, never a failure
+                continue
+        if not said:
+            return out
+        if self.compare is None:  # the recognised mistake replaces the generic diagnosis
+            out = compare_outputs(got, expected, rtol=self.rtol, atol=self.atol, explain=False)
+            return Outcome(
+                False, " ".join([out.message, *said]), diagnosis=" ".join(said), kind=out.kind
+            )
+        return Outcome(
+            False,
+            " ".join([out.message, *said]).strip(),
+            diagnosis=" ".join([*said, out.diagnosis]).strip(),
+            kind=out.kind or "values",
+        )
+
+    def mistake_outputs(self, case: Case) -> dict[str, Any]:
+        """Return the outputs of the catalogued mistakes that have an ``explain``, on ``case``.
+
+        A mistake that raises on the case is left out.
+        """
+        outputs: dict[str, Any] = {}
+        for m in self.mistakes:
+            if not m.explain:
+                continue
+            try:
+                outputs[m.name] = m.implementation(
+                    *copy.deepcopy(case.args), **copy.deepcopy(dict(case.kwargs))
+                )
+            except Exception:  # noqa: BLE001 - a mistake may crash on some case
+                continue
+        return outputs
 
 
 @dataclass(frozen=True)
@@ -180,6 +344,14 @@ class Lab:
         Human title, shown in feedback and gradebooks.
     exercises : tuple of Exercise
         In notebook order; names must be unique.
+    summary : str, keyword-only
+        One line on what the lab teaches (the start page ``labs/index.ipynb`` shows it).
+    minutes : int, keyword-only
+        Estimated time to work through the lab (0: not given).
+    prerequisites : tuple of str, keyword-only
+        What to know or have done first ("Lab 00", "least squares").
+    objectives : tuple of str, keyword-only
+        Learning objectives ("write the DLT as A q = 0 and solve it by the SVD").
 
     Raises
     ------
@@ -198,6 +370,10 @@ class Lab:
     name: str
     title: str
     exercises: tuple[Exercise, ...]
+    summary: str = field(default="", kw_only=True)
+    minutes: int = field(default=0, kw_only=True)
+    prerequisites: tuple[str, ...] = field(default=(), kw_only=True)
+    objectives: tuple[str, ...] = field(default=(), kw_only=True)
 
     def __post_init__(self) -> None:
         names = [e.name for e in self.exercises]
@@ -222,91 +398,6 @@ class Lab:
                 return e
         known = ", ".join(e.name for e in self.exercises)
         raise KeyError(f"lab {self.number} has no exercise {name!r}; its exercises: {known}")
-
-
-def _describe(x: Any) -> str:
-    if x is None:
-        return "None (did the function forget to `return`?)"
-    if isinstance(x, np.ndarray):
-        return f"array of shape {x.shape}"
-    return type(x).__name__
-
-
-def compare_outputs(
-    got: Any, expected: Any, *, rtol: float, atol: float, path: str = ""
-) -> Outcome:
-    """Default comparison: same structure, same shapes, values within tolerance.
-
-    Tuples and lists are compared element by element, dicts key by key; numbers and arrays
-    with ``|got - expected| <= atol + rtol * |expected|``. The message names the first
-    failing element, the expected shape and the tolerance.
-
-    Examples
-    --------
-    >>> compare_outputs(np.array([1.0, 2.0]), np.array([1.0, 2.5]), rtol=0, atol=1e-9).message
-    'element [1]: expected 2.5, got 2, off by 0.5 (tolerance atol=1e-09, rtol=0)'
-    """
-    where = f"{path}: " if path else ""
-    if isinstance(expected, (tuple, list)):
-        if not isinstance(got, (tuple, list)) or len(got) != len(expected):
-            return Outcome(
-                False,
-                f"{where}expected a tuple of {len(expected)} values, got {_describe(got)}"
-                + (f" of length {len(got)}" if isinstance(got, (tuple, list)) else ""),
-            )
-        for i, (g, e) in enumerate(zip(got, expected, strict=True)):
-            out = compare_outputs(
-                g, e, rtol=rtol, atol=atol, path=f"{path}[{i}]" if path else f"output [{i}]"
-            )
-            if not out.passed:
-                return out
-        return Outcome(True)
-    if isinstance(expected, Mapping):
-        if not isinstance(got, Mapping) or set(got) != set(expected):
-            return Outcome(
-                False, f"{where}expected a dict with keys {sorted(expected)}, got {_describe(got)}"
-            )
-        for k in expected:
-            out = compare_outputs(got[k], expected[k], rtol=rtol, atol=atol, path=f"{path}[{k!r}]")
-            if not out.passed:
-                return out
-        return Outcome(True)
-    if isinstance(expected, str) or isinstance(expected, bool):
-        ok = type(got) is type(expected) and got == expected
-        return Outcome(ok, "" if ok else f"{where}expected {expected!r}, got {got!r}")
-    exp = np.asarray(expected)
-    if got is None:
-        return Outcome(False, f"{where}expected {_describe(expected)}, got {_describe(got)}")
-    try:
-        g = np.asarray(got, dtype=np.float64) if exp.dtype.kind in "fiu" else np.asarray(got)
-    except (TypeError, ValueError):
-        return Outcome(False, f"{where}expected {_describe(expected)}, got {_describe(got)}")
-    if g.shape != exp.shape:
-        hint = ""
-        if g.ndim == 2 and g.shape == exp.shape[::-1]:
-            hint = " (transposed? labkit stacks points as rows: use `.T`)"
-        return Outcome(False, f"{where}expected shape {exp.shape}, got shape {g.shape}{hint}")
-    if exp.dtype.kind == "b":
-        bad = np.argwhere(g != exp)
-        if bad.size:
-            idx = tuple(int(i) for i in bad[0])
-            return Outcome(False, f"{where}element {list(idx)}: expected {exp[idx]}, got {g[idx]}")
-        return Outcome(True)
-    if not np.all(np.isfinite(g)):
-        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(g))[0]) if g.ndim else ()
-        return Outcome(False, f"{where}output contains NaN or inf (first at {list(idx)})")
-    close = np.abs(g - exp) <= atol + rtol * np.abs(exp)
-    if not np.all(close):
-        idx = tuple(int(i) for i in np.argwhere(~close)[0]) if exp.ndim else ()
-        e_v, g_v = (exp[idx], g[idx]) if exp.ndim else (exp, g)
-        loc = f"element {list(idx)}" if exp.ndim else "value"
-        diff = abs(float(g_v) - float(e_v))
-        return Outcome(
-            False,
-            f"{where}{loc}: expected {float(e_v):.10g}, got {float(g_v):.10g}, "
-            f"off by {diff:.2g} (tolerance atol={atol:g}, rtol={rtol:g})",
-        )
-    return Outcome(True)
 
 
 def resolve_dotted(dotted: str) -> Any:

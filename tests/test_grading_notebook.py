@@ -107,3 +107,99 @@ def test_a_failing_check_shows_hint_1_so_hint_goes_on_with_hint_2():
     assert "Hint 2 of" in card and "Why it matters" in card
     notebook.reset_hints()
     assert "Hint 1 of" in str(labkit.hint("to_homogeneous_points"))
+
+
+# ------------------------------------------------------------- inputs, errors, time limit
+
+
+def test_a_function_that_changes_its_input_fails_and_the_caller_keeps_its_data():
+    from labkit.exercises import find_exercise
+
+    _, ex = find_exercise("from_homogeneous_points")
+    case = ex.public_cases()[0]
+    before = case.args[0].copy()
+
+    def in_place(ph):
+        ph /= ph[:, -1:]
+        return ph[:, :-1]
+
+    rep = labkit.check("from_homogeneous_points", in_place)
+    assert not rep.passed
+    assert "changed its argument `ph` (argument 1) in place" in rep.failures
+    assert "later cells" in rep.failures
+    np.testing.assert_array_equal(case.args[0], before)
+
+
+def test_an_exception_names_the_students_line_and_advises(tmp_path):
+    src = "import numpy as np\n\ndef f(ph):\n    w = ph[:, -1]\n    return ph[:, :-1] / w\n"
+    ns: dict = {}
+    exec(compile(src, str(tmp_path / "cell7.py"), "exec"), ns)
+    rep = labkit.check("from_homogeneous_points", ns["f"])
+    text = rep.failures
+    assert "raised ValueError: operands could not be broadcast" in text
+    assert "cell7.py, line 5, in `f`" in text and "(N, 1)" in text
+
+
+def test_the_check_has_a_time_limit_with_a_clear_message():
+    def endless(ph):
+        while True:
+            pass
+
+    rep = labkit.check("from_homogeneous_points", endless, timeout=0.3)
+    assert rep.status == "timeout" and not rep.passed
+    assert "stopped after 0.3 s" in str(rep) and "endless loop" in str(rep)
+    assert "timeout=" in str(rep)
+
+
+def test_one_public_case_is_not_called_all_1():
+    from labkit.grading.notebook import CaseLine, CheckReport
+
+    rep = CheckReport("x", "X", 1.0, [CaseLine("only", True, "")], has_hidden=True)
+    assert str(rep).splitlines()[1].strip().startswith("the public case passes")
+
+
+# ------------------------------------------------------------- ready and the lab table
+
+
+def test_ready_says_in_one_line_what_is_missing_and_never_raises(capsys):
+    g = globals()
+    g.pop("intrinsic_matrix", None)
+    assert labkit.ready("intrinsic_matrix") is False
+    out = capsys.readouterr().out.strip()
+    assert out.count("\n") == 0 and "`intrinsic_matrix` (not defined yet" in out
+
+    def intrinsic_matrix(fx, fy, cx, cy):
+        raise NotImplementedError("later")
+
+    g["intrinsic_matrix"] = intrinsic_matrix
+    try:
+        assert labkit.ready("intrinsic_matrix", "to_homogeneous_points") is False
+        out = capsys.readouterr().out
+        assert "still raises NotImplementedError" in out and "to_homogeneous_points" not in out
+
+        def intrinsic_matrix(fx, fy, cx, cy):  # noqa: F811 - the student fixes it
+            return np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+
+        g["intrinsic_matrix"] = intrinsic_matrix
+        assert labkit.ready("intrinsic_matrix", "to_homogeneous_points") is True
+        assert capsys.readouterr().out == ""
+    finally:
+        g.pop("intrinsic_matrix", None)
+
+
+def test_ready_is_true_in_graded_mode_when_the_names_exist(monkeypatch):
+    monkeypatch.setenv("LABKIT_GRADED", "1")
+    assert labkit.ready("to_homogeneous_points") is True
+    assert labkit.ready("project_pinhole") is False
+
+
+def test_check_without_argument_shows_the_whole_lab_with_the_total():
+    rep = labkit.check()  # this module defines lab 00's to_homogeneous_points
+    text = str(rep)
+    assert rep.number == "00" and "to_homogeneous_points" in text
+    rows = {r.name: r for r in rep.rows}
+    assert rows["to_homogeneous_points"].status == "passed"
+    assert rows["project_pinhole"].status == "not defined"
+    assert rep.total == 1.0 and rep.max_total == 5.0
+    assert "1 / 5" in text and "<table" in rep._repr_html_()
+    assert labkit.check("00").number == "00"

@@ -13,9 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from labkit.exercises.lab00 import mistakes as m
 from labkit.exercises.lab00.scene import cube_corners, make_pose
 from labkit.geometry import R_from_rvec, from_homogeneous, to_homogeneous
-from labkit.labformat import Case, Exercise, Lab
+from labkit.labformat import Case, Exercise, Lab, Mistake
 
 __all__ = ["LAB", "intrinsic_matrix_reference", "project_pinhole_reference"]
 
@@ -70,8 +71,13 @@ def _to_h_public() -> Sequence[Case]:
 
 def _to_h_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
-    for n, d in ((1, 2), (int(rng.integers(5, 40)), 3), (int(rng.integers(2, 10)), 2)):
-        cases.append(Case(args=(rng.normal(scale=100.0, size=(n, d)),)))
+    categories = ("a single 2-D point (N=1)", "many 3-D points", "a few 2-D points")
+    for (n, d), category in zip(
+        ((1, 2), (int(rng.integers(5, 40)), 3), (int(rng.integers(2, 10)), 2)),
+        categories,
+        strict=True,
+    ):
+        cases.append(Case(args=(rng.normal(scale=100.0, size=(n, d)),), category=category))
     return cases
 
 
@@ -80,6 +86,7 @@ def _from_h_public() -> Sequence[Case]:
         Case(
             args=(np.array([[2.0, 4.0, 2.0], [3.0, -6.0, -3.0]]),),
             label="2 pixels (N=2, d=2), one with w < 0",
+            requires=("negative w",),
         ),
         Case(
             args=(np.array([[1.0, 2.0, 3.0, 0.5], [0.0, 0.0, 10.0, 10.0]]),),
@@ -90,17 +97,30 @@ def _from_h_public() -> Sequence[Case]:
 
 def _from_h_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
-    for n, d in ((int(rng.integers(3, 30)), 3), (int(rng.integers(3, 30)), 4), (1, 3)):
+    categories = (
+        "2-D points, some with w < 0",
+        "3-D points, some with w < 0",
+        "a single 2-D point (N=1)",
+    )
+    for (n, d), category in zip(
+        ((int(rng.integers(3, 30)), 3), (int(rng.integers(3, 30)), 4), (1, 3)),
+        categories,
+        strict=True,
+    ):
         x = rng.normal(scale=10.0, size=(n, d))
         x[:, -1] = rng.choice([-1.0, 1.0], size=n) * rng.uniform(0.2, 5.0, size=n)
-        cases.append(Case(args=(x,)))
+        cases.append(Case(args=(x,), category=category))
     return cases
 
 
 def _k_public() -> Sequence[Case]:
     return (
         Case(args=(800.0, 800.0, 319.5, 239.5), label="square pixels, 640x480 image"),
-        Case(args=(1200.0, 1100.0, 960.0, 540.0), label="fx != fy, 1920x1080 image"),
+        Case(
+            args=(1200.0, 1100.0, 960.0, 540.0),
+            label="fx != fy, 1920x1080 image",
+            requires=("fx != fy",),
+        ),
     )
 
 
@@ -115,7 +135,8 @@ def _k_hidden(rng: np.random.Generator) -> Sequence[Case]:
                     rng.uniform(0, 2000),
                     rng.uniform(0, 1500),
                 )
-            )
+            ),
+            category="random focal lengths (fx != fy) and principal point",
         )
         for _ in range(3)
     ]
@@ -131,6 +152,7 @@ def _proj_public() -> Sequence[Case]:
         Case(
             args=(K, R_from_rvec([0.0, 0.3, 0.0]), np.array([0.2, -0.1, 4.0]), cube_corners(0.5)),
             label="a half-metre cube, camera turned 17 degrees about y (R != I)",
+            requires=("rotation",),
         ),
     )
 
@@ -148,7 +170,9 @@ def _proj_hidden(rng: np.random.Generator) -> Sequence[Case]:
         )
         R, t = make_pose(rng)
         X = rng.uniform(-1.0, 1.0, size=(int(rng.integers(4, 30)), 3))
-        cases.append(Case(args=(K, R, t, X)))
+        cases.append(
+            Case(args=(K, R, t, X), category="a random pose 4 to 8 m from the points, fx != fy")
+        )
     return cases
 
 
@@ -174,6 +198,18 @@ LAB = Lab(
                 "np.asarray(p, dtype=float) first.",
             ),
             why="Homogeneous coordinates turn the pinhole projection into a single matrix product.",
+            mistakes=(
+                Mistake(
+                    "zeros",
+                    m.to_homogeneous_points__zeros,
+                    names=("ones",),
+                    explain="The appended column must hold ones, (x, y, 1): a 0 there makes "
+                    "a point at infinity, not the same point.",
+                ),
+                Mistake("ones_first", m.to_homogeneous_points__ones_first, names=("order",)),
+                Mistake("flattened", m.to_homogeneous_points__flattened, names=("flat",)),
+                Mistake("transposed", m.to_homogeneous_points__transposed, names=("transposed",)),
+            ),
         ),
         Exercise(
             name="from_homogeneous_points",
@@ -194,6 +230,34 @@ LAB = Lab(
                 "ph = np.asarray(ph, dtype=float), then return ph[:, :-1] / ph[:, -1:].",
             ),
             why="Every projection ends with this division: it is where depth disappears.",
+            mistakes=(
+                Mistake(
+                    "in_place",
+                    m.from_homogeneous_points__in_place,
+                    names=("in place", "`ph`"),
+                    note="`ph /= w` changes the caller's array; the task says not to.",
+                ),
+                Mistake(
+                    "flat_w",
+                    m.from_homogeneous_points__flat_w,
+                    names=("(N, 1)",),
+                    explain="You divided by ph[:, -1], of shape (N,), which NumPy broadcasts "
+                    "along the columns, not the rows: keep the last column as an (N, 1) "
+                    "array with ph[:, -1:].",
+                ),
+                Mistake(
+                    "abs_w",
+                    m.from_homogeneous_points__abs_w,
+                    names=("negative",),
+                    lacks=("negative w",),
+                    explain="The rows whose last coordinate is negative come out with the "
+                    "wrong sign: divide by w itself, not by |w|.",
+                ),
+                Mistake("no_division", m.from_homogeneous_points__no_division, names=("division",)),
+                Mistake(
+                    "keeps_w", m.from_homogeneous_points__keeps_w, names=("one column too many",)
+                ),
+            ),
         ),
         Exercise(
             name="intrinsic_matrix",
@@ -212,6 +276,28 @@ LAB = Lab(
                 "np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1]], dtype=float).",
             ),
             why="K turns camera-frame directions into pixels; calibration estimates it.",
+            mistakes=(
+                Mistake("transposed", m.intrinsic_matrix__transposed, names=("transpose",)),
+                Mistake(
+                    "focals_swapped",
+                    m.intrinsic_matrix__focals_swapped,
+                    names=("fx and fy are swapped",),
+                    lacks=("fx != fy",),
+                    explain="fx and fy are swapped: K[0, 0] is fx, the focal length along u "
+                    "(the image's x axis, across its width); K[1, 1] is fy.",
+                ),
+                Mistake(
+                    "centre_swapped",
+                    m.intrinsic_matrix__centre_swapped,
+                    names=("cx and cy are swapped",),
+                    explain="cx and cy are swapped: K[0, 2] is cx, the u (x, across the "
+                    "width) coordinate of the principal point; K[1, 2] is cy.",
+                ),
+                Mistake(
+                    "corner_origin", m.intrinsic_matrix__corner_origin, names=("pixel-origin",)
+                ),
+                Mistake("flat", m.intrinsic_matrix__flat, names=("flat",)),
+            ),
         ),
         Exercise(
             name="project_pinhole",
@@ -233,6 +319,43 @@ LAB = Lab(
                 "(your from_homogeneous_points does that last division).",
             ),
             why="This one line is the camera model that every calibration in this course estimates.",  # noqa: E501
+            mistakes=(
+                Mistake(
+                    "no_division", m.project_pinhole__no_division, names=("one column too many",)
+                ),
+                Mistake("dropped_w", m.project_pinhole__dropped_w, names=("division",)),
+                Mistake(
+                    "R_not_transposed",
+                    m.project_pinhole__R_not_transposed,
+                    names=("X @ R.T",),
+                    lacks=("rotation",),
+                    explain="This is what X @ R + t gives: with one point per row, R X for "
+                    "every row is X @ R.T, not X @ R.",
+                ),
+                Mistake(
+                    "K_not_transposed",
+                    m.project_pinhole__K_not_transposed,
+                    names=("p @ K.T",),
+                    explain="This is what p @ K gives: with one point per row, K p for every "
+                    "row is p @ K.T, not p @ K.",
+                ),
+                Mistake(
+                    "no_translation",
+                    m.project_pinhole__no_translation,
+                    names=("translation",),
+                    explain="This is what R X gives without the translation: the camera-frame "
+                    "point is R X + t.",
+                ),
+                Mistake(
+                    "inverse_pose",
+                    m.project_pinhole__inverse_pose,
+                    names=("inverse",),
+                    explain="This is the inverse pose, R.T (X - t): (R, t) maps world "
+                    "coordinates into the camera frame, p = R X + t.",
+                ),
+                Mistake("uv_swapped", m.project_pinhole__uv_swapped, names=("another order",)),
+                Mistake("corner_origin", m.project_pinhole__corner_origin, names=("pixel-origin",)),
+            ),
         ),
     ),
 )
