@@ -73,3 +73,65 @@ def test_student_notebook_runs_to_first_stub(path, tmp_path):
     assert exc.ename == "NotImplementedError", (
         f"{path.name} stopped on {exc.ename} before reaching an exercise stub:\n{exc}"
     )
+
+
+#: Student notebooks whose Run All still stops at an unfinished exercise (issue 19): their
+#: cells that need an exercise are not guarded with ``labkit.ready(...)`` yet. Remove a lab
+#: here when its notebook runs to the end; the test is a strict xfail until then.
+_NOT_YET_RUN_ALL = {"01", "02", "03", "04"}
+
+
+def _errors(nb) -> list[str]:
+    out = []
+    for i, cell in enumerate(nb.cells):
+        for o in cell.get("outputs", []) if cell.cell_type == "code" else []:
+            if o.get("output_type") == "error":
+                out.append(f"cell {i}: {o.get('ename')}: {o.get('evalue')}")
+            elif o.get("output_type") == "stream" and o.get("name") == "stderr":
+                text = o.get("text", "")
+                if "Traceback" in text or "Error" in text:
+                    out.append(f"cell {i} (stderr): {text[:200]}")
+    return out
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        pytest.param(
+            p,
+            marks=[
+                pytest.mark.xfail(
+                    strict=True,
+                    reason=f"lab {p.name[:2]}: cells that need an exercise are not guarded with "
+                    "labkit.ready yet (issue 19)",
+                )
+            ]
+            if p.name[:2] in _NOT_YET_RUN_ALL
+            else [],
+            id=p.stem,
+        )
+        for p in STUDENTS
+    ],
+)
+def test_student_notebook_runs_to_the_end(path, tmp_path):
+    """Run All on an untouched student notebook reaches the end with no error output.
+
+    Cells that need an unfinished exercise say so in one line (``labkit.ready``) instead of
+    raising, because JupyterLab stops a Run All at the first error.
+    """
+    from nbclient import NotebookClient
+
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(
+        nb,
+        timeout=180,
+        kernel_name="python3",
+        allow_errors=True,
+        resources={"metadata": {"path": str(tmp_path)}},
+    )
+    client.execute()
+    errors = _errors(nb)
+    assert not errors, f"{path.name}: Run All shows errors:\n" + "\n".join(errors)
+    assert any("Skipped: this cell needs" in str(c.get("outputs", "")) for c in nb.cells) or (
+        path.name[:2] in _NOT_YET_RUN_ALL
+    ), f"{path.name}: no cell says it was skipped; are the exercise cells guarded?"

@@ -17,7 +17,17 @@
 # # Lab 00 — Orientation: homogeneous coordinates and the pinhole camera
 #
 # This short lab teaches how every lab of the course works, on four warm-up exercises you will
-# reuse all term.
+# reuse all term. It takes about 20 minutes.
+#
+# **Learning objectives.** After this lab you can
+#
+# - write points as homogeneous coordinates and back (append a 1, divide by the last one);
+# - build the intrinsic matrix $K$ of a pinhole camera from $f_x, f_y, c_x, c_y$;
+# - project 3-D points to pixels with $K$, $R$ and $t$, one point per row;
+# - use the lab format: write a function, check it, ask for hints, hand it in.
+#
+# **Prerequisites.** Python and a little NumPy: arrays, slicing (`a[:, :2]`), `np.hstack`, and
+# `@` for matrix products. No camera, no calibration knowledge.
 #
 # **How a lab works**
 #
@@ -29,22 +39,28 @@
 #    `raise NotImplementedError(...)`. Delete that line and write your code in its place, then
 #    run the cell: that defines the function (it prints nothing).
 # 2. Run the `labkit.check("name")` cell below it. It calls your function on a few *public*
-#    cases and shows, for each, whether it passed, what was expected (shape, tolerance, the first
-#    wrong element) and a hint. Change your code, run both cells again, repeat. When you hand the
-#    notebook in, *hidden* cases are graded too, so write code that works for any valid input,
-#    not only the shown ones.
+#    cases and shows, for each, whether it passed, what was expected (shape, tolerance, how many
+#    elements are wrong and where), what you probably did, and a hint. Change your code, run
+#    both cells again, repeat. When you hand the notebook in, *hidden* cases are graded too, so
+#    write code that works for any valid input, not only the shown ones.
 # 3. Stuck? `labkit.hint("name")` shows the next hint each time you call it (type it in a new
 #    cell, or under the check). Working alone (not for a grade)?
 #    `labkit.show_solution("name")` shows the library's implementation.
 #
+# A cell that needs an exercise you have not finished yet says so in one line ("Skipped: this
+# cell needs ...") instead of stopping: *Run All* always reaches the end of the notebook.
+# `labkit.check()` with no name, at the end, shows every exercise with its points.
+#
 # You may add cells, move them, and write helper functions: only the function names matter.
 # Keep the names of the exercise functions exactly as given, and write them with NumPy yourself:
 # a shortcut that does the whole job (OpenCV's `cv2.projectPoints`, labkit's own camera
-# models) earns no points, even where `labkit.check` passes.
+# models) earns no points, even where `labkit.check` passes. Do not change the arrays your
+# function is given (no `ph /= ...` on an argument): the checks catch it.
 #
-# Before you hand in, run the whole notebook from the shell,
-# `labkit check labs/00_orientation.ipynb`: it starts a fresh kernel, as the grader does, so it
-# also catches code that only worked because of a cell you have since deleted.
+# Before you hand in, run the whole notebook in a fresh kernel, as the grader does: open
+# JupyterLab's terminal (*File > New > Terminal*; it starts in this folder) and type
+# `labkit check 00_orientation.ipynb`. That also catches code that only worked because of a
+# cell you have since deleted.
 #
 # Points are row-stacked in every lab: an `(N, 2)` array holds N pixels, one `(u, v)` per row,
 # and an `(N, 3)` array N points in 3-D, one `(X, Y, Z)` per row.
@@ -103,6 +119,22 @@ def from_homogeneous_points(ph):
 # %%
 labkit.check("from_homogeneous_points")
 
+# %% [markdown]
+# **Check yourself.**
+#
+# 1. Which pixel is the homogeneous vector $(6, -4, 2)$? And $(-6, 4, -2)$?
+# 2. Why does `ph[:, :-1] / ph[:, -1]` give wrong numbers (or an error) while
+#    `ph[:, :-1] / ph[:, -1:]` is right?
+#
+# <details><summary>Answers</summary>
+#
+# 1. Both are the pixel $(3, -2)$: dividing by the last coordinate removes any common factor,
+#    including a negative one.
+# 2. `ph[:, -1]` has shape `(N,)`, which NumPy lines up with the *columns* of the `(N, d)`
+#    array; `ph[:, -1:]` keeps shape `(N, 1)`, which lines up with the *rows*.
+#
+# </details>
+
 
 # %% [markdown]
 # ## 2. The intrinsic matrix
@@ -130,6 +162,19 @@ def intrinsic_matrix(fx, fy, cx, cy):
 
 # %%
 labkit.check("intrinsic_matrix")
+
+# %% [markdown]
+# **Check yourself.** A 1920×1080 camera has $f_x = f_y = 1000$ px and its principal point at
+# the image centre. What are $c_x$ and $c_y$, and where is the pixel of the direction
+# $(X/Z, Y/Z) = (0.1, 0)$?
+#
+# <details><summary>Answer</summary>
+#
+# $c_x = (1920 - 1)/2 = 959.5$ and $c_y = (1080 - 1)/2 = 539.5$, because pixel $(0, 0)$ is the
+# centre of the top-left pixel. The direction lands at $u = 1000 \cdot 0.1 + 959.5 = 1059.5$,
+# $v = 539.5$.
+#
+# </details>
 
 
 # %% [markdown]
@@ -163,6 +208,19 @@ def project_pinhole(K, R, t, X):
 labkit.check("project_pinhole")
 
 # %% [markdown]
+# **Check yourself.** You project the same cube with $f = 800$ px and then with $f = 1600$ px.
+# What happens to its image? What if instead you move the camera twice as far away?
+#
+# <details><summary>Answer</summary>
+#
+# Doubling $f$ doubles every offset from the principal point: the image is the same shape,
+# twice as large. Moving twice as far away halves the image of a *far* object, but the near and
+# far faces of the cube shrink by different factors (their depths do not simply double), so
+# the perspective changes. That difference is what calibration exploits.
+#
+# </details>
+
+# %% [markdown]
 # ## 4. See it
 #
 # The explorer below has its own projection, so it works before you finish the exercises: a
@@ -183,8 +241,8 @@ pinhole_explorer()
 
 # %% [markdown]
 # Now the same with your own functions: `intrinsic_matrix` and `project_pinhole` draw a unit cube
-# 3 m in front of a 640×480 camera. Until exercises 3 and 4 are done, this cell stops with an
-# error that says so.
+# 3 m in front of a 640×480 camera. Until exercises 3 and 4 pass their checks, this cell says so
+# in one line and draws nothing.
 
 # %%
 cube = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
@@ -202,31 +260,33 @@ edges = [
     (5, 7),
     (6, 7),
 ]
-try:
+if labkit.ready("intrinsic_matrix", "project_pinhole"):
     K = intrinsic_matrix(500.0, 500.0, 319.5, 239.5)
     q = project_pinhole(K, np.eye(3), np.array([0.3, 0.2, 3.0]), cube)
-except NotImplementedError:
-    raise NotImplementedError(
-        "finish exercises 3 and 4 (intrinsic_matrix, project_pinhole), then run this cell again"
-    ) from None
-fig, ax = plt.subplots(figsize=(5, 3.75))
-for i, j in edges:
-    ax.plot(q[[i, j], 0], q[[i, j], 1], "-", color="tab:blue")
-ax.add_patch(plt.Rectangle((-0.5, -0.5), 640, 480, fill=False, color="0.5"))  # the image
-ax.set_xlim(-20, 660)
-ax.set_ylim(500, -20)  # image v grows downwards
-ax.set_aspect("equal")
-ax.set_title("a unit cube 3 m in front of the camera")
-ax.set_xlabel("u (px)")
-ax.set_ylabel("v (px)")
-plt.show()
+    fig, ax = plt.subplots(figsize=(5, 3.75))
+    for i, j in edges:
+        ax.plot(q[[i, j], 0], q[[i, j], 1], "-", color="tab:blue")
+    ax.add_patch(plt.Rectangle((-0.5, -0.5), 640, 480, fill=False, color="0.5"))  # the image
+    ax.set_xlim(-20, 660)
+    ax.set_ylim(500, -20)  # image v grows downwards
+    ax.set_aspect("equal")
+    ax.set_title("a unit cube 3 m in front of the camera")
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    plt.show()
 
 # %% [markdown]
 # ## What next
 #
-# You used the lab format: write, check, hint. Save the notebook and hand it in as your
-# course asks. Lab 01 estimates $K$, $R$ and $t$ from images of a known 3-D rig — the inverse of
-# what you just did.
+# You used the lab format: write, check, hint. Lab 01 estimates $K$, $R$ and $t$ from images of
+# a known 3-D rig — the inverse of what you just did.
+#
+# **Your progress.** The cell below checks every exercise of this lab and adds up the points of
+# the public checks. Then save the notebook, run `labkit check 00_orientation.ipynb` in
+# JupyterLab's terminal, and hand it in as your course asks.
+
+# %%
+labkit.check()
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the library on fresh random cases.

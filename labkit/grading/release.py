@@ -146,8 +146,17 @@ def _source(cell: Any) -> str:
     return "".join(src) if isinstance(src, list) else str(src)
 
 
-def release_notebook(master: Any, *, lab_number: str | None = None, where: str = "notebook") -> Any:
-    """Return the student version of a master notebook (an ``nbformat`` node; input unchanged)."""
+def release_notebook(
+    master: Any,
+    *,
+    lab_number: str | None = None,
+    where: str = "notebook",
+    footer: str | None = None,
+) -> Any:
+    """Return the student version of a master notebook (an ``nbformat`` node; input unchanged).
+
+    ``footer``, if given, is appended as a last Markdown cell (the link to the next lab).
+    """
     cells = []
     for k, cell in enumerate(master.get("cells", [])):
         meta = dict(cell.get("metadata", {}))
@@ -170,6 +179,8 @@ def release_notebook(master: Any, *, lab_number: str | None = None, where: str =
         else:
             new = nbformat.v4.new_raw_cell(source=src, metadata=new_meta)
         cells.append(new)
+    if footer:
+        cells.append(nbformat.v4.new_markdown_cell(source=footer))
     prefix = f"lab{lab_number}" if lab_number else "cell"
     for i, cell in enumerate(cells):
         digest = hashlib.sha1(f"{cell.cell_type}\0{cell.source}".encode()).hexdigest()[:8]
@@ -226,7 +237,13 @@ def release_bytes(master_path: Path) -> bytes:
     m = _MASTER_RE.match(master_path.name)
     number = m.group(1) if m else None
     master = read_master(master_path)
-    nb = release_notebook(master, lab_number=number, where=master_path.name)
+    footer = None
+    if number is not None:
+        from labkit.exercises import lab_modules
+        from labkit.startpage import navigation_markdown
+
+        footer = navigation_markdown(number, sorted(set(lab_modules()) | {number}))
+    nb = release_notebook(master, lab_number=number, where=master_path.name, footer=footer)
     if number is not None:
         _check_exercises(master, number, master_path.name)
     nbformat.validate(nb)
@@ -324,6 +341,13 @@ def release_all(source_dir: Path, out_dir: Path, labs: list[str] | None = None) 
         if changed:
             _atomic_write(target, data)
         done.append(Released(n, target, changed))
+    from labkit.startpage import START_PAGE, start_page_bytes
+
+    index, data = Path(out_dir) / START_PAGE, start_page_bytes(sorted(masters))
+    changed = not index.is_file() or index.read_bytes() != data
+    if changed:
+        _atomic_write(index, data)
+    done.append(Released("index", index, changed))
     return done
 
 
@@ -445,6 +469,11 @@ def run(args: argparse.Namespace) -> int:
                 if not (out / f"{masters[n].stem}.ipynb").is_file()
                 or (out / f"{masters[n].stem}.ipynb").read_bytes() != release_bytes(masters[n])
             ]
+            from labkit.startpage import START_PAGE, start_page_bytes
+
+            index = out / START_PAGE
+            if not index.is_file() or index.read_bytes() != start_page_bytes(sorted(masters)):
+                stale.append(START_PAGE)
             if stale:
                 print(
                     f"out of date in {out}: {', '.join(stale)}; run `labkit release`",
@@ -454,7 +483,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"{out} is up to date")
             return 0
         for r in release_all(Path(source), out, args.lab):
-            print(f"lab {r.lab}: {r.path} ({'written' if r.changed else 'unchanged'})")
+            what = "start page" if r.lab == "index" else f"lab {r.lab}"
+            print(f"{what}: {r.path} ({'written' if r.changed else 'unchanged'})")
     except ReleaseError as exc:
         print(f"labkit release: {exc}", file=sys.stderr)
         return 1

@@ -180,6 +180,16 @@ LAB = Lab(
     number="00",
     name="orientation",
     title="Orientation: homogeneous coordinates and the pinhole camera",
+    summary="How every lab works (write, check, hint, hand in), on homogeneous coordinates, "
+    "the intrinsic matrix K and the pinhole projection.",
+    minutes=20,
+    prerequisites=("Python and a little NumPy",),
+    objectives=(
+        "write points as homogeneous coordinates and back",
+        "build the intrinsic matrix K from fx, fy, cx, cy",
+        "project 3-D points to pixels with K, R and t, one point per row",
+        "use labkit.check, labkit.hint and `labkit check NOTEBOOK`",
+    ),
     exercises=(
         Exercise(
             name="to_homogeneous_points",
