@@ -15,12 +15,16 @@ import sys
 __all__ = ["main", "SUBCOMMANDS"]
 
 #: name -> (module, one-line help). The module provides ``add_arguments(parser)`` and
-#: ``run(args) -> int``.
+#: ``run(args) -> int``. Listed by :data:`GROUPS` in ``labkit --help``.
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "lab": ("labkit.labs_launcher", "open the labs in JupyterLab, on their start page"),
+    "check": (
+        "labkit.grading.cli_check",
+        "run a notebook's public checks in a fresh kernel, as the grader does",
+    ),
     "doctor": ("labkit.doctor", "check this machine: versions, Jupyter kernel, serial ports"),
     "release": ("labkit.grading.release", "write student notebooks from the instructor masters"),
     "new-lab": ("labkit.newlab", "scaffold a new lab: master, spec package and tests"),
-    "check": ("labkit.grading.cli_check", "run the public checks of a notebook from the shell"),
     "grade": ("labkit.grading.cli_grade", "grade a folder of submissions securely"),
     "gradescope": ("labkit.grading.gradescope", "write a Gradescope autograder bundle"),
     "capture": (
@@ -28,20 +32,47 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "capture frames from a camera with coaching, or a galvo scan",
     ),
     "calibrate": ("labkit.calib.cli", "calibrate a camera from a folder of board images"),
-    "lab": ("labkit.labs_launcher", "open the labs in JupyterLab"),
 }
+
+#: Who each subcommand is for, in the order ``labkit --help`` lists them; a subcommand
+#: missing here is listed under "Other".
+GROUPS: dict[str, tuple[str, ...]] = {
+    "For students": ("lab", "check", "doctor"),
+    "For instructors": ("release", "new-lab", "grade", "gradescope"),
+    "With a camera or a galvo scanner": ("capture", "calibrate"),
+}
+
+
+def _grouped_help() -> str:
+    width = max(len(n) for n in SUBCOMMANDS) + 2
+    placed = {n for names in GROUPS.values() for n in names}
+    groups = dict(GROUPS)
+    other = tuple(n for n in SUBCOMMANDS if n not in placed)
+    if other:
+        groups["Other"] = other
+    parts = []
+    for title, names in groups.items():
+        rows = [f"  {n:<{width}}{SUBCOMMANDS[n][1]}" for n in names if n in SUBCOMMANDS]
+        if rows:
+            parts.append(f"{title}:\n" + "\n".join(rows))
+    return "\n\n".join(parts)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the top-level parser; subcommand options are added lazily."""
     parser = argparse.ArgumentParser(
         prog="labkit",
-        description="labkit: a Jupyter teaching lab kit for camera calibration.",
+        usage="labkit COMMAND [options]",
+        description="labkit: a Jupyter teaching lab kit for camera calibration.\n\n"
+        "New here? Start with `labkit lab`: it opens the labs in JupyterLab, on a start\n"
+        "page that says what each lab teaches and how checking and hints work.",
+        epilog=_grouped_help() + "\n\nRun `labkit COMMAND --help` for the options of a command.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     from labkit import __version__
 
     parser.add_argument("--version", action="version", version=f"labkit {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", help=argparse.SUPPRESS)
     for name, (_module, help_text) in SUBCOMMANDS.items():
         sub.add_parser(name, help=help_text, add_help=False)
     return parser

@@ -6,8 +6,9 @@ one-line fix. It never hangs: every probe runs with a time limit (the import and
 probes in a child process that is killed, with everything it started, on timeout).
 
 Exit status 0 if nothing is wrong, 1 if there is a problem. Warnings (for example no
-serial ports, or no sandbox on a student's laptop) do not fail the check.
-``--json`` prints the same report as JSON.
+sandbox on a student's laptop) do not fail the check, but the report never ends in "All
+good." after one. Optional hardware that is absent (no camera, no galvo serial port) is
+information, not a warning: the labs need none. ``--json`` prints the same report as JSON.
 """
 
 from __future__ import annotations
@@ -100,7 +101,8 @@ print(json.dumps([{"device": p.device, "description": p.description or ""}
 class Check:
     """One line of the report.
 
-    ``status`` is ``"ok"``, ``"warn"`` (worth knowing, not fatal) or ``"fail"``.
+    ``status`` is ``"ok"``, ``"info"`` (optional hardware absent: nothing to do), ``"warn"``
+    (worth knowing, not fatal) or ``"fail"``.
     """
 
     name: str
@@ -277,17 +279,54 @@ def check_serial(timeout: float = 10.0) -> Check:
             "pip install pyserial (only needed for the galvo hardware)",
             secs,
         )
-    if not res:
+    return _serial_check(res, secs)
+
+
+_USB_SERIAL = ("/dev/ttyUSB", "/dev/ttyACM", "/dev/cu.", "/dev/tty.usb", "COM")
+
+
+def _describe_port(device: str, description: str) -> str:
+    """``/dev/ttyS0 (a built-in serial port, ...)`` instead of pyserial's ``(n/a)``."""
+    if description and description.lower() != "n/a":
+        return f"{device} ({description})"
+    if device.startswith("/dev/ttyS"):
+        return f"{device} (a built-in serial port of the computer, not a USB device)"
+    return f"{device} (no description from the system)"
+
+
+def _serial_check(ports: list[dict[str, str]], secs: float = 0.0) -> Check:
+    """Turn the list of ports into a check line that a student can read.
+
+    Examples
+    --------
+    >>> _serial_check([{"device": "/dev/ttyS0", "description": "n/a"}]).detail
+    'no USB serial device (only the galvo hardware needs one); /dev/ttyS0 is a built-in serial port of the computer, not the galvo'
+    >>> _serial_check([]).status
+    'info'
+    """  # noqa: E501
+    if not ports:
         return Check(
             "serial ports",
-            "warn",
-            "none found (only needed for the galvo hardware)",
-            "plug the device in; on Linux add yourself to the `dialout` group: "
-            "sudo usermod -aG dialout $USER (then log out and in)",
+            "info",
+            "none found: fine, only the galvo hardware needs one (plug it in for "
+            "`labkit capture galvo`)",
+            "",
             secs,
         )
-    ports = ", ".join(f"{p['device']} ({p['description']})" for p in res)
-    return Check("serial ports", "ok", ports, "", secs)
+    usb = [p for p in ports if p["device"].startswith(_USB_SERIAL)]
+    if not usb:
+        builtin = ", ".join(p["device"] for p in ports)
+        what = "is a built-in serial port" if len(ports) == 1 else "are built-in serial ports"
+        return Check(
+            "serial ports",
+            "info",
+            "no USB serial device (only the galvo hardware needs one); "
+            f"{builtin} {what} of the computer, not the galvo",
+            "",
+            secs,
+        )
+    listed = ", ".join(_describe_port(p["device"], p.get("description", "")) for p in ports)
+    return Check("serial ports", "ok", listed, "", secs)
 
 
 def check_cameras() -> Check:
@@ -309,9 +348,10 @@ def check_cameras() -> Check:
     if not devices:
         return Check(
             "cameras",
-            "warn",
-            "no /dev/video* device (only needed for a real camera)",
-            "plug the camera in; the labs use virtual cameras and need none",
+            "info",
+            "none found: fine, the labs use virtual cameras (a real one is only for "
+            "`labkit capture camera`)",
+            "",
             time.perf_counter() - t0,
         )
     return Check("cameras", "ok", ", ".join(devices), "", time.perf_counter() - t0)
@@ -431,7 +471,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-_MARK = {"ok": "ok  ", "warn": "warn", "fail": "FAIL"}
+_MARK = {"ok": "ok  ", "info": " -- ", "warn": "warn", "fail": "FAIL"}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -456,10 +496,33 @@ def run(args: argparse.Namespace) -> int:
     print(f"labkit doctor on {platform.platform()}")
     for c in checks:
         print(f"  [{_MARK.get(c.status, c.status)}] {c.name:<{width}}  {c.detail}")
-    problems = [c for c in checks if c.status != "ok" and c.fix]
+    problems = [c for c in checks if c.status in ("warn", "fail") and c.fix]
     if problems:
         print("\nTo fix:")
         for c in problems:
             print(f"  - {c.name}: {c.fix}")
-    print("\n" + ("All good." if not failed else f"{len(failed)} problem(s) found."))
+    print("\n" + summary_line(checks))
     return 1 if failed else 0
+
+
+def summary_line(checks: list[Check]) -> str:
+    """Return the report's last line: "All good." only when nothing failed or warned.
+
+    Examples
+    --------
+    >>> summary_line([Check("python", "ok", "3.12"), Check("cameras", "info", "none found")])
+    'All good: the labs will run on this machine.'
+    >>> summary_line([Check("grading sandbox", "warn", "no namespaces", "sysctl ...")])
+    'No problem for the labs; 1 warning above (grading sandbox) is worth a look.'
+    """
+    failed = [c.name for c in checks if c.status == "fail"]
+    warned = [c.name for c in checks if c.status == "warn"]
+    if failed:
+        return f'{len(failed)} problem(s) found ({", ".join(failed)}): see "To fix" above.'
+    if warned:
+        many = len(warned) > 1
+        return (
+            f"No problem for the labs; {len(warned)} warning{'s' if many else ''} above "
+            f"({', '.join(warned)}) {'are' if many else 'is'} worth a look."
+        )
+    return "All good: the labs will run on this machine."

@@ -8,7 +8,13 @@
   ``.labkit-labs.json`` in that folder records what was copied.
 
 Then it runs ``python -m jupyterlab`` there (``--no-browser`` and ``--port`` are passed
-on). ``--no-launch`` prepares the folder and prints the command without running it.
+on), after printing the address to open, first and plainly: it picks the port and the
+token itself, so the URL is known before Jupyter starts, and Jupyter's own log is kept to
+warnings. JupyterLab opens on the start page (``index.ipynb``: the labs, what each teaches,
+how checking and hints work). The venv's ``bin/`` goes first on the ``PATH`` of JupyterLab
+and of its terminals (a non-login shell, which keeps that ``PATH``), so ``labkit check ...``
+works in JupyterLab's terminal even when the venv was never activated. ``--no-launch``
+prepares the folder and prints the command without running it.
 """
 
 from __future__ import annotations
@@ -17,7 +23,9 @@ import argparse
 import hashlib
 import json
 import os
+import secrets
 import shutil
+import socket
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +37,8 @@ __all__ = [
     "prepare_folder",
     "PrepareReport",
     "jupyter_command",
+    "launch_env",
+    "lab_url",
 ]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -156,19 +166,87 @@ def prepare_folder(target: Path, *, source: Path | None = None, data: bool = Tru
     return report
 
 
+def _free_port(start: int = 8888, tries: int = 50) -> int:
+    """Return the first free port from ``start`` on (as Jupyter's own port retries)."""
+    for port in range(start, start + tries):
+        with socket.socket() as sock:
+            try:
+                sock.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def lab_url(port: int, token: str, page: str | None = None) -> str:
+    """Return the address a student opens: JupyterLab on ``page`` (the start page), with the token.
+
+    Examples
+    --------
+    >>> lab_url(8888, "abc", "index.ipynb")
+    'http://localhost:8888/lab/tree/index.ipynb?token=abc'
+    """
+    path = f"/lab/tree/{page}" if page else "/lab"
+    return f"http://localhost:{port}{path}?token={token}"
+
+
 def jupyter_command(
-    folder: Path, *, no_browser: bool = False, port: int | None = None
+    folder: Path,
+    *,
+    no_browser: bool = False,
+    port: int | None = None,
+    token: str | None = None,
+    start_page: str | None = None,
 ) -> list[str]:
-    """Return the command that opens JupyterLab on ``folder``."""
+    """Return the command that opens JupyterLab on ``folder``.
+
+    With ``token`` the server uses it (so the URL can be printed before it starts); with
+    ``start_page`` JupyterLab opens that file; Jupyter's log is kept to warnings, and its
+    terminals run a non-login shell, which keeps the ``PATH`` of :func:`launch_env`.
+    """
     cmd = [sys.executable, "-m", "jupyterlab", f"--ServerApp.root_dir={folder}"]
     if no_browser:
         cmd.append("--no-browser")
     if port is not None:
         cmd.append(f"--port={port}")
+    if token is not None:
+        cmd.append(f"--IdentityProvider.token={token}")
+    if start_page:
+        cmd.append(f"--LabApp.default_url=/lab/tree/{start_page}")
+    cmd.append("--ServerApp.log_level=WARN")
+    if os.name != "nt":
+        # a login shell (Jupyter's default when not started from a terminal) re-reads
+        # /etc/profile, which resets PATH and loses the venv
+        shell = os.environ.get("SHELL") or shutil.which("bash") or "/bin/sh"
+        cmd.append(f"--ServerApp.terminado_settings=shell_command={shell}")
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         # containers often run as root; JupyterLab refuses that without this flag
         cmd.append("--allow-root")
     return cmd
+
+
+def launch_env(environ: dict[str, str] | None = None) -> dict[str, str]:
+    """Return the environment for JupyterLab: this Python's ``bin/`` first on ``PATH``.
+
+    So the kernels, and the terminals JupyterLab opens, find ``labkit`` and ``python`` of
+    this install even if its venv was never activated.
+
+    Examples
+    --------
+    >>> env = launch_env({"PATH": "/usr/bin"})
+    >>> env["PATH"].split(os.pathsep)[0] == os.path.dirname(sys.executable)
+    True
+    """
+    env = dict(os.environ if environ is None else environ)
+    bin_dir = os.path.dirname(sys.executable)
+    parts = [p for p in env.get("PATH", "").split(os.pathsep) if p and p != bin_dir]
+    env["PATH"] = os.pathsep.join([bin_dir, *parts])
+    prefix = os.path.dirname(bin_dir)
+    if sys.prefix != sys.base_prefix:  # a venv: say so, as `activate` would
+        env["VIRTUAL_ENV"] = prefix
+    return env
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -219,20 +297,37 @@ def run(args: argparse.Namespace) -> int:
             print(f"  updated {len(rep.updated)} untouched file(s) to the new version")
         for name in rep.new_versions:
             print(f"  kept your work; the new shipped version is {name}")
-    cmd = jupyter_command(folder, no_browser=args.no_browser, port=args.port)
+    from labkit.startpage import START_PAGE
+
+    port = args.port if args.port is not None else _free_port()
+    token = os.environ.get("JUPYTER_TOKEN") or secrets.token_hex(24)
+    page = START_PAGE if (folder / START_PAGE).is_file() else None
+    cmd = jupyter_command(
+        folder, no_browser=args.no_browser, port=port, token=token, start_page=page
+    )
     if args.no_launch:
         print(" ".join(cmd))
         return 0
     if shutil.which(sys.executable) is None and not Path(sys.executable).exists():
         print("labkit lab: cannot find this Python to start JupyterLab", file=sys.stderr)
         return 1
+    url = lab_url(port, token, page)
+    print(
+        "\nJupyterLab is starting. Open this address in your browser"
+        + (" (it opens by itself):" if not args.no_browser else ":")
+        + f"\n\n    {url}\n\n"
+        "Stop it with Ctrl+C in this window. In JupyterLab, File > New > Terminal opens a "
+        "terminal in the labs folder, where `labkit check 00_orientation.ipynb` checks a lab.\n"
+        "(Jupyter's own messages follow, warnings only.)\n"
+    )
     sys.stdout.flush()
+    env = launch_env()
     if os.name == "nt":  # no real exec on Windows: wait for JupyterLab instead
         import subprocess
 
-        return subprocess.call(cmd)
+        return subprocess.call(cmd, env=env)
     try:
-        os.execv(cmd[0], cmd)
+        os.execve(cmd[0], cmd, env)
     except OSError as exc:
         print(
             f"labkit lab: could not start JupyterLab ({exc}); install it with "
@@ -240,4 +335,4 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    return 0  # pragma: no cover - execv does not return
+    return 0  # pragma: no cover - execve does not return

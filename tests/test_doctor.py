@@ -77,7 +77,8 @@ def test_quick_checks():
     assert doctor.check_python().status == "ok"
     assert doctor.check_data().status == "ok"
     serial = doctor.check_serial()
-    assert serial.status in {"ok", "warn"} and serial.name == "serial ports"
+    assert serial.status in {"ok", "info", "warn"} and serial.name == "serial ports"
+    assert "n/a" not in serial.detail
 
 
 def test_sandbox_probe_reports(monkeypatch):
@@ -108,7 +109,28 @@ def test_exit_code_and_json(monkeypatch, capsys):
     assert [c["status"] for c in report["checks"]] == ["ok", "warn", "fail"]
     monkeypatch.setattr(doctor, "collect", lambda **kw: checks[:2])
     assert doctor.run(_args()) == 0  # warnings do not fail
-    assert "All good." in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "All good" not in out and "1 warning above (serial ports)" in out  # issue 19
+    info = [Check("python", "ok", "3.x"), Check("cameras", "info", "none found: fine")]
+    monkeypatch.setattr(doctor, "collect", lambda **kw: info)
+    assert doctor.run(_args()) == 0
+    out = capsys.readouterr().out
+    assert "All good" in out and "To fix" not in out and "[ -- ] cameras" in out
+
+
+def test_optional_hardware_is_explained_not_warned():
+    assert doctor._serial_check([]).status == "info"
+    legacy = doctor._serial_check([{"device": "/dev/ttyS0", "description": "n/a"}])
+    assert legacy.status == "info" and "built-in serial port" in legacy.detail
+    usb = doctor._serial_check(
+        [
+            {"device": "/dev/ttyS0", "description": "n/a"},
+            {"device": "/dev/ttyUSB0", "description": "CP2102 USB to UART"},
+        ]
+    )
+    assert usb.status == "ok" and "(n/a)" not in usb.detail and "CP2102" in usb.detail
+    cams = doctor.check_cameras()
+    assert cams.status in {"ok", "info"} and not cams.fix
 
 
 def test_cli_help(capsys):

@@ -2,6 +2,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -70,6 +73,50 @@ def test_command():
     assert cmd[1:3] == ["-m", "jupyterlab"] and "--no-browser" in cmd and "--port=8888" in cmd
 
 
+def test_command_opens_the_start_page_quietly_with_a_known_token():
+    cmd = L.jupyter_command(L.shipped_labs_dir(), port=8890, token="t0k", start_page="index.ipynb")
+    assert "--IdentityProvider.token=t0k" in cmd
+    assert "--LabApp.default_url=/lab/tree/index.ipynb" in cmd
+    assert "--ServerApp.log_level=WARN" in cmd
+    if os.name != "nt":  # terminals: a non-login shell keeps the venv's PATH
+        shell = [c for c in cmd if c.startswith("--ServerApp.terminado_settings=")]
+        assert shell and "-l" not in shell[0].split()
+    assert L.lab_url(8890, "t0k", "index.ipynb") == (
+        "http://localhost:8890/lab/tree/index.ipynb?token=t0k"
+    )
+    assert (L.shipped_labs_dir() / "index.ipynb").is_file()
+
+
+def test_labkit_is_first_on_the_path_jupyterlab_gets():
+    env = L.launch_env({"PATH": "/usr/bin:/bin", "HOME": "/nowhere"})
+    first = env["PATH"].split(os.pathsep)[0]
+    assert first == os.path.dirname(sys.executable)
+    assert (Path(first) / "labkit").exists() or os.name == "nt"
+    assert env["HOME"] == "/nowhere"
+
+
+def test_no_launch_prints_the_command_with_a_free_port(capsys):
+    assert L.run(_args("--no-launch")) == 0
+    out = capsys.readouterr().out
+    assert "--port=" in out and "--IdentityProvider.token=" in out
+
+
+@pytest.mark.slow
+def test_hand_in_command_works_from_labs_in_a_shell_without_the_venv(tmp_path):
+    """What a student types in JupyterLab's terminal (cwd labs/, venv not activated)."""
+    import subprocess
+
+    labs = L.shipped_labs_dir()
+    env = L.launch_env({"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "LANG": "C.UTF-8"})
+    for typed in ("labkit check 00_orientation.ipynb", "labkit check labs/00_orientation.ipynb"):
+        proc = subprocess.run(
+            ["sh", "-c", typed], cwd=labs, env=env, capture_output=True, text=True, timeout=300
+        )
+        assert "to_homogeneous_points" in proc.stdout, (typed, proc.stdout, proc.stderr)
+        assert "no such file" not in proc.stderr and "not found" not in proc.stderr
+        assert proc.returncode == 1  # the untouched notebook: exercises to do
+
+
 @pytest.mark.slow
 def test_really_starts_jupyterlab(tmp_path):
     """`labkit lab --no-browser` execs a JupyterLab server that serves the labs folder."""
@@ -102,7 +149,7 @@ def test_really_starts_jupyterlab(tmp_path):
             "--port",
             str(port),
         ],
-        stdout=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         env=env,
         start_new_session=True,
@@ -121,10 +168,19 @@ def test_really_starts_jupyterlab(tmp_path):
         assert listing is not None, "JupyterLab did not answer"
         names = {item["name"] for item in listing["content"]}
         assert any(n.endswith(".ipynb") for n in names) and "data" in names
+        assert "index.ipynb" in names  # the start page
+        with open(f"/proc/{proc.pid}/environ", "rb") as fh:  # the exec'd JupyterLab's env
+            path = dict(kv.split(b"=", 1) for kv in fh.read().split(b"\0") if b"=" in kv)[
+                b"PATH"
+            ].decode()
+        assert path.split(os.pathsep)[0] == os.path.dirname(sys.executable)
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         try:
-            proc.wait(timeout=20)
+            out, _ = proc.communicate(timeout=20)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
+            out, _ = proc.communicate(timeout=10)
+    lines = [line for line in out.decode().splitlines() if line.strip()]
+    url = f"http://localhost:{port}/lab/tree/index.ipynb?token=labkit-test"
+    assert any(line.strip() == url for line in lines[:4]), lines[:6]

@@ -17,13 +17,16 @@ from pathlib import Path
 from labkit.grading.judge import Options, grade_batch, make_plan
 from labkit.grading.sandbox import probe
 
-__all__ = ["add_arguments", "run", "lab_of_notebook"]
+__all__ = ["add_arguments", "run", "lab_of_notebook", "find_notebook"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``labkit check``."""
     parser.add_argument(
-        "notebook", type=Path, help="a lab notebook, e.g. labs/00_orientation.ipynb"
+        "notebook",
+        type=Path,
+        help="a lab notebook, e.g. 00_orientation.ipynb (looked for here and in labs/), or a "
+        "lab number such as 00",
     )
     parser.add_argument(
         "--lab", default=None, metavar="NN", help="lab number (default: from the notebook)"
@@ -46,13 +49,65 @@ def lab_of_notebook(path: Path) -> str | None:
     return m.group(1) if m else None
 
 
+def find_notebook(arg: Path, cwd: Path | None = None) -> Path | None:
+    """Find the notebook a student means, from wherever they type the command.
+
+    ``arg`` as given; else its file name here or in ``labs/`` (so
+    ``labkit check labs/00_orientation.ipynb`` also works from inside ``labs/``, which is
+    where JupyterLab's terminal opens, and ``labkit check 00_orientation.ipynb`` from the
+    clone's root); a lab number (``00``) finds ``NN_*.ipynb`` there.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / "00_orientation.ipynb").write_text("{}")
+    >>> find_notebook(Path("labs/00_orientation.ipynb"), d).name
+    '00_orientation.ipynb'
+    >>> find_notebook(Path("0"), d).name
+    '00_orientation.ipynb'
+    >>> find_notebook(Path("nothing.ipynb"), d) is None
+    True
+    """
+    here = Path.cwd() if cwd is None else Path(cwd)
+    if (here / arg).is_file():
+        return here / arg
+    folders = [here, here / "labs"]
+    from labkit.grading.release import find_repo_root
+
+    root = find_repo_root(here)
+    if root is not None:
+        folders.append(root / "labs")
+    text = str(arg)
+    if text.isdigit():
+        pattern = f"{int(text):02d}_*.ipynb"
+        for folder in folders:
+            hits = sorted(p for p in folder.glob(pattern) if ".new." not in p.name)
+            if hits:
+                return hits[0]
+        return None
+    for folder in folders:
+        candidate = folder / Path(text).name
+        if candidate.is_file():
+            return candidate
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``labkit check``."""
     from labkit.exercises import get_lab
 
-    if not args.notebook.is_file():
-        print(f"labkit check: no such file {args.notebook}", file=sys.stderr)
+    found = find_notebook(args.notebook)
+    if found is None:
+        print(
+            f"labkit check: no notebook {args.notebook} here ({Path.cwd()}) or in labs/; give "
+            "the notebook's path, e.g. `labkit check 00_orientation.ipynb` from the labs folder",
+            file=sys.stderr,
+        )
         return 2
+    if found.resolve() != (Path.cwd() / args.notebook).resolve():
+        print(f"labkit check: checking {found}")
+    args.notebook = found
     number = args.lab or lab_of_notebook(args.notebook)
     if number is None:
         print("labkit check: cannot tell which lab this is; pass --lab NN", file=sys.stderr)
