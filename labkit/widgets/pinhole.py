@@ -84,7 +84,9 @@ def draw_pinhole_view(focal_px: float = 500.0, cam_x: float = 0.0, cam_z: float 
     qc = _project(focal_px, cam_x, cam_z, cube)
     qb = _project(focal_px, cam_x, cam_z, board)
     w, h = _IMAGE_SIZE
-    fig = Figure(figsize=(5.6, 4.2), dpi=80)
+    from labkit.plots.style import WIDGET_DPI
+
+    fig = Figure(figsize=(5.6, 4.2), dpi=WIDGET_DPI)
     ax = fig.add_subplot()
     ax.add_patch(_frame(w, h))
     ax.plot(qb[:, 0], qb[:, 1], "o", ms=3, color="0.45", label="board corners (z = 1 m)")
@@ -99,7 +101,7 @@ def draw_pinhole_view(focal_px: float = 500.0, cam_x: float = 0.0, cam_z: float 
     ax.set_title(
         f"f = {focal_px:.0f} px, camera at x = {cam_x:+.2f} m, z = {cam_z:+.2f} m", fontsize=10
     )
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="lower right", fontsize=9.5)
     fig.tight_layout()
     return fig
 
