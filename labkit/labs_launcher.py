@@ -297,7 +297,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  updated {len(rep.updated)} untouched file(s) to the new version")
         for name in rep.new_versions:
             print(f"  kept your work; the new shipped version is {name}")
-    from labkit.startpage import START_PAGE
+    from labkit.grading.startpage import START_PAGE
 
     port = args.port if args.port is not None else _free_port()
     token = os.environ.get("JUPYTER_TOKEN") or secrets.token_hex(24)

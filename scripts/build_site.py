@@ -36,7 +36,7 @@ from labkit.grading.release import (  # noqa: E402
     read_master,
     release_notebook,
 )
-from labkit.startpage import START_PAGE, navigation_markdown, start_page_notebook  # noqa: E402
+from labkit.grading.startpage import START_PAGE, navigation_markdown, start_page_notebook  # noqa: E402
 
 BANNER = (
     "> **A read-only copy of this lab, with its outputs.** The exercises show their stubs, not "

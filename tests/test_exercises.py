@@ -59,7 +59,9 @@ def test_exercises_never_import_grading(path):
 
 
 def test_labformat_imports_neither_exercises_nor_grading():
-    mods = _imports(PKG.parent / "labformat.py")
+    files = sorted((PKG.parent / "labformat").glob("*.py"))  # the package and its answers
+    assert files
+    mods = {m for f in files for m in _imports(f)}
     assert not {m for m in mods if m.startswith(("labkit.grading", "labkit.exercises"))}
 
 

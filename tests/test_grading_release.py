@@ -128,7 +128,7 @@ def test_percent_master_releases_like_a_notebook(tmp_path):
     )
     nb = nbformat.reads(release_bytes(src).decode(), as_version=4)
     assert [c.cell_type for c in nb.cells] == ["markdown", "code", "markdown"]
-    assert "index.ipynb" in nb.cells[2].source  # the closing link (labkit.startpage)
+    assert "index.ipynb" in nb.cells[2].source  # the closing link (labkit.grading.startpage)
     assert "2 * x" not in nb.cells[1].source and "NotImplementedError" in nb.cells[1].source
     assert "jupytext" not in nb.metadata and nb.metadata["labkit"] == {"lab": "97"}
 

@@ -40,8 +40,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from labkit.answers import changed_values, error_advice, mutation_outcome
 from labkit.labformat import Case, Exercise, Lab, Outcome
+from labkit.labformat.answers import changed_values, error_advice, mutation_outcome
 
 __all__ = [
     "check",

@@ -240,7 +240,7 @@ def release_bytes(master_path: Path) -> bytes:
     footer = None
     if number is not None:
         from labkit.exercises import lab_modules
-        from labkit.startpage import navigation_markdown
+        from labkit.grading.startpage import navigation_markdown
 
         footer = navigation_markdown(number, sorted(set(lab_modules()) | {number}))
     nb = release_notebook(master, lab_number=number, where=master_path.name, footer=footer)
@@ -341,7 +341,7 @@ def release_all(source_dir: Path, out_dir: Path, labs: list[str] | None = None) 
         if changed:
             _atomic_write(target, data)
         done.append(Released(n, target, changed))
-    from labkit.startpage import START_PAGE, start_page_bytes
+    from labkit.grading.startpage import START_PAGE, start_page_bytes
 
     index, data = Path(out_dir) / START_PAGE, start_page_bytes(sorted(masters))
     changed = not index.is_file() or index.read_bytes() != data
@@ -469,7 +469,7 @@ def run(args: argparse.Namespace) -> int:
                 if not (out / f"{masters[n].stem}.ipynb").is_file()
                 or (out / f"{masters[n].stem}.ipynb").read_bytes() != release_bytes(masters[n])
             ]
-            from labkit.startpage import START_PAGE, start_page_bytes
+            from labkit.grading.startpage import START_PAGE, start_page_bytes
 
             index = out / START_PAGE
             if not index.is_file() or index.read_bytes() != start_page_bytes(sorted(masters)):

@@ -1,6 +1,6 @@
 """Judging one answer: compare it with the expected one and say what the student probably did.
 
-Neutral ground like :mod:`labkit.labformat` (which re-exports :func:`compare_outputs` and
+Part of the lab format (:mod:`labkit.labformat` re-exports :func:`compare_outputs` and
 :class:`Outcome`): the lab specifications, the in-notebook check and the trusted judge all
 use it, and it imports none of them.
 

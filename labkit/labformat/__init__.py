@@ -43,7 +43,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from labkit.answers import Outcome, compare_outputs, diagnose, frozen
+from labkit.labformat.answers import Outcome, compare_outputs, diagnose, frozen
 
 __all__ = [
     "Case",

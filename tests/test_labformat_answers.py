@@ -7,7 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from labkit.answers import (
+from labkit.geometry import R_from_rvec
+from labkit.labformat.answers import (
     Outcome,
     changed_values,
     compare_outputs,
@@ -15,7 +16,6 @@ from labkit.answers import (
     frozen,
     mutation_outcome,
 )
-from labkit.geometry import R_from_rvec
 
 K = np.array([[800.0, 0.0, 319.5], [0.0, 810.0, 239.5], [0.0, 0.0, 1.0]])
 R = R_from_rvec([0.3, -0.2, 0.5])
