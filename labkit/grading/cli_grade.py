@@ -22,7 +22,7 @@ from labkit.grading.judge import (
 )
 from labkit.grading.sandbox import Limits, probe
 
-__all__ = ["add_arguments", "run", "grade_folder", "spec_fingerprint"]
+__all__ = ["add_arguments", "run", "grade_folder", "spec_fingerprint", "options_from_args"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -193,101 +193,22 @@ def grade_folder(
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``labkit grade``."""
+    """Run ``labkit grade``: check the request, decide on the sandbox, grade, summarise."""
+    problem = _check_request(args)
+    if problem:
+        print(f"labkit grade: {problem}", file=sys.stderr)
+        return 2
     from labkit.exercises import get_lab
 
-    try:
-        get_lab(args.lab)
-    except KeyError as exc:
-        print(f"labkit grade: {exc.args[0]}", file=sys.stderr)
-        return 2
-    bad_option = _check_options(args)
-    if bad_option:
-        print(f"labkit grade: {bad_option}", file=sys.stderr)
-        return 2
-    if not args.submissions.exists():
-        print(f"labkit grade: {args.submissions} does not exist", file=sys.stderr)
-        return 2
-    if not args.submissions.is_dir():
-        print(
-            f"labkit grade: {args.submissions} is a file; pass the folder that holds the "
-            "submissions (one <student>.ipynb per student, or one sub-folder per student)",
-            file=sys.stderr,
-        )
-        return 2
-    sub, out = args.submissions.resolve(), args.out.resolve()
-    if out == sub or sub in out.parents:
-        print("labkit grade: --out must not be inside the submissions folder", file=sys.stderr)
-        return 2
-    from labkit.grading.sandbox import allowed_paths
-
-    visible = [
-        p for p in allowed_paths() for d in (sub, out) if d == Path(p) or Path(p) in d.parents
-    ]
-    if visible:
-        print(
-            f"labkit grade: {visible[0]} is visible inside the sandbox (Python, labkit or its data "
-            "live there); keep submissions and --out elsewhere",
-            file=sys.stderr,
-        )
-        return 2
     lab = get_lab(args.lab)
     items = find_submissions(args.submissions)
-    try:
-        _check_unique_ids(items)
-    except SubmissionFolderError as exc:
-        print(f"labkit grade: {exc}", file=sys.stderr)
+    problem = _check_submissions(items, lab.number, args.submissions)
+    if problem:
+        print(f"labkit grade: {problem}", file=sys.stderr)
         return 2
-    labs_seen = _labs_of(items)
-    wrong = [(s, n) for s, n in labs_seen.items() if n != lab.number]
-    if wrong and len(wrong) == len(labs_seen):
-        others = sorted({w[1] for w in wrong})
-        print(
-            f"labkit grade: the submissions are lab {', '.join(others)} notebooks (from their "
-            f"metadata or file names), not lab {lab.number}; did you mean --lab {others[0]}?",
-            file=sys.stderr,
-        )
-        return 2
-    for student, other in wrong:
-        print(
-            f"warning: {student} handed in a lab {other} notebook; grading it as lab {lab.number}",
-            file=sys.stderr,
-        )
-    for student, path in items:
-        if path is not None and path.parent != args.submissions:
-            n_nbs = sum(
-                1
-                for q in (args.submissions / student).rglob("*.ipynb")
-                if ".ipynb_checkpoints" not in q.parts
-            )
-            if n_nbs > 1:
-                print(
-                    f"note: {student}/ holds {n_nbs} notebooks; grading "
-                    f"{path.relative_to(args.submissions / student)}",
-                    file=sys.stderr,
-                )
-    status = probe()
-    secure = status.ok
-    if not status.ok:
-        print(
-            f"labkit grade: the grading sandbox cannot be set up here: "
-            f"{status.reason}.\n{status.fix}",
-            file=sys.stderr,
-        )
-        if not args.insecure:
-            print(
-                "Refusing to grade without the sandbox (pass --insecure to do it anyway).",
-                file=sys.stderr,
-            )
-            return 3
-        print("WARNING: grading WITHOUT the sandbox (--insecure).", file=sys.stderr)
-    opts = Options(
-        secure=secure,
-        cell_timeout=args.cell_timeout,
-        exercise_timeout=args.exercise_timeout,
-        submission_timeout=args.timeout,
-        limits=Limits(memory_bytes=int(args.memory * 1024**3)),
-    )
+    secure = _sandbox_decision(args.insecure)
+    if secure is None:
+        return 3
     results = grade_folder(
         args.submissions,
         args.lab,
@@ -296,32 +217,153 @@ def run(args: argparse.Namespace) -> int:
         force=args.force,
         workers=args.workers,
         seed=args.seed,
-        opts=opts,
+        opts=options_from_args(args, secure=secure),
         progress=not args.no_progress,
     )
+    _print_summary(results, lab.number, args.submissions, args.out)
+    return 0
+
+
+def _check_request(args: argparse.Namespace) -> str | None:
+    """Return what is wrong with the lab, the options or the two folders (or None)."""
+    from labkit.exercises import get_lab
+
+    try:
+        get_lab(args.lab)
+    except KeyError as exc:
+        return str(exc.args[0])
+    bad_option = _check_options(args)
+    if bad_option:
+        return bad_option
+    if not args.submissions.exists():
+        return f"{args.submissions} does not exist"
+    if not args.submissions.is_dir():
+        return (
+            f"{args.submissions} is a file; pass the folder that holds the "
+            "submissions (one <student>.ipynb per student, or one sub-folder per student)"
+        )
+    return _check_folders(args.submissions, args.out)
+
+
+def _check_folders(submissions: Path, out: Path) -> str | None:
+    """Return why ``out`` and ``submissions`` cannot be used (nested, or seen by the sandbox)."""
+    sub, out = submissions.resolve(), out.resolve()
+    if out == sub or sub in out.parents:
+        return "--out must not be inside the submissions folder"
+    from labkit.grading.sandbox import allowed_paths
+
+    visible = [
+        p for p in allowed_paths() for d in (sub, out) if d == Path(p) or Path(p) in d.parents
+    ]
+    if visible:
+        return (
+            f"{visible[0]} is visible inside the sandbox (Python, labkit or its data "
+            "live there); keep submissions and --out elsewhere"
+        )
+    return None
+
+
+def _check_submissions(
+    items: list[tuple[str, Path | None]], lab_number: str, folder: Path
+) -> str | None:
+    """Refuse duplicate ids or a batch of another lab; warn and note what is unusual."""
+    try:
+        _check_unique_ids(items)
+    except SubmissionFolderError as exc:
+        return str(exc)
+    labs_seen = _labs_of(items)
+    wrong = [(s, n) for s, n in labs_seen.items() if n != lab_number]
+    if wrong and len(wrong) == len(labs_seen):
+        others = sorted({w[1] for w in wrong})
+        return (
+            f"the submissions are lab {', '.join(others)} notebooks (from their "
+            f"metadata or file names), not lab {lab_number}; did you mean --lab {others[0]}?"
+        )
+    for student, other in wrong:
+        print(
+            f"warning: {student} handed in a lab {other} notebook; grading it as lab {lab_number}",
+            file=sys.stderr,
+        )
+    _note_several_notebooks(items, folder)
+    return None
+
+
+def _note_several_notebooks(items: list[tuple[str, Path | None]], folder: Path) -> None:
+    """Say which notebook is graded when a student's folder holds several."""
+    for student, path in items:
+        if path is not None and path.parent != folder:
+            n_nbs = sum(
+                1
+                for q in (folder / student).rglob("*.ipynb")
+                if ".ipynb_checkpoints" not in q.parts
+            )
+            if n_nbs > 1:
+                print(
+                    f"note: {student}/ holds {n_nbs} notebooks; grading "
+                    f"{path.relative_to(folder / student)}",
+                    file=sys.stderr,
+                )
+
+
+def _sandbox_decision(insecure: bool) -> bool | None:
+    """Return True (sandboxed), False (``--insecure``) or None (refused, explained)."""
+    status = probe()
+    if status.ok:
+        return True
+    print(
+        f"labkit grade: the grading sandbox cannot be set up here: {status.reason}.\n{status.fix}",
+        file=sys.stderr,
+    )
+    if not insecure:
+        print(
+            "Refusing to grade without the sandbox (pass --insecure to do it anyway).",
+            file=sys.stderr,
+        )
+        return None
+    print("WARNING: grading WITHOUT the sandbox (--insecure).", file=sys.stderr)
+    return False
+
+
+def options_from_args(args: argparse.Namespace, *, secure: bool) -> Options:
+    """Return the judge's :class:`Options` for ``labkit grade``'s command line."""
+    return Options(
+        secure=secure,
+        cell_timeout=args.cell_timeout,
+        exercise_timeout=args.exercise_timeout,
+        submission_timeout=args.timeout,
+        limits=Limits(memory_bytes=int(args.memory * 1024**3)),
+    )
+
+
+def _print_summary(
+    results: list[SubmissionResult], lab_number: str, submissions: Path, out: Path
+) -> None:
+    """Print the last lines of ``labkit grade``: counts, seed, mean, non-ok statuses."""
     from labkit.grading.feedback import load_manifest
 
-    manifest = load_manifest(args.out)
-    n_bad = sum(r.status != "ok" for r in results)
-    mean = sum(r.total for r in results) / len(results) if results else 0.0
+    if not results:
+        print(
+            f"no submissions in {submissions}: expected one <student>.ipynb per student, "
+            "or one sub-folder per student holding a notebook"
+        )
+        return
+    manifest = load_manifest(out)
+    mean = sum(r.total for r in results) / len(results)
     regraded, reused = manifest.get("regraded", len(results)), manifest.get("reused", 0)
     print(
-        f"lab {lab.number}: {len(results)} submission(s) in {args.out} "
+        f"lab {lab_number}: {len(results)} submission(s) in {out} "
         f"(graded {regraded}, unchanged and kept {reused}"
         + ("; --force regrades them" if reused else "")
         + f"), hidden-case seed {manifest.get('seed', '?')}: mean {mean:.2f} / "
         f"{results[0].max_total:g}"
-        if results
-        else f"no submissions in {args.submissions}: expected one <student>.ipynb per student, "
-        "or one sub-folder per student holding a notebook"
     )
+    n_bad = sum(r.status != "ok" for r in results)
     if n_bad:
         statuses = sorted({r.status for r in results if r.status != "ok"})
         print(
             f"{n_bad} submission(s) with a non-ok status ({', '.join(statuses)}); see the "
-            f"status column of {args.out / 'gradebook.csv'} and their feedback/*.md"
+            f"status column of {out / 'gradebook.csv'} and their feedback/*.md"
         )
-    return 0
 
 
 def _check_options(args: argparse.Namespace) -> str | None:
