@@ -81,9 +81,8 @@ def run(args: argparse.Namespace) -> int:
         ok = e.status == "passed"
         all_ok &= ok
         mark = "PASS" if ok else ("TODO" if e.status == "not implemented" else "FAIL")
-        print(
-            f"[{mark}] {e.name} — {e.title} ({e.max_points:g} point{'' if e.max_points == 1 else 's'})"
-        )
+        plural = "" if e.max_points == 1 else "s"
+        print(f"[{mark}] {e.name} — {e.title} ({e.max_points:g} point{plural})")
         if e.status in ("passed", "partial", "failed"):
             for c in e.cases:
                 print(

@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from labkit.grading.cli_check import lab_of_notebook
 from labkit.grading.judge import (
     Options,
     SubmissionResult,
@@ -123,9 +122,14 @@ def grade_folder(
     opts: Options | None = None,
     progress: bool = False,
 ) -> list[SubmissionResult]:
-    """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function)."""
+    """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function).
+
+    Results are written as each submission finishes (its feedback, and the gradebook and
+    manifest so far), so a crash loses nothing already graded. Unchanged submissions
+    already graded with the same seed and specification are kept unless ``force``.
+    """
     from labkit.exercises import get_lab
-    from labkit.grading.feedback import load_manifest, write_outputs
+    from labkit.grading.feedback import load_manifest
 
     lab = get_lab(lab_number)
     out = Path(out)
@@ -140,56 +144,134 @@ def grade_folder(
     items = find_submissions(Path(submissions))
     _check_unique_ids(items)
     previous = manifest.get("submissions", {}) if same_spec and manifest.get("seed") == seed else {}
+    reused, todo = _split_reused(items, previous, force, Path(submissions))
+    writer = _IncrementalWriter(out, lab, seed, items, reused, fp, opts.secure)
+    results = _grade_todo(todo, lab, seed, opts, workers, progress, writer, Path(submissions))
+    return writer.finish(results)
+
+
+def _split_reused(
+    items: list[tuple[str, Path | None]],
+    previous: dict[str, Any],
+    force: bool,
+    root: Path,
+) -> tuple[dict[str, SubmissionResult], list[tuple[str, Path | None]]]:
+    """Results to keep (same content as last time) and submissions to grade."""
+    from labkit.grading.submissions import SubmissionFileError, read_notebook
+
     reused: dict[str, SubmissionResult] = {}
     todo = []
     for student, path in items:
         old = previous.get(student)
-        if (
-            not force
-            and old
-            and path is not None
-            and old.get("sha256") == content_hash(path.read_bytes())
-        ):
-            reused[student] = SubmissionResult.from_dict(old)
-        else:
-            todo.append((student, path))
-    plan = make_plan(lab, seed)
+        if not force and old and path is not None:
+            try:
+                sha = content_hash(read_notebook(path, root=root))
+            except (SubmissionFileError, OSError):
+                sha = None
+            if sha is not None and old.get("sha256") == sha:
+                reused[student] = SubmissionResult.from_dict(old)
+                continue
+        todo.append((student, path))
+    return reused, todo
+
+
+class _IncrementalWriter:
+    """Writes each result as it comes, and the gradebook/manifest so far, in item order."""
+
+    def __init__(
+        self,
+        out: Path,
+        lab: Any,
+        seed: int,
+        items: list[tuple[str, Path | None]],
+        reused: dict[str, SubmissionResult],
+        fingerprint: str,
+        secure: bool,
+    ) -> None:
+        self.out, self.lab, self.seed, self.items = out, lab, seed, items
+        self.done: dict[str, SubmissionResult] = dict(reused)
+        self.n_reused = len(reused)
+        self.extra = {
+            "fingerprint": fingerprint,
+            "sandbox": "on" if secure else "OFF (--insecure)",
+        }
+
+    def _summary(self, regraded: int, complete: bool) -> None:
+        from labkit.grading.feedback import write_summary
+
+        ordered = [self.done[s] for s, _ in self.items if s in self.done]
+        write_summary(
+            self.out,
+            ordered,
+            lab=self.lab.number,
+            seed=self.seed,
+            extra={
+                **self.extra,
+                "regraded": regraded,
+                "reused": self.n_reused,
+                "complete": complete,
+            },
+        )
+
+    def add(self, r: SubmissionResult) -> None:
+        """One submission finished: write its files and the summary so far."""
+        from labkit.grading.feedback import write_result
+
+        self.done[r.student] = r
+        write_result(self.out, r, self.lab.title)
+        self._summary(len(self.done) - self.n_reused, complete=False)
+
+    def finish(self, results: list[SubmissionResult]) -> list[SubmissionResult]:
+        """Everything graded: write every file once more, in order; return all results."""
+        from labkit.grading.feedback import write_result
+
+        for r in results:
+            self.done[r.student] = r
+        ordered = [self.done[s] for s, _ in self.items]
+        for r in ordered:
+            write_result(self.out, r, self.lab.title)
+        self._summary(len(results), complete=True)
+        return ordered
+
+
+def _grade_todo(
+    todo: list[tuple[str, Path | None]],
+    lab: Any,
+    seed: int,
+    opts: Options,
+    workers: int | None,
+    progress: bool,
+    writer: _IncrementalWriter,
+    root: Path,
+) -> list[SubmissionResult]:
+    """Grade ``todo`` in one batch, writing each result as it finishes."""
+    if not todo:
+        return []
     bar = None
-    if progress and todo:
+    if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), unit="nb", desc=f"grading lab {lab.number}", file=sys.stderr)
-    results = (
-        asyncio.run(
+
+    def done(r: SubmissionResult) -> None:
+        writer.add(r)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        return asyncio.run(
             grade_batch(
                 todo,
-                plan,
+                make_plan(lab, seed),
                 opts,
                 workers=workers or default_workers(),
-                on_done=(lambda r: bar.update(1)) if bar else None,
+                on_done=done,
+                root=root,
             )
         )
-        if todo
-        else []
-    )
-    if bar:
-        bar.close()
-    by_student = {r.student: r for r in results}
-    ordered = [reused.get(s) or by_student[s] for s, _ in items]
-    write_outputs(
-        out,
-        ordered,
-        lab=lab.number,
-        lab_title=lab.title,
-        seed=seed,
-        extra={
-            "fingerprint": fp,
-            "sandbox": "on" if opts.secure else "OFF (--insecure)",
-            "regraded": len(results),
-            "reused": len(reused),
-        },
-    )
-    return ordered
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -384,15 +466,31 @@ def _check_options(args: argparse.Namespace) -> str | None:
 
 
 def _labs_of(items: list[tuple[str, Path | None]]) -> dict[str, str]:
-    """Student -> lab number their notebook says (metadata or ``NN_`` file name), if it says."""
+    """Student -> lab number their notebook says (metadata or ``NN_`` file name), if it says.
+
+    Reads each notebook safely (no links, no special files, at most 20 MB); a notebook
+    that cannot be read or parsed says nothing.
+    """
+    import json
+    import re
+
+    from labkit.grading.submissions import read_notebook
+
     out = {}
     for student, path in items:
-        try:
-            if path is None or path.stat().st_size > 50 * 1024**2:
-                continue
-        except OSError:
+        if path is None:
             continue
-        number = lab_of_notebook(path)
+        number = None
+        try:
+            meta = json.loads(read_notebook(path)).get("metadata", {})
+            lab = meta.get("labkit", {}).get("lab") if isinstance(meta, dict) else None
+            if isinstance(lab, str) and lab.isdigit():
+                number = lab
+        except Exception:  # noqa: BLE001 - an unreadable notebook gets its status when graded
+            number = None
+        if number is None:
+            m = re.match(r"^(\d\d)_", path.name)
+            number = m.group(1) if m else None
         if number is not None:
             out[student] = f"{int(number):02d}"
     return out

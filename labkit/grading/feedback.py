@@ -1,9 +1,15 @@
 """What the judge writes: gradebook, per-student feedback, Gradescope results, manifest.
 
 Every file is written atomically (a temporary file in the same folder, then
-``os.replace``), only by the judge, after the student's kernel is gone. Feedback names
-public cases and their messages; for hidden cases it gives only counts and a category
-("wrong shape", "values outside the tolerance"), never inputs or expected values.
+``os.replace``), only by the judge, after the student's kernel is gone, and as each
+submission finishes (:func:`write_result`, :func:`write_summary`). Feedback names public
+cases and their messages; for hidden cases it gives only counts and a category ("wrong
+shape", "values outside the tolerance"), never inputs or expected values.
+
+Student-controlled text reaches these files only through :mod:`labkit.grading.text`:
+as short code spans in messages (so Markdown and HTML show it literally and it cannot
+forge a line), escaped in headings, and with a leading ``'`` in a gradebook cell a
+spreadsheet would evaluate (``=``, ``+``, ``-``, ``@``).
 """
 
 from __future__ import annotations
@@ -19,7 +25,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from labkit.grading.judge import SubmissionResult
+from labkit.grading.results import SubmissionResult
+from labkit.grading.text import clean, csv_cell, md_escape
 
 __all__ = [
     "atomic_write",
@@ -30,6 +37,8 @@ __all__ = [
     "write_outputs",
     "load_manifest",
     "safe_name",
+    "write_result",
+    "write_summary",
 ]
 
 MANIFEST = "grading.json"
@@ -51,8 +60,9 @@ def atomic_write(path: Path, data: str | bytes) -> None:
 
 
 def safe_name(student: str) -> str:
-    """Return a file-name-safe version of a student id."""
-    return re.sub(r"[^A-Za-z0-9_.@-]+", "_", student)[:100] or "student"
+    """Return a file-name-safe version of a student id (ASCII, no leading dot)."""
+    name = re.sub(r"[^A-Za-z0-9_.@-]+", "_", student)[:100].lstrip(".")
+    return name or "student"
 
 
 def gradebook_csv(results: Sequence[SubmissionResult]) -> str:
@@ -65,11 +75,11 @@ def gradebook_csv(results: Sequence[SubmissionResult]) -> str:
         pts = {e.name: e.points for e in r.exercises}
         w.writerow(
             [
-                r.student,
+                csv_cell(clean(r.student, 200)),
                 *(f"{pts.get(n, 0.0):g}" for n in names),
                 f"{r.total:g}",
                 f"{r.max_total:g}",
-                r.status,
+                csv_cell(r.status),
             ]
         )
     return buf.getvalue()
@@ -84,12 +94,23 @@ _STATUS_HELP = {
     "slow cell, and check it runs from top to bottom (Kernel > Restart and Run All).",
     "kernel died": "The Python kernel running your notebook crashed or ran out of memory; check "
     "it runs from top to bottom (Kernel > Restart and Run All) without huge arrays.",
+    "symbolic link": "What you handed in is a link to a file, not the notebook itself; hand in "
+    "the .ipynb file.",
+    "not a regular file": "What you handed in is not a file the grader can read as a notebook; "
+    "hand in the .ipynb file.",
+    "too complex": "Your notebook is too large or complex for the grader (generated code, "
+    "embedded data?); keep only your code and hand it in again.",
 }
+_NOT_SANDBOXED = (
+    "This submission was graded WITHOUT the grading sandbox (the machine did not allow it)."
+)
 
 
 def _status_help(r: SubmissionResult) -> list[str]:
     """Advice for the student on a non-ok status, and on what "code cell N" means."""
     out = []
+    if not r.sandboxed:
+        out.append(_NOT_SANDBOXED)
     if r.status in _STATUS_HELP:
         out.append(_STATUS_HELP[r.status])
     if any(n.startswith("code cell ") for n in r.notes):
@@ -121,21 +142,36 @@ def _case_lines(x: Any) -> list[str]:
 
 def feedback_markdown(r: SubmissionResult, lab_title: str = "") -> str:
     """Feedback for one student as Markdown."""
-    lines = [f"# Lab {r.lab} feedback: {r.student}", ""]
+    lines = [f"# Lab {r.lab} feedback: {md_escape(r.student)}", ""]
     if lab_title:
-        lines += [f"*{lab_title}*", ""]
+        lines += [f"*{md_escape(lab_title, 200)}*", ""]
     lines += [f"**Total: {r.total:g} / {r.max_total:g}** (status: {r.status})", ""]
     for note in r.notes:
-        lines.append(f"- note: {note}")
+        lines.append(f"- note: {_line(note)}")
     if r.notes:
         lines.append("")
     for advice in _status_help(r):
         lines += [advice, ""]
     for e in r.exercises:
-        lines += [f"## {e.name} — {e.title}: {e.points:g} / {e.max_points:g}", "", e.message, ""]
-        lines += [f"- {line}" for line in _case_lines(e)]
+        lines += [
+            f"## {e.name} — {e.title}: {e.points:g} / {e.max_points:g}",
+            "",
+            _line(e.message),
+            "",
+        ]
+        lines += [f"- {_line(line)}" for line in _case_lines(e)]
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _line(text: str) -> str:
+    """One line of our own text (its student parts are already code spans)."""
+    return " ".join(str(text).split())
+
+
+def _html(text: str) -> str:
+    """Escape a message for HTML and show its `code` spans as code."""
+    return re.sub(r"`([^`]*)`", r"<code>\1</code>", html.escape(_line(text)))
 
 
 def feedback_html(r: SubmissionResult, lab_title: str = "") -> str:
@@ -152,19 +188,19 @@ def feedback_html(r: SubmissionResult, lab_title: str = "") -> str:
         parts.append(f"<p><i>{e(lab_title)}</i></p>")
     parts.append(f"<p><b>Total: {r.total:g} / {r.max_total:g}</b> (status: {e(r.status)})</p>")
     if r.notes:
-        parts.append("<ul>" + "".join(f"<li>{e(n)}</li>" for n in r.notes) + "</ul>")
-    parts += [f"<p>{e(advice)}</p>" for advice in _status_help(r)]
+        parts.append("<ul>" + "".join(f"<li>{_html(n)}</li>" for n in r.notes) + "</ul>")
+    parts += [f"<p>{_html(advice)}</p>" for advice in _status_help(r)]
     for x in r.exercises:
         parts.append(
             f"<h2>{e(x.name)} — {e(x.title)}: {x.points:g} / "
-            f"{x.max_points:g}</h2><p>{e(x.message)}</p><ul>"
+            f"{x.max_points:g}</h2><p>{_html(x.message)}</p><ul>"
         )
         for c in x.cases:
             if c.public:
                 cls = "ok" if c.passed else "bad"
                 parts.append(
                     f"<li class='{cls}'>{'passed' if c.passed else 'failed'}: {e(c.label)}"
-                    + ("" if c.passed else f" — {e(c.message)}")
+                    + ("" if c.passed else f" — {_html(c.message)}")
                     + "</li>"
                 )
         hidden = [c for c in x.cases if not c.public]
@@ -172,7 +208,7 @@ def feedback_html(r: SubmissionResult, lab_title: str = "") -> str:
             bad = sorted({c.message for c in hidden if not c.passed})
             parts.append(
                 f"<li>hidden cases: {sum(c.passed for c in hidden)} of {len(hidden)} passed"
-                + (f" ({e('; '.join(bad))})" if bad else "")
+                + (f" ({_html('; '.join(bad))})" if bad else "")
                 + "</li>"
             )
         parts.append("</ul>")
@@ -189,18 +225,23 @@ def gradescope_json(r: SubmissionResult) -> dict[str, Any]:
                 "name": f"{x.name}: {x.title}",
                 "score": x.points,
                 "max_score": x.max_points,
-                "output": "\n".join([x.message, *_case_lines(x)]),
+                "output": "\n\n".join(
+                    [_line(x.message), *(f"- {_line(c)}" for c in _case_lines(x))]
+                ),
+                "output_format": "md",
                 "visibility": "visible",
                 "status": "passed" if x.points >= x.max_points else "failed",
             }
         )
-    out = "\n".join([*(f"note: {n}" for n in r.notes), *_status_help(r)])
+    out = "\n\n".join([*(f"- note: {_line(n)}" for n in r.notes), *map(_line, _status_help(r))])
     return {
         "score": r.total,
         "output": out or f"status: {r.status}",
+        "output_format": "md",
         "tests": tests,
         "visibility": "visible",
         "stdout_visibility": "hidden",
+        "extra_data": {"sandboxed": r.sandboxed, "status": r.status},
     }
 
 
@@ -215,6 +256,37 @@ def load_manifest(out_dir: Path) -> dict[str, Any]:
         return {}
 
 
+def write_result(out_dir: Path, r: SubmissionResult, lab_title: str) -> None:
+    """Write one submission's feedback (Markdown, HTML) and Gradescope JSON."""
+    out_dir = Path(out_dir)
+    stem = safe_name(r.student)
+    atomic_write(out_dir / "feedback" / f"{stem}.md", feedback_markdown(r, lab_title))
+    atomic_write(out_dir / "feedback" / f"{stem}.html", feedback_html(r, lab_title))
+    atomic_write(
+        out_dir / "gradescope" / f"{stem}.json", json.dumps(gradescope_json(r), indent=1) + "\n"
+    )
+
+
+def write_summary(
+    out_dir: Path,
+    results: Sequence[SubmissionResult],
+    *,
+    lab: str,
+    seed: int,
+    extra: dict[str, Any] | None = None,
+) -> None:
+    """Write the gradebook and the manifest for ``results`` (so far, or all)."""
+    out_dir = Path(out_dir)
+    atomic_write(out_dir / "gradebook.csv", gradebook_csv(results))
+    manifest = {
+        "lab": lab,
+        "seed": seed,
+        **(extra or {}),
+        "submissions": {r.student: r.to_dict() for r in results},
+    }
+    atomic_write(out_dir / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+
+
 def write_outputs(
     out_dir: Path,
     results: Sequence[SubmissionResult],
@@ -225,19 +297,6 @@ def write_outputs(
     extra: dict[str, Any] | None = None,
 ) -> None:
     """Write gradebook, feedback (md + html), Gradescope JSON and the manifest into ``out_dir``."""
-    out_dir = Path(out_dir)
     for r in results:
-        stem = safe_name(r.student)
-        atomic_write(out_dir / "feedback" / f"{stem}.md", feedback_markdown(r, lab_title))
-        atomic_write(out_dir / "feedback" / f"{stem}.html", feedback_html(r, lab_title))
-        atomic_write(
-            out_dir / "gradescope" / f"{stem}.json", json.dumps(gradescope_json(r), indent=1) + "\n"
-        )
-    atomic_write(out_dir / "gradebook.csv", gradebook_csv(results))
-    manifest = {
-        "lab": lab,
-        "seed": seed,
-        **(extra or {}),
-        "submissions": {r.student: r.to_dict() for r in results},
-    }
-    atomic_write(out_dir / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+        write_result(out_dir, r, lab_title)
+    write_summary(out_dir, results, lab=lab, seed=seed, extra=extra)

@@ -128,38 +128,89 @@ def write_bundle(lab_number: str, out: Path, *, wheel: bool = True) -> Path:
     return out
 
 
+def _subreaper() -> None:
+    """Make this process the reaper of every orphan it leaves, so none can escape it."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+    except (OSError, AttributeError):
+        pass
+
+
+def _kill_leftovers() -> int:
+    """Kill every process this one still has below it; return how many there were."""
+    import os
+    import signal
+    import time
+
+    from labkit.grading.kernel import process_tree
+
+    found = 0
+    for _ in range(50):
+        tree = process_tree(os.getpid())
+        if not tree:
+            break
+        found = max(found, len(tree))
+        for pid in tree:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        while True:
+            try:
+                done, _ = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if done == 0:
+                break
+        time.sleep(0.05)
+    return found
+
+
 def grade_one(lab_number: str, root: Path) -> dict:
-    """Grade the notebook in ``root/submission`` into ``root/results/results.json``."""
+    """Grade the notebook in ``root/submission`` into ``root/results/results.json``.
+
+    With the sandbox when the container allows it; otherwise (or with
+    ``LABKIT_SANDBOX=off``, for local tests) without it, but the kernel still runs in its
+    own session under a child subreaper, as an unprivileged user where possible, every
+    process it leaves is killed before the results are written, the results are written
+    last and atomically, and they say that grading was not sandboxed.
+    """
+    import os
+
     from labkit.exercises import get_lab
     from labkit.grading.feedback import atomic_write, gradescope_json
     from labkit.grading.judge import Options, grade_batch, make_plan
     from labkit.grading.sandbox import probe
+    from labkit.grading.submissions import notebooks_in
 
+    _subreaper()
     lab = get_lab(lab_number)
     sub = root / "submission"
-    nbs = (
-        sorted(p for p in sub.rglob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
-        if sub.is_dir()
-        else []
-    )
+    nbs = notebooks_in(sub) if sub.is_dir() and not sub.is_symlink() else []
     preferred = [p for p in nbs if p.name.startswith(f"{lab.number}_")]
     path = (preferred or nbs or [None])[0]
     status = probe()
+    secure = status.ok and os.environ.get("LABKIT_SANDBOX", "").lower() != "off"
     seed = secrets.randbelow(2**31)
     plan = make_plan(lab, seed)
+    items = [("submission", path)]
+    try:
+        (res,) = asyncio.run(grade_batch(items, plan, Options(secure=secure), workers=1, root=sub))
+    finally:
+        leftovers = _kill_leftovers()
+    if not secure:
+        why = status.reason if not status.ok else "switched off with LABKIT_SANDBOX=off"
+        res.notes.append(f"graded WITHOUT the sandbox ({why[:200]})")
+    if leftovers:
+        res.notes.append(f"{leftovers} process(es) left behind by the notebook were killed")
+    res.notes.append(f"hidden-case seed {res.seed}")
     if path is None:
-        items = [("submission", None)]
-    else:
-        items = [("submission", path)]
-    (res,) = asyncio.run(grade_batch(items, plan, Options(secure=status.ok), workers=1))
-    if not status.ok:
-        res.notes.append(
-            "graded without the user-namespace sandbox (not available in this container)"
-        )
-    res.notes.append(f"hidden-case seed {seed}")
-    if path is None:
-        found = ", ".join(p.name for p in sub.iterdir()) if sub.is_dir() else "nothing"
-        res.notes.append(f"no .ipynb notebook found in the submission (found: {found})")
+        found = ", ".join(sorted(p.name for p in sub.iterdir())[:20]) if sub.is_dir() else "nothing"
+        from labkit.grading.text import code
+
+        res.notes.append(f"no .ipynb notebook found in the submission (found: {code(found, 200)})")
     out = gradescope_json(res)
     atomic_write(root / "results" / "results.json", json.dumps(out, indent=1) + "\n")
     return out
