@@ -23,7 +23,7 @@ import numpy as np
 
 from labkit.grading import wire
 from labkit.grading.results import CaseResult, ExerciseResult
-from labkit.grading.spec import Case, Exercise, Lab, Outcome
+from labkit.labformat import Case, Exercise, Lab, Outcome
 from labkit.grading.text import clean, code, identifier
 
 __all__ = [
