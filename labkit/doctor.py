@@ -17,7 +17,6 @@ import glob
 import json
 import os
 import platform
-import shutil
 import signal
 import subprocess
 import sys
@@ -325,71 +324,67 @@ _SANDBOX_FIX = (
 
 
 def check_sandbox(timeout: float = 10.0) -> Check:
-    """Whether the grading sandbox (user, PID and network namespaces) works here.
+    """Whether the grading sandbox works here with every guarantee it promises.
 
-    Only instructors grading submissions need it, so a failure is a warning.
+    Only instructors grading submissions need it, so a failure is a warning; the
+    per-guarantee lines come from :func:`check_sandbox_features`.
     """
     t0 = time.perf_counter()
     try:
         from labkit.grading.sandbox import probe
 
         status = probe()
-        ok, detail = bool(status.ok), str(status.reason)
-        if ok:
-            return Check(
-                "grading sandbox",
-                "ok",
-                "user/pid/net/mount namespaces work",
-                "",
-                time.perf_counter() - t0,
-            )
+    except Exception as exc:  # noqa: BLE001 - the report never raises
         return Check(
             "grading sandbox",
             "warn",
-            f"{detail} (only needed for `labkit grade`)",
+            f"could not probe the sandbox: {type(exc).__name__}: {exc} (only needed for "
+            "`labkit grade`)",
             _SANDBOX_FIX,
             time.perf_counter() - t0,
         )
-    except ImportError:
-        pass
-    except Exception as exc:  # fall back to the plain namespace test below
-        detail = f"{type(exc).__name__}: {exc}"
-    unshare = shutil.which("unshare")
-    if unshare is None:
+    if status.ok:
+        held = [f for f in status.features if f.ok]
         return Check(
             "grading sandbox",
-            "warn",
-            "`unshare` not found (only needed for `labkit grade`)",
-            "sudo apt install util-linux",
-        )
-    cmd = [unshare, "--user", "--map-root-user", "--pid", "--fork", "--net", "true"]
-    try:
-        res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return Check(
-            "grading sandbox",
-            "warn",
-            f"unshare timed out after {timeout:g} s",
+            "ok",
+            f"every promised guarantee holds ({len(held)} of {len(status.features)} features; "
+            "see the sandbox lines)",
             "",
             time.perf_counter() - t0,
         )
-    except OSError as exc:
-        return Check(
-            "grading sandbox", "warn", f"cannot run unshare: {exc}", "", time.perf_counter() - t0
-        )
-    if res.returncode == 0:
-        return Check(
-            "grading sandbox", "ok", "user/pid/net namespaces work", "", time.perf_counter() - t0
-        )
-    msg = (res.stderr or "").strip().splitlines()
+    fix = " ".join(str(status.fix).split()) or _SANDBOX_FIX
+    if "sysctl" not in fix:
+        fix += f" (or: {_SANDBOX_FIX})"
     return Check(
         "grading sandbox",
         "warn",
-        f"namespaces unavailable: {msg[-1] if msg else res.returncode} "
-        "(only needed for `labkit grade`)",
-        _SANDBOX_FIX,
+        f"{status.reason} (only needed for `labkit grade`, which refuses without it)",
+        fix,
         time.perf_counter() - t0,
     )
+
+
+def check_sandbox_features() -> list[Check]:
+    """One line per sandbox feature: namespaces, uid mapping, cgroups, read-only proc, ..."""
+    try:
+        from labkit.grading.sandbox import probe
+
+        status = probe()
+    except Exception:  # noqa: BLE001 - reported by check_sandbox
+        return []
+    out = []
+    for f in status.features:
+        kind = "required" if f.required else "optional"
+        out.append(
+            Check(
+                f"sandbox: {f.name}",
+                "ok" if f.ok else "warn",
+                f"{f.detail} ({kind})",
+                f.fix if not f.ok else "",
+            )
+        )
+    return out
 
 
 def collect(
@@ -410,6 +405,7 @@ def collect(
     checks.append(check_cameras())
     if sandbox:
         checks.append(check_sandbox())
+        checks += check_sandbox_features()
     return checks
 
 

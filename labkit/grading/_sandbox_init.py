@@ -270,14 +270,14 @@ def _namespaces(cfg, kernel_argv, launcher_pid, go_r, ready_w):
             continue
 
 
-def _bind_fd(fd, dst, *, readonly=True, is_dir=True):
+def _bind_fd(fd, dst, *, readonly=True, is_dir=True, recursive=True):
     if is_dir:
         os.makedirs(dst, exist_ok=True)
     else:
         os.makedirs(os.path.dirname(dst), exist_ok=True)
         if not os.path.lexists(dst):
             open(dst, "w").close()
-    _mount(f"/proc/self/fd/{fd}", dst, None, MS_BIND | MS_REC)
+    _mount(f"/proc/self/fd/{fd}", dst, None, MS_BIND | (MS_REC if recursive else 0))
     if readonly:
         _remount_ro(dst)
 
@@ -339,8 +339,9 @@ def _build_root(cfg):
         MS_NOSUID | MS_NODEV,
         f"size={int(cfg['tmp_bytes'])},mode=1777",
     )
+    shadowed = {dst for _src, dst in cfg.get("overlays", [])}
     for src, is_dir in cfg["binds"]:
-        if src in fds:
+        if src in fds and src != own and src not in shadowed:
             _bind_fd(fds[src], root + src, is_dir=is_dir)
     for src, dst in cfg.get("overlays", []):  # the grading build over every copy of labkit
         if src in fds:
@@ -372,7 +373,9 @@ def _build_root(cfg):
                 _mount("/dev/null" if masked != "keys" else "/dev/null", path, None, MS_BIND)
             except SetupError:
                 pass
-    _bind_fd(fds[own], root + own, readonly=False)
+    # Not recursive: the new root is mounted inside ``own`` (``own/.root``) and must not
+    # appear inside itself (with the host's view of labkit under it).
+    _bind_fd(fds[own], root + own, readonly=False, recursive=False)
     for fd in fds.values():
         os.close(fd)
     cfg["fds"] = {}

@@ -40,6 +40,9 @@ from labkit.grading.oracle import frame, read_frame
 __all__ = ["WorkerPool", "SubmissionWorker", "WorkerError"]
 
 _STACK = 512 * 1024**2
+#: More code than any lab notebook needs: beyond it a notebook is refused, not scanned.
+MAX_CODE_BYTES = 4 * 10**6
+MAX_CODE_LINES = 200_000
 _PR_SET_PDEATHSIG = 1
 
 
@@ -159,6 +162,16 @@ def _prepare(ctx: _Context, h: dict[str, Any]) -> tuple[dict[str, Any], bytes]:
     out["notes"] += notes
     if sources is None:
         out["status"] = "invalid notebook"
+        return out, b""
+    size = sum(len(src) for src in sources)
+    lines = sum(src.count("\n") for src in sources)
+    if size > MAX_CODE_BYTES or lines > MAX_CODE_LINES:
+        out["status"] = "too complex"
+        out["notes"].append(
+            f"the notebook holds {size / 1e6:.1f} MB of code in {lines} lines (the grader takes "
+            f"at most {MAX_CODE_BYTES // 10**6} MB and {MAX_CODE_LINES} lines); keep only your "
+            "code (no generated code or pasted data) and hand it in again"
+        )
         return out, b""
     cells = static_scan.python_cells(sources)
     n_shell = sum(c.shell_removed for c in cells)
