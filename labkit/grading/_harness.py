@@ -103,10 +103,76 @@ def _codec(np):
     return enc, dec, Reject
 
 
+def _inputs(np, signature):
+    """Return ``changed(fn, before, after)``: the inputs a call changed in place.
+
+    A list of ``[parameter name, position (1-based, 0 for a keyword), values changed,
+    values]``; the judge turns it into the same message as ``labkit.check``.
+    """
+    ndarray, asarray, isnan, count_nonzero = np.ndarray, np.asarray, np.isnan, np.count_nonzero
+    _type, _isinstance, _len, _str = type, isinstance, len, str
+
+    def count(before, after):
+        if _isinstance(before, ndarray) or _isinstance(after, ndarray):
+            a, b = asarray(before), asarray(after)
+            if a.shape != b.shape or a.dtype != b.dtype:
+                return max(a.size, b.size, 1), max(a.size, 1)
+            same = a == b
+            if a.dtype.kind in "fc":
+                same = same | (isnan(a) & isnan(b))
+            return int(a.size - count_nonzero(same)), int(a.size)
+        if _type(before) in (list, tuple) and _type(after) in (list, tuple):
+            if _len(before) != _len(after):
+                return max(_len(before), 1), max(_len(before), 1)
+            n_c = n_t = 0
+            for x, y in zip(before, after):  # noqa: B905 - same length
+                c, t = count(x, y)
+                n_c, n_t = n_c + c, n_t + t
+            return n_c, n_t
+        if _type(before) is dict and _type(after) is dict:
+            if before.keys() != after.keys():
+                return max(_len(before), 1), max(_len(before), 1)
+            n_c = n_t = 0
+            for k in before:
+                c, t = count(before[k], after[k])
+                n_c, n_t = n_c + c, n_t + t
+            return n_c, n_t
+        try:
+            same = bool(before == after)
+        except BaseException:  # noqa: BLE001 - an odd object: assume unchanged
+            same = True
+        return (0 if same else 1), 1
+
+    def changed(fn, before, after):
+        try:
+            names = [
+                p.name
+                for p in signature(fn).parameters.values()
+                if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+            ]
+        except BaseException:  # noqa: BLE001 - no signature: positions only
+            names = []
+        out = []
+        (b_args, b_kwargs), (a_args, a_kwargs) = before, after
+        for i in range(min(_len(b_args), _len(a_args))):
+            n_c, n_t = count(b_args[i], a_args[i])
+            if n_c:
+                out.append([_str(names[i]) if i < _len(names) else "", i + 1, n_c, n_t])
+        for k in b_kwargs:
+            n_c, n_t = count(b_kwargs[k], a_kwargs.get(k))
+            if n_c:
+                out.append([_str(k), 0, n_c, n_t])
+        return out[:8]
+
+    return changed
+
+
 def _install(config_json, ip):
+    import inspect
     import json
     import sys
     import threading
+    import traceback
 
     import numpy as np
 
@@ -130,6 +196,9 @@ def _install(config_json, ip):
     session_send = kernel.session.send
     MAX_ELEMS = 20_000_000
     enc, dec, Reject = _codec(np)
+    changed = _inputs(np, inspect.signature)
+    extract_tb = traceback.extract_tb
+    cell_name = getattr(getattr(ip, "compile", None), "format_code_name", None)
     # (not "sys.setprofile": every thread started after arming calls it to install ours;
     # the monitor checks the hook itself around each call instead)
     TAMPER = {
@@ -235,6 +304,21 @@ def _install(config_json, ip):
             msg = ""
         return error_name(exc), msg[:300]
 
+    def where(exc):
+        """Return the student's line that raised: the deepest frame in a notebook cell."""
+        try:
+            frames = [
+                f
+                for f in extract_tb(exc.__traceback__)
+                if cell_name is not None and cell_name(f.filename) is not None
+            ]
+        except BaseException:  # noqa: BLE001 - no location then
+            return None
+        if not frames:
+            return None
+        f = frames[-1]
+        return [_str(f.name)[:60], int(f.lineno or 0), _str(f.line or "")[:160]]
+
     def run(name, kind, cases):
         results = []
         interrupted = False
@@ -259,15 +343,19 @@ def _install(config_json, ip):
                     continue
                 else:
                     args, kwargs = dec(case["args"]), dec(case["kwargs"])
+                    before = (dec(case["args"]), dec(case["kwargs"]))
                     try:
                         value = obj(*args, **kwargs)
                     finally:
                         if not hooks_ok():
                             record("tamper", "the call monitor was switched off during the call")
                             set_hooks(True)
+                    moved = changed(obj, before, (args, kwargs))
                 state["current"] = None
                 try:
                     results.append({"ok": True, "value": enc(value, 0, [MAX_ELEMS])})
+                    if kind != "variable" and moved:
+                        results[-1]["changed"] = moved
                 except Reject as exc:
                     results.append({"ok": False, "bad_value": exc.args[0]})
                 except RecursionError:
@@ -280,6 +368,9 @@ def _install(config_json, ip):
                 state["current"] = None
                 ename, msg = short_error(exc)
                 results.append({"ok": False, "ename": ename, "error": msg})
+                line = where(exc)
+                if line is not None:
+                    results[-1]["where"] = line
         return results
 
     def handler(stream, ident, parent):

@@ -3,8 +3,9 @@
 Every file is written atomically (a temporary file in the same folder, then
 ``os.replace``), only by the judge, after the student's kernel is gone, and as each
 submission finishes (:func:`write_result`, :func:`write_summary`). Feedback names public
-cases and their messages; for hidden cases it gives only counts and a category ("wrong
-shape", "values outside the tolerance"), never inputs or expected values.
+cases and their messages, the exercise's first hint when a case failed (as ``labkit.check``
+shows it), and for each failing hidden case its category ("a board tilted 70°") and the
+value-free diagnosis (what the student probably did), never inputs or expected values.
 
 Student-controlled text reaches these files only through :mod:`labkit.grading.text`:
 as short code spans in messages (so Markdown and HTML show it literally and it cannot
@@ -121,8 +122,28 @@ def _status_help(r: SubmissionResult) -> list[str]:
     return out
 
 
+def _hidden_failures(x: Any) -> list[str]:
+    """One line per kind of failing hidden case: its category and diagnosis (and a count)."""
+    counts: dict[tuple[str, str], int] = {}
+    for c in x.cases:
+        if not c.public and not c.passed:
+            key = (c.label, c.message)
+            counts[key] = counts.get(key, 0) + 1
+    return [
+        f"hidden case \u201c{label}\u201d{f' (x{n})' if n > 1 else ''} failed"
+        + (f" — {message}" if message else "")
+        for (label, message), n in counts.items()
+    ]
+
+
+def _hint_line(x: Any) -> str:
+    if not getattr(x, "hint", ""):
+        return ""
+    return f"hint: {x.hint} (more hints: labkit.hint({x.name!r}) in the notebook)"
+
+
 def _case_lines(x: Any) -> list[str]:
-    """One line per public case and one summary line for the hidden cases (plain text)."""
+    """One line per public case, the hidden cases' summary and failures, then the hint."""
     lines = []
     for c in x.cases:
         if c.public:
@@ -132,11 +153,10 @@ def _case_lines(x: Any) -> list[str]:
             )
     hidden = [c for c in x.cases if not c.public]
     if hidden:
-        bad = sorted({c.message for c in hidden if not c.passed})
-        lines.append(
-            f"hidden cases: {sum(c.passed for c in hidden)} of {len(hidden)} passed"
-            + (f" ({'; '.join(bad)})" if bad else "")
-        )
+        lines.append(f"hidden cases: {sum(c.passed for c in hidden)} of {len(hidden)} passed")
+        lines += _hidden_failures(x)
+    if _hint_line(x):
+        lines.append(_hint_line(x))
     return lines
 
 
@@ -205,12 +225,12 @@ def feedback_html(r: SubmissionResult, lab_title: str = "") -> str:
                 )
         hidden = [c for c in x.cases if not c.public]
         if hidden:
-            bad = sorted({c.message for c in hidden if not c.passed})
             parts.append(
-                f"<li>hidden cases: {sum(c.passed for c in hidden)} of {len(hidden)} passed"
-                + (f" ({_html('; '.join(bad))})" if bad else "")
-                + "</li>"
+                f"<li>hidden cases: {sum(c.passed for c in hidden)} of {len(hidden)} passed</li>"
             )
+            parts += [f"<li class='bad'>{_html(line)}</li>" for line in _hidden_failures(x)]
+        if _hint_line(x):
+            parts.append(f"<li>{_html(_hint_line(x))}</li>")
         parts.append("</ul>")
     parts.append("</body></html>\n")
     return "".join(parts)

@@ -29,6 +29,7 @@ class ExerciseResult:
     status: str = "not graded"
     message: str = ""
     cases: list[CaseResult] = field(default_factory=list)
+    hint: str = ""  # the exercise's first hint when a case failed (as labkit.check shows)
 
 
 @dataclass

@@ -23,8 +23,9 @@ import numpy as np
 
 from labkit.grading import wire
 from labkit.grading.results import CaseResult, ExerciseResult
-from labkit.labformat import Case, Exercise, Lab, Outcome
 from labkit.grading.text import clean, code, identifier
+from labkit.labformat import Case, Exercise, Lab, Outcome
+from labkit.labformat.answers import error_advice, mutation_outcome
 
 __all__ = [
     "PlannedExercise",
@@ -184,6 +185,34 @@ def _parse(reply: Reply | None, n: int) -> tuple[list[Any] | None, list[Any], st
     return results, records, None
 
 
+def _where(r: dict[str, Any]) -> str:
+    """``in `f`, line 3 of its cell: `return a / b``` from the kernel's (sanitised) report."""
+    w = r.get("where")
+    if not (isinstance(w, list) and len(w) == 3):
+        return ""
+    func, line, text = identifier(w[0]), w[1], w[2]
+    if not isinstance(line, int) or isinstance(line, bool) or line <= 0:
+        return ""
+    src = f": {code(text, 120)}" if clean(text, 120) else ""
+    return f" (in `{func}`, line {line} of its cell{src})"
+
+
+def _mutated(r: dict[str, Any], name: str) -> Outcome | None:
+    """Return the "changed its input in place" verdict from the kernel's report, if any."""
+    moved = r.get("changed")
+    if not isinstance(moved, list) or not moved:
+        return None
+    first = moved[0]
+    if not (isinstance(first, list) and len(first) == 4):
+        return None
+    arg, pos, n_changed, n_values = first
+    ints = all(isinstance(v, int) and not isinstance(v, bool) for v in (pos, n_changed, n_values))
+    if not ints:
+        return None
+    arg = identifier(arg) if arg else ""
+    return mutation_outcome(name, "" if arg == "?" else arg, pos, n_changed, n_values)
+
+
 def _case_outcome(
     pe: PlannedExercise, r: Any, case: Case, expected: Any, public: bool
 ) -> tuple[Outcome, str | None]:
@@ -198,7 +227,12 @@ def _case_outcome(
             return Outcome(False, f"the result is not plain data ({clean(exc, 100)})"), None
         except (RecursionError, MemoryError):
             return Outcome(False, "the result is nested too deeply"), None
-        return _judge_case(ex, got, expected, case), None
+        out = _judge_case(ex, got, expected, case)
+        mut = _mutated(r, ex.name)
+        if mut is not None:  # the same verdict as labkit.check: the input changed in place
+            extra = f" Besides, {out.message}" if not out.passed else ""
+            return Outcome(False, mut.message + extra, mut.diagnosis, "mutated"), None
+        return out, None
     if r.get("bad_value") is not None:
         detail = f": {code(r.get('bad_value'), 120)}" if public else ""
         return Outcome(False, f"returned a value that is not plain data{detail}"), None
@@ -209,11 +243,13 @@ def _case_outcome(
     ename = ename if ename in BUILTIN_ERRORS else "Exception"
     if ename == "NotImplementedError":
         return Outcome(False, "not implemented yet"), "stub"
+    where = _where(r)
+    advice = error_advice(ename, str(err))  # our own fixed sentences, chosen by the message
+    tail = where + (f": {advice}" if advice else "")
+    raised = f"raised {ename}" if ename != "Exception" else "raised an exception"
     if public:
-        return Outcome(False, f"{ename}: {code(err, 200)}"), "error"
-    return Outcome(
-        False, f"raised {ename}" if ename != "Exception" else "raised an exception"
-    ), "error"
+        return Outcome(False, f"{ename}: {code(err, 200)}{tail}", raised + tail), "error"
+    return Outcome(False, raised + tail, raised + tail), "error"
 
 
 def _records(records: list[Any], pe: PlannedExercise) -> tuple[list[str], list[str]]:
@@ -323,7 +359,8 @@ def score_exercise(
     cases += [(c, e, False) for c, e in zip(pe.hidden_cases, pe.hidden_expected, strict=True)]
     n_pass, kinds = 0, []
     for (case, expected, is_public), r in zip(cases, all_results, strict=True):
-        label = case.label or ("public case" if is_public else "hidden case")
+        # a hidden case is named by its category only ("a board tilted 70°"), never its values
+        label = case.label or "public case" if is_public else case.category or "hidden case"
         if r is None:  # the hidden phase never ran (time ran out, the kernel died)
             out, kind = Outcome(False, "not graded (the notebook stopped earlier)"), "none"
         else:
@@ -333,6 +370,8 @@ def score_exercise(
         n_pass += out.passed
         if is_public or out.passed:
             msg = out.message
+        elif out.diagnosis:  # value-free: what the student probably did (labkit.labformat)
+            msg = out.diagnosis
         elif kind is None:
             msg = _categorise(out.message)
         else:
@@ -342,6 +381,8 @@ def score_exercise(
     res.points = round(float(ex.points) * n_pass / n, 4) if n else 0.0
     pub_ok = sum(c.passed for c in res.cases if c.public)
     hid_ok = n_pass - pub_ok
+    if n_pass < n and ex.hints:  # the same first hint as labkit.check shows
+        res.hint = ex.hints[0]
     if kinds and all(k == "stub" for k in kinds) and n_pass == 0:
         res.status = "not implemented"
         res.message = "0 points: still raises NotImplementedError."
