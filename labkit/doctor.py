@@ -6,8 +6,9 @@ one-line fix. It never hangs: every probe runs with a time limit (the import and
 probes in a child process that is killed, with everything it started, on timeout).
 
 Exit status 0 if nothing is wrong, 1 if there is a problem. Warnings (for example no
-serial ports, or no sandbox on a student's laptop) do not fail the check.
-``--json`` prints the same report as JSON.
+sandbox on a student's laptop) do not fail the check, but the report never ends in "All
+good." after one. Optional hardware that is absent (no camera, no galvo serial port) is
+information, not a warning: the labs need none. ``--json`` prints the same report as JSON.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import glob
 import json
 import os
 import platform
-import shutil
 import signal
 import subprocess
 import sys
@@ -100,7 +100,8 @@ print(json.dumps([{"device": p.device, "description": p.description or ""}
 class Check:
     """One line of the report.
 
-    ``status`` is ``"ok"``, ``"warn"`` (worth knowing, not fatal) or ``"fail"``.
+    ``status`` is ``"ok"``, ``"info"`` (optional hardware absent: nothing to do), ``"warn"``
+    (worth knowing, not fatal) or ``"fail"``.
     """
 
     name: str
@@ -277,17 +278,54 @@ def check_serial(timeout: float = 10.0) -> Check:
             "pip install pyserial (only needed for the galvo hardware)",
             secs,
         )
-    if not res:
+    return _serial_check(res, secs)
+
+
+_USB_SERIAL = ("/dev/ttyUSB", "/dev/ttyACM", "/dev/cu.", "/dev/tty.usb", "COM")
+
+
+def _describe_port(device: str, description: str) -> str:
+    """``/dev/ttyS0 (a built-in serial port, ...)`` instead of pyserial's ``(n/a)``."""
+    if description and description.lower() != "n/a":
+        return f"{device} ({description})"
+    if device.startswith("/dev/ttyS"):
+        return f"{device} (a built-in serial port of the computer, not a USB device)"
+    return f"{device} (no description from the system)"
+
+
+def _serial_check(ports: list[dict[str, str]], secs: float = 0.0) -> Check:
+    """Turn the list of ports into a check line that a student can read.
+
+    Examples
+    --------
+    >>> _serial_check([{"device": "/dev/ttyS0", "description": "n/a"}]).detail
+    'no USB serial device (only the galvo hardware needs one); /dev/ttyS0 is a built-in serial port of the computer, not the galvo'
+    >>> _serial_check([]).status
+    'info'
+    """  # noqa: E501
+    if not ports:
         return Check(
             "serial ports",
-            "warn",
-            "none found (only needed for the galvo hardware)",
-            "plug the device in; on Linux add yourself to the `dialout` group: "
-            "sudo usermod -aG dialout $USER (then log out and in)",
+            "info",
+            "none found: fine, only the galvo hardware needs one (plug it in for "
+            "`labkit capture galvo`)",
+            "",
             secs,
         )
-    ports = ", ".join(f"{p['device']} ({p['description']})" for p in res)
-    return Check("serial ports", "ok", ports, "", secs)
+    usb = [p for p in ports if p["device"].startswith(_USB_SERIAL)]
+    if not usb:
+        builtin = ", ".join(p["device"] for p in ports)
+        what = "is a built-in serial port" if len(ports) == 1 else "are built-in serial ports"
+        return Check(
+            "serial ports",
+            "info",
+            "no USB serial device (only the galvo hardware needs one); "
+            f"{builtin} {what} of the computer, not the galvo",
+            "",
+            secs,
+        )
+    listed = ", ".join(_describe_port(p["device"], p.get("description", "")) for p in ports)
+    return Check("serial ports", "ok", listed, "", secs)
 
 
 def check_cameras() -> Check:
@@ -309,9 +347,10 @@ def check_cameras() -> Check:
     if not devices:
         return Check(
             "cameras",
-            "warn",
-            "no /dev/video* device (only needed for a real camera)",
-            "plug the camera in; the labs use virtual cameras and need none",
+            "info",
+            "none found: fine, the labs use virtual cameras (a real one is only for "
+            "`labkit capture camera`)",
+            "",
             time.perf_counter() - t0,
         )
     return Check("cameras", "ok", ", ".join(devices), "", time.perf_counter() - t0)
@@ -325,71 +364,67 @@ _SANDBOX_FIX = (
 
 
 def check_sandbox(timeout: float = 10.0) -> Check:
-    """Whether the grading sandbox (user, PID and network namespaces) works here.
+    """Whether the grading sandbox works here with every guarantee it promises.
 
-    Only instructors grading submissions need it, so a failure is a warning.
+    Only instructors grading submissions need it, so a failure is a warning; the
+    per-guarantee lines come from :func:`check_sandbox_features`.
     """
     t0 = time.perf_counter()
     try:
         from labkit.grading.sandbox import probe
 
         status = probe()
-        ok, detail = bool(status.ok), str(status.reason)
-        if ok:
-            return Check(
-                "grading sandbox",
-                "ok",
-                "user/pid/net/mount namespaces work",
-                "",
-                time.perf_counter() - t0,
-            )
+    except Exception as exc:  # noqa: BLE001 - the report never raises
         return Check(
             "grading sandbox",
             "warn",
-            f"{detail} (only needed for `labkit grade`)",
+            f"could not probe the sandbox: {type(exc).__name__}: {exc} (only needed for "
+            "`labkit grade`)",
             _SANDBOX_FIX,
             time.perf_counter() - t0,
         )
-    except ImportError:
-        pass
-    except Exception as exc:  # fall back to the plain namespace test below
-        detail = f"{type(exc).__name__}: {exc}"
-    unshare = shutil.which("unshare")
-    if unshare is None:
+    if status.ok:
+        held = [f for f in status.features if f.ok]
         return Check(
             "grading sandbox",
-            "warn",
-            "`unshare` not found (only needed for `labkit grade`)",
-            "sudo apt install util-linux",
-        )
-    cmd = [unshare, "--user", "--map-root-user", "--pid", "--fork", "--net", "true"]
-    try:
-        res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return Check(
-            "grading sandbox",
-            "warn",
-            f"unshare timed out after {timeout:g} s",
+            "ok",
+            f"every promised guarantee holds ({len(held)} of {len(status.features)} features; "
+            "see the sandbox lines)",
             "",
             time.perf_counter() - t0,
         )
-    except OSError as exc:
-        return Check(
-            "grading sandbox", "warn", f"cannot run unshare: {exc}", "", time.perf_counter() - t0
-        )
-    if res.returncode == 0:
-        return Check(
-            "grading sandbox", "ok", "user/pid/net namespaces work", "", time.perf_counter() - t0
-        )
-    msg = (res.stderr or "").strip().splitlines()
+    fix = " ".join(str(status.fix).split()) or _SANDBOX_FIX
+    if "sysctl" not in fix:
+        fix += f" (or: {_SANDBOX_FIX})"
     return Check(
         "grading sandbox",
         "warn",
-        f"namespaces unavailable: {msg[-1] if msg else res.returncode} "
-        "(only needed for `labkit grade`)",
-        _SANDBOX_FIX,
+        f"{status.reason} (only needed for `labkit grade`, which refuses without it)",
+        fix,
         time.perf_counter() - t0,
     )
+
+
+def check_sandbox_features() -> list[Check]:
+    """One line per sandbox feature: namespaces, uid mapping, cgroups, read-only proc, ..."""
+    try:
+        from labkit.grading.sandbox import probe
+
+        status = probe()
+    except Exception:  # noqa: BLE001 - reported by check_sandbox
+        return []
+    out = []
+    for f in status.features:
+        kind = "required" if f.required else "optional"
+        out.append(
+            Check(
+                f"sandbox: {f.name}",
+                "ok" if f.ok else "warn",
+                f"{f.detail} ({kind})",
+                f.fix if not f.ok else "",
+            )
+        )
+    return out
 
 
 def collect(
@@ -410,6 +445,7 @@ def collect(
     checks.append(check_cameras())
     if sandbox:
         checks.append(check_sandbox())
+        checks += check_sandbox_features()
     return checks
 
 
@@ -431,7 +467,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-_MARK = {"ok": "ok  ", "warn": "warn", "fail": "FAIL"}
+_MARK = {"ok": "ok  ", "info": " -- ", "warn": "warn", "fail": "FAIL"}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -456,10 +492,33 @@ def run(args: argparse.Namespace) -> int:
     print(f"labkit doctor on {platform.platform()}")
     for c in checks:
         print(f"  [{_MARK.get(c.status, c.status)}] {c.name:<{width}}  {c.detail}")
-    problems = [c for c in checks if c.status != "ok" and c.fix]
+    problems = [c for c in checks if c.status in ("warn", "fail") and c.fix]
     if problems:
         print("\nTo fix:")
         for c in problems:
             print(f"  - {c.name}: {c.fix}")
-    print("\n" + ("All good." if not failed else f"{len(failed)} problem(s) found."))
+    print("\n" + summary_line(checks))
     return 1 if failed else 0
+
+
+def summary_line(checks: list[Check]) -> str:
+    """Return the report's last line: "All good." only when nothing failed or warned.
+
+    Examples
+    --------
+    >>> summary_line([Check("python", "ok", "3.12"), Check("cameras", "info", "none found")])
+    'All good: the labs will run on this machine.'
+    >>> summary_line([Check("grading sandbox", "warn", "no namespaces", "sysctl ...")])
+    'No problem for the labs; 1 warning above (grading sandbox) is worth a look.'
+    """
+    failed = [c.name for c in checks if c.status == "fail"]
+    warned = [c.name for c in checks if c.status == "warn"]
+    if failed:
+        return f'{len(failed)} problem(s) found ({", ".join(failed)}): see "To fix" above.'
+    if warned:
+        many = len(warned) > 1
+        return (
+            f"No problem for the labs; {len(warned)} warning{'s' if many else ''} above "
+            f"({', '.join(warned)}) {'are' if many else 'is'} worth a look."
+        )
+    return "All good: the labs will run on this machine."

@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from labkit.grading.cli_check import lab_of_notebook
 from labkit.grading.judge import (
     Options,
     SubmissionResult,
@@ -22,7 +21,7 @@ from labkit.grading.judge import (
 )
 from labkit.grading.sandbox import Limits, probe
 
-__all__ = ["add_arguments", "run", "grade_folder", "spec_fingerprint"]
+__all__ = ["add_arguments", "run", "grade_folder", "spec_fingerprint", "options_from_args"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -123,9 +122,14 @@ def grade_folder(
     opts: Options | None = None,
     progress: bool = False,
 ) -> list[SubmissionResult]:
-    """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function)."""
+    """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function).
+
+    Results are written as each submission finishes (its feedback, and the gradebook and
+    manifest so far), so a crash loses nothing already graded. Unchanged submissions
+    already graded with the same seed and specification are kept unless ``force``.
+    """
     from labkit.exercises import get_lab
-    from labkit.grading.feedback import load_manifest, write_outputs
+    from labkit.grading.feedback import load_manifest
 
     lab = get_lab(lab_number)
     out = Path(out)
@@ -140,154 +144,153 @@ def grade_folder(
     items = find_submissions(Path(submissions))
     _check_unique_ids(items)
     previous = manifest.get("submissions", {}) if same_spec and manifest.get("seed") == seed else {}
+    reused, todo = _split_reused(items, previous, force, Path(submissions))
+    writer = _IncrementalWriter(out, lab, seed, items, reused, fp, opts.secure)
+    results = _grade_todo(todo, lab, seed, opts, workers, progress, writer, Path(submissions))
+    return writer.finish(results)
+
+
+def _split_reused(
+    items: list[tuple[str, Path | None]],
+    previous: dict[str, Any],
+    force: bool,
+    root: Path,
+) -> tuple[dict[str, SubmissionResult], list[tuple[str, Path | None]]]:
+    """Results to keep (same content as last time) and submissions to grade."""
+    from labkit.grading.submissions import SubmissionFileError, read_notebook
+
     reused: dict[str, SubmissionResult] = {}
     todo = []
     for student, path in items:
         old = previous.get(student)
-        if (
-            not force
-            and old
-            and path is not None
-            and old.get("sha256") == content_hash(path.read_bytes())
-        ):
-            reused[student] = SubmissionResult.from_dict(old)
-        else:
-            todo.append((student, path))
-    plan = make_plan(lab, seed)
+        if not force and old and path is not None:
+            try:
+                sha = content_hash(read_notebook(path, root=root))
+            except (SubmissionFileError, OSError):
+                sha = None
+            if sha is not None and old.get("sha256") == sha:
+                reused[student] = SubmissionResult.from_dict(old)
+                continue
+        todo.append((student, path))
+    return reused, todo
+
+
+class _IncrementalWriter:
+    """Writes each result as it comes, and the gradebook/manifest so far, in item order."""
+
+    def __init__(
+        self,
+        out: Path,
+        lab: Any,
+        seed: int,
+        items: list[tuple[str, Path | None]],
+        reused: dict[str, SubmissionResult],
+        fingerprint: str,
+        secure: bool,
+    ) -> None:
+        self.out, self.lab, self.seed, self.items = out, lab, seed, items
+        self.done: dict[str, SubmissionResult] = dict(reused)
+        self.n_reused = len(reused)
+        self.extra = {
+            "fingerprint": fingerprint,
+            "sandbox": "on" if secure else "OFF (--insecure)",
+        }
+
+    def _summary(self, regraded: int, complete: bool) -> None:
+        from labkit.grading.feedback import write_summary
+
+        ordered = [self.done[s] for s, _ in self.items if s in self.done]
+        write_summary(
+            self.out,
+            ordered,
+            lab=self.lab.number,
+            seed=self.seed,
+            extra={
+                **self.extra,
+                "regraded": regraded,
+                "reused": self.n_reused,
+                "complete": complete,
+            },
+        )
+
+    def add(self, r: SubmissionResult) -> None:
+        """One submission finished: write its files and the summary so far."""
+        from labkit.grading.feedback import write_result
+
+        self.done[r.student] = r
+        write_result(self.out, r, self.lab.title)
+        self._summary(len(self.done) - self.n_reused, complete=False)
+
+    def finish(self, results: list[SubmissionResult]) -> list[SubmissionResult]:
+        """Everything graded: write every file once more, in order; return all results."""
+        from labkit.grading.feedback import write_result
+
+        for r in results:
+            self.done[r.student] = r
+        ordered = [self.done[s] for s, _ in self.items]
+        for r in ordered:
+            write_result(self.out, r, self.lab.title)
+        self._summary(len(results), complete=True)
+        return ordered
+
+
+def _grade_todo(
+    todo: list[tuple[str, Path | None]],
+    lab: Any,
+    seed: int,
+    opts: Options,
+    workers: int | None,
+    progress: bool,
+    writer: _IncrementalWriter,
+    root: Path,
+) -> list[SubmissionResult]:
+    """Grade ``todo`` in one batch, writing each result as it finishes."""
+    if not todo:
+        return []
     bar = None
-    if progress and todo:
+    if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), unit="nb", desc=f"grading lab {lab.number}", file=sys.stderr)
-    results = (
-        asyncio.run(
+
+    def done(r: SubmissionResult) -> None:
+        writer.add(r)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        return asyncio.run(
             grade_batch(
                 todo,
-                plan,
+                make_plan(lab, seed),
                 opts,
                 workers=workers or default_workers(),
-                on_done=(lambda r: bar.update(1)) if bar else None,
+                on_done=done,
+                root=root,
             )
         )
-        if todo
-        else []
-    )
-    if bar:
-        bar.close()
-    by_student = {r.student: r for r in results}
-    ordered = [reused.get(s) or by_student[s] for s, _ in items]
-    write_outputs(
-        out,
-        ordered,
-        lab=lab.number,
-        lab_title=lab.title,
-        seed=seed,
-        extra={
-            "fingerprint": fp,
-            "sandbox": "on" if opts.secure else "OFF (--insecure)",
-            "regraded": len(results),
-            "reused": len(reused),
-        },
-    )
-    return ordered
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``labkit grade``."""
+    """Run ``labkit grade``: check the request, decide on the sandbox, grade, summarise."""
+    problem = _check_request(args)
+    if problem:
+        print(f"labkit grade: {problem}", file=sys.stderr)
+        return 2
     from labkit.exercises import get_lab
 
-    try:
-        get_lab(args.lab)
-    except KeyError as exc:
-        print(f"labkit grade: {exc.args[0]}", file=sys.stderr)
-        return 2
-    bad_option = _check_options(args)
-    if bad_option:
-        print(f"labkit grade: {bad_option}", file=sys.stderr)
-        return 2
-    if not args.submissions.exists():
-        print(f"labkit grade: {args.submissions} does not exist", file=sys.stderr)
-        return 2
-    if not args.submissions.is_dir():
-        print(
-            f"labkit grade: {args.submissions} is a file; pass the folder that holds the "
-            "submissions (one <student>.ipynb per student, or one sub-folder per student)",
-            file=sys.stderr,
-        )
-        return 2
-    sub, out = args.submissions.resolve(), args.out.resolve()
-    if out == sub or sub in out.parents:
-        print("labkit grade: --out must not be inside the submissions folder", file=sys.stderr)
-        return 2
-    from labkit.grading.sandbox import allowed_paths
-
-    visible = [
-        p for p in allowed_paths() for d in (sub, out) if d == Path(p) or Path(p) in d.parents
-    ]
-    if visible:
-        print(
-            f"labkit grade: {visible[0]} is visible inside the sandbox (Python, labkit or its data "
-            "live there); keep submissions and --out elsewhere",
-            file=sys.stderr,
-        )
-        return 2
     lab = get_lab(args.lab)
     items = find_submissions(args.submissions)
-    try:
-        _check_unique_ids(items)
-    except SubmissionFolderError as exc:
-        print(f"labkit grade: {exc}", file=sys.stderr)
+    problem = _check_submissions(items, lab.number, args.submissions)
+    if problem:
+        print(f"labkit grade: {problem}", file=sys.stderr)
         return 2
-    labs_seen = _labs_of(items)
-    wrong = [(s, n) for s, n in labs_seen.items() if n != lab.number]
-    if wrong and len(wrong) == len(labs_seen):
-        others = sorted({w[1] for w in wrong})
-        print(
-            f"labkit grade: the submissions are lab {', '.join(others)} notebooks (from their "
-            f"metadata or file names), not lab {lab.number}; did you mean --lab {others[0]}?",
-            file=sys.stderr,
-        )
-        return 2
-    for student, other in wrong:
-        print(
-            f"warning: {student} handed in a lab {other} notebook; grading it as lab {lab.number}",
-            file=sys.stderr,
-        )
-    for student, path in items:
-        if path is not None and path.parent != args.submissions:
-            n_nbs = sum(
-                1
-                for q in (args.submissions / student).rglob("*.ipynb")
-                if ".ipynb_checkpoints" not in q.parts
-            )
-            if n_nbs > 1:
-                print(
-                    f"note: {student}/ holds {n_nbs} notebooks; grading "
-                    f"{path.relative_to(args.submissions / student)}",
-                    file=sys.stderr,
-                )
-    status = probe()
-    secure = status.ok
-    if not status.ok:
-        print(
-            f"labkit grade: the grading sandbox cannot be set up here: "
-            f"{status.reason}.\n{status.fix}",
-            file=sys.stderr,
-        )
-        if not args.insecure:
-            print(
-                "Refusing to grade without the sandbox (pass --insecure to do it anyway).",
-                file=sys.stderr,
-            )
-            return 3
-        print("WARNING: grading WITHOUT the sandbox (--insecure).", file=sys.stderr)
-    opts = Options(
-        secure=secure,
-        cell_timeout=args.cell_timeout,
-        exercise_timeout=args.exercise_timeout,
-        submission_timeout=args.timeout,
-        limits=Limits(memory_bytes=int(args.memory * 1024**3)),
-    )
+    secure = _sandbox_decision(args.insecure)
+    if secure is None:
+        return 3
     results = grade_folder(
         args.submissions,
         args.lab,
@@ -296,32 +299,153 @@ def run(args: argparse.Namespace) -> int:
         force=args.force,
         workers=args.workers,
         seed=args.seed,
-        opts=opts,
+        opts=options_from_args(args, secure=secure),
         progress=not args.no_progress,
     )
+    _print_summary(results, lab.number, args.submissions, args.out)
+    return 0
+
+
+def _check_request(args: argparse.Namespace) -> str | None:
+    """Return what is wrong with the lab, the options or the two folders (or None)."""
+    from labkit.exercises import get_lab
+
+    try:
+        get_lab(args.lab)
+    except KeyError as exc:
+        return str(exc.args[0])
+    bad_option = _check_options(args)
+    if bad_option:
+        return bad_option
+    if not args.submissions.exists():
+        return f"{args.submissions} does not exist"
+    if not args.submissions.is_dir():
+        return (
+            f"{args.submissions} is a file; pass the folder that holds the "
+            "submissions (one <student>.ipynb per student, or one sub-folder per student)"
+        )
+    return _check_folders(args.submissions, args.out)
+
+
+def _check_folders(submissions: Path, out: Path) -> str | None:
+    """Return why ``out`` and ``submissions`` cannot be used (nested, or seen by the sandbox)."""
+    sub, out = submissions.resolve(), out.resolve()
+    if out == sub or sub in out.parents:
+        return "--out must not be inside the submissions folder"
+    from labkit.grading.sandbox import allowed_paths
+
+    visible = [
+        p for p in allowed_paths() for d in (sub, out) if d == Path(p) or Path(p) in d.parents
+    ]
+    if visible:
+        return (
+            f"{visible[0]} is visible inside the sandbox (Python, labkit or its data "
+            "live there); keep submissions and --out elsewhere"
+        )
+    return None
+
+
+def _check_submissions(
+    items: list[tuple[str, Path | None]], lab_number: str, folder: Path
+) -> str | None:
+    """Refuse duplicate ids or a batch of another lab; warn and note what is unusual."""
+    try:
+        _check_unique_ids(items)
+    except SubmissionFolderError as exc:
+        return str(exc)
+    labs_seen = _labs_of(items)
+    wrong = [(s, n) for s, n in labs_seen.items() if n != lab_number]
+    if wrong and len(wrong) == len(labs_seen):
+        others = sorted({w[1] for w in wrong})
+        return (
+            f"the submissions are lab {', '.join(others)} notebooks (from their "
+            f"metadata or file names), not lab {lab_number}; did you mean --lab {others[0]}?"
+        )
+    for student, other in wrong:
+        print(
+            f"warning: {student} handed in a lab {other} notebook; grading it as lab {lab_number}",
+            file=sys.stderr,
+        )
+    _note_several_notebooks(items, folder)
+    return None
+
+
+def _note_several_notebooks(items: list[tuple[str, Path | None]], folder: Path) -> None:
+    """Say which notebook is graded when a student's folder holds several."""
+    for student, path in items:
+        if path is not None and path.parent != folder:
+            n_nbs = sum(
+                1
+                for q in (folder / student).rglob("*.ipynb")
+                if ".ipynb_checkpoints" not in q.parts
+            )
+            if n_nbs > 1:
+                print(
+                    f"note: {student}/ holds {n_nbs} notebooks; grading "
+                    f"{path.relative_to(folder / student)}",
+                    file=sys.stderr,
+                )
+
+
+def _sandbox_decision(insecure: bool) -> bool | None:
+    """Return True (sandboxed), False (``--insecure``) or None (refused, explained)."""
+    status = probe()
+    if status.ok:
+        return True
+    print(
+        f"labkit grade: the grading sandbox cannot be set up here: {status.reason}.\n{status.fix}",
+        file=sys.stderr,
+    )
+    if not insecure:
+        print(
+            "Refusing to grade without the sandbox (pass --insecure to do it anyway).",
+            file=sys.stderr,
+        )
+        return None
+    print("WARNING: grading WITHOUT the sandbox (--insecure).", file=sys.stderr)
+    return False
+
+
+def options_from_args(args: argparse.Namespace, *, secure: bool) -> Options:
+    """Return the judge's :class:`Options` for ``labkit grade``'s command line."""
+    return Options(
+        secure=secure,
+        cell_timeout=args.cell_timeout,
+        exercise_timeout=args.exercise_timeout,
+        submission_timeout=args.timeout,
+        limits=Limits(memory_bytes=int(args.memory * 1024**3)),
+    )
+
+
+def _print_summary(
+    results: list[SubmissionResult], lab_number: str, submissions: Path, out: Path
+) -> None:
+    """Print the last lines of ``labkit grade``: counts, seed, mean, non-ok statuses."""
     from labkit.grading.feedback import load_manifest
 
-    manifest = load_manifest(args.out)
-    n_bad = sum(r.status != "ok" for r in results)
-    mean = sum(r.total for r in results) / len(results) if results else 0.0
+    if not results:
+        print(
+            f"no submissions in {submissions}: expected one <student>.ipynb per student, "
+            "or one sub-folder per student holding a notebook"
+        )
+        return
+    manifest = load_manifest(out)
+    mean = sum(r.total for r in results) / len(results)
     regraded, reused = manifest.get("regraded", len(results)), manifest.get("reused", 0)
     print(
-        f"lab {lab.number}: {len(results)} submission(s) in {args.out} "
+        f"lab {lab_number}: {len(results)} submission(s) in {out} "
         f"(graded {regraded}, unchanged and kept {reused}"
         + ("; --force regrades them" if reused else "")
         + f"), hidden-case seed {manifest.get('seed', '?')}: mean {mean:.2f} / "
         f"{results[0].max_total:g}"
-        if results
-        else f"no submissions in {args.submissions}: expected one <student>.ipynb per student, "
-        "or one sub-folder per student holding a notebook"
     )
+    n_bad = sum(r.status != "ok" for r in results)
     if n_bad:
         statuses = sorted({r.status for r in results if r.status != "ok"})
         print(
             f"{n_bad} submission(s) with a non-ok status ({', '.join(statuses)}); see the "
-            f"status column of {args.out / 'gradebook.csv'} and their feedback/*.md"
+            f"status column of {out / 'gradebook.csv'} and their feedback/*.md"
         )
-    return 0
 
 
 def _check_options(args: argparse.Namespace) -> str | None:
@@ -342,15 +466,31 @@ def _check_options(args: argparse.Namespace) -> str | None:
 
 
 def _labs_of(items: list[tuple[str, Path | None]]) -> dict[str, str]:
-    """Student -> lab number their notebook says (metadata or ``NN_`` file name), if it says."""
+    """Student -> lab number their notebook says (metadata or ``NN_`` file name), if it says.
+
+    Reads each notebook safely (no links, no special files, at most 20 MB); a notebook
+    that cannot be read or parsed says nothing.
+    """
+    import json
+    import re
+
+    from labkit.grading.submissions import read_notebook
+
     out = {}
     for student, path in items:
-        try:
-            if path is None or path.stat().st_size > 50 * 1024**2:
-                continue
-        except OSError:
+        if path is None:
             continue
-        number = lab_of_notebook(path)
+        number = None
+        try:
+            meta = json.loads(read_notebook(path)).get("metadata", {})
+            lab = meta.get("labkit", {}).get("lab") if isinstance(meta, dict) else None
+            if isinstance(lab, str) and lab.isdigit():
+                number = lab
+        except Exception:  # noqa: BLE001 - an unreadable notebook gets its status when graded
+            number = None
+        if number is None:
+            m = re.match(r"^(\d\d)_", path.name)
+            number = m.group(1) if m else None
         if number is not None:
             out[student] = f"{int(number):02d}"
     return out
