@@ -9,6 +9,10 @@ Conventions (see ``docs/conventions.md``):
   :func:`rvec_from_R`. All conversions go through :class:`scipy.spatial.transform.Rotation`.
 - Homogeneous coordinates appear only through :func:`to_homogeneous` and
   :func:`from_homogeneous`.
+- Derivatives with respect to a pose have one convention, written once in
+  :func:`pose_jacobian`: a rotation is perturbed on the left, ``R <- exp([d]x) R``
+  (:func:`rotate_left`); for parameters stored as a rotation vector the SO(3) left Jacobian
+  (:func:`so3_left_jacobian`) converts that to the derivative by the rotation vector.
 """
 
 from __future__ import annotations
@@ -31,6 +35,9 @@ __all__ = [
     "nearest_rotation",
     "skew",
     "rotation_angle_deg",
+    "so3_left_jacobian",
+    "pose_jacobian",
+    "rotate_left",
     "RigidTransform",
 ]
 
@@ -130,7 +137,7 @@ def check_rotation(
     >>> check_rotation(np.diag([1.0, 1.0, -1.0]))
     Traceback (most recent call last):
     ...
-    ValueError: `R` has det = -1.000: it is a reflection, not a rotation; flip the sign of one column (or use nearest_rotation)
+    ValueError: `R` has det = -1.000: it is a reflection, not a rotation; ...
     """
     R = check_matrix(R, (3, 3), name=name)
     err = np.abs(R.T @ R - np.eye(3)).max()
@@ -218,6 +225,160 @@ def rotation_angle_deg(R_a: ArrayLike, R_b: ArrayLike | None = None) -> float:
     if R_b is not None:
         Ra = Ra @ check_rotation(R_b, name="R_b").T
     return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra).as_rotvec())))
+
+
+def so3_left_jacobian(rvec: ArrayLike) -> NDArray[np.float64]:
+    r"""Left Jacobian :math:`J_l(r)` of SO(3): ``R(r + dr) = exp([J_l(r) dr]x) R(r)``.
+
+    Parameters
+    ----------
+    rvec : (3,) array_like
+        Rotation vector (axis times angle, radians).
+
+    Returns
+    -------
+    (3, 3) ndarray of float64
+
+    Notes
+    -----
+    With :math:`\theta = |r|` and :math:`W = [r]_\times`,
+
+    .. math::
+
+        J_l(r) = I + \frac{1 - \cos\theta}{\theta^2} W
+                 + \frac{\theta - \sin\theta}{\theta^3} W^2
+
+    (Barfoot, *State Estimation for Robotics*, 2017, eq. 7.77b; the same derivative as
+    Gallego & Yezzi, "A compact formula for the derivative of a 3-D rotation in exponential
+    coordinates", JMIV 2015). Below ``theta = 1e-4`` the series
+    ``I + W / 2 + W^2 / 6`` is used (error ~ theta^3).
+
+    Examples
+    --------
+    >>> so3_left_jacobian([0.0, 0.0, 0.0])
+    array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]])
+    """
+    r = check_vector(rvec, 3, name="rvec")
+    return _so3_left_jacobian(r)
+
+
+def _so3_left_jacobian(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    th2 = float(r @ r)
+    W = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    if th2 < 1e-8:
+        a, b = 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+    else:
+        th = np.sqrt(th2)
+        a = (1.0 - np.cos(th)) / th2
+        b = (th - np.sin(th)) / (th2 * th)
+    return np.eye(3) + a * W + b * (W @ W)
+
+
+def pose_jacobian(
+    p_rotated: ArrayLike,
+    *,
+    rvec: ArrayLike | None = None,
+    chain: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
+    r"""``(N, 3, 6)`` derivative of ``p' = R p + t`` by the pose, at the points ``R p``.
+
+    The one pose derivative of labkit: every estimator that refines a pose (Zhang, stereo,
+    the GLSDC camera refinement, star posture, board pose) chains its lens model's
+    ``project_jacobian`` with this.
+
+    Parameters
+    ----------
+    p_rotated : (N, 3) array_like
+        The points already rotated, ``R @ p`` (not yet translated).
+    rvec : (3,) array_like, optional, keyword-only
+        If given, the rotation is parametrised by this rotation vector ``r`` (``R = R(r)``)
+        and the first three columns are the derivative by ``r``; otherwise by a left
+        perturbation ``R <- exp([d]x) R`` at ``d = 0`` (the update of :func:`rotate_left`).
+    chain : (N, k, 3) ndarray, optional, keyword-only
+        A derivative by the transformed point (e.g. a lens model's ``project_jacobian``);
+        if given, ``chain @ J`` is returned, ``(N, k, 6)``, without forming ``J``. Not
+        validated: it is the estimators' inner loop.
+
+    Returns
+    -------
+    (N, 3, 6) ndarray of float64
+        Columns ``(d or r, t)``: ``[-[R p]x J | I]`` with ``J = I`` for the left
+        perturbation and ``J = so3_left_jacobian(r)`` for the rotation vector
+        (``(N, k, 6)`` with ``chain``).
+
+    Notes
+    -----
+    ``exp([d]x) R p ~ R p + d x (R p) = R p - [R p]x d``, so the rotation block is
+    ``-[R p]x``; since ``R(r + dr) = exp([J_l(r) dr]x) R(r)``, the rotation-vector block is
+    ``-[R p]x J_l(r)``.
+
+    Examples
+    --------
+    >>> J = pose_jacobian([[1.0, 0.0, 0.0]])
+    >>> J[0]
+    array([[ 0.,  0., -0.,  1.,  0.,  0.],
+           [-0.,  0.,  1.,  0.,  1.,  0.],
+           [ 0., -1.,  0.,  0.,  0.,  1.]])
+    """
+    P = check_points(p_rotated, 3, name="p_rotated", min_n=0)
+    n = P.shape[0]
+    if chain is not None:
+        # each row a of `chain` times -[p]x is the cross product p x a
+        A = chain
+        out = np.empty((n, A.shape[1], 6))
+        px, py, pz = P[:, None, 0], P[:, None, 1], P[:, None, 2]
+        out[:, :, 0] = py * A[:, :, 2] - pz * A[:, :, 1]
+        out[:, :, 1] = pz * A[:, :, 0] - px * A[:, :, 2]
+        out[:, :, 2] = px * A[:, :, 1] - py * A[:, :, 0]
+        if rvec is not None:
+            out[:, :, :3] = out[:, :, :3] @ so3_left_jacobian(rvec)
+        out[:, :, 3:] = A
+        return out
+    J = np.zeros((n, 3, 6))
+    x, y, z = P[:, 0], P[:, 1], P[:, 2]
+    # -[p]x = [[0, z, -y], [-z, 0, x], [y, -x, 0]]
+    J[:, 0, 1], J[:, 0, 2] = z, -y
+    J[:, 1, 0], J[:, 1, 2] = -z, x
+    J[:, 2, 0], J[:, 2, 1] = y, -x
+    if rvec is not None:
+        J[:, :, :3] = J[:, :, :3] @ so3_left_jacobian(rvec)
+    J[:, 0, 3] = J[:, 1, 4] = J[:, 2, 5] = 1.0
+    return J
+
+
+def rotate_left(R: ArrayLike, delta: ArrayLike) -> NDArray[np.float64]:
+    r"""Apply a left perturbation: ``exp([delta]x) @ R`` for one or many rotations.
+
+    Parameters
+    ----------
+    R : (3, 3) or (V, 3, 3) array_like
+        Rotation(s).
+    delta : (3,) or (V, 3) array_like
+        Rotation vector(s) of the perturbation (radians).
+
+    Returns
+    -------
+    ndarray of float64
+        Same shape as ``R``: the update :func:`pose_jacobian` differentiates.
+
+    Examples
+    --------
+    >>> np.round(rotate_left(np.eye(3), [0.0, 0.0, np.pi / 2]), 12)
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    """
+    Rm = as_float_array(R, "R")
+    d = as_float_array(delta, "delta")
+    if Rm.shape == (3, 3) and d.shape == (3,):
+        return Rotation.from_rotvec(d).as_matrix() @ Rm
+    if Rm.ndim != 3 or Rm.shape[1:] != (3, 3) or d.shape != (Rm.shape[0], 3):
+        raise ValueError(
+            f"expected `R` (V, 3, 3) with `delta` (V, 3), got {Rm.shape} and {d.shape}"
+        )
+    return Rotation.from_rotvec(d).as_matrix() @ Rm
 
 
 @dataclass(frozen=True)

@@ -133,3 +133,70 @@ def test_rigid_transform_validates():
 def test_rigid_transform_repr_is_compact():
     r = repr(RigidTransform.from_rvec_tvec([0, 0, 0.5], [0, 0, 2]))
     assert r.startswith("RigidTransform(rvec=") and "\n" not in r
+
+
+# ------------------------------------------------------------------ the pose Jacobian
+
+
+def _fd(f, x, h=1e-6):
+    return np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
+
+
+@pytest.mark.parametrize("scheme", ["left", "rvec"])
+def test_pose_jacobian_matches_finite_differences(rng, scheme):
+    from labkit.geometry import pose_jacobian, rotate_left
+
+    r, t, p = rng.normal(size=3), rng.normal(size=3), rng.normal(size=(7, 3))
+    R = R_from_rvec(r)
+    if scheme == "left":
+        J = pose_jacobian(p @ R.T)
+
+        def f(x):
+            return (p @ rotate_left(R, x[:3]).T + t + x[3:]).ravel()
+
+        num = _fd(f, np.zeros(6))
+    else:
+        J = pose_jacobian(p @ R.T, rvec=r)
+
+        def f(x):
+            return (p @ R_from_rvec(x[:3]).T + x[3:]).ravel()
+
+        num = _fd(f, np.r_[r, t])
+    np.testing.assert_allclose(J.reshape(-1, 6), num, atol=1e-8)
+
+
+def test_pose_jacobian_chain_is_the_product(rng):
+    from labkit.geometry import pose_jacobian
+
+    p, A, r = rng.normal(size=(5, 3)), rng.normal(size=(5, 2, 3)), rng.normal(size=3)
+    np.testing.assert_allclose(pose_jacobian(p, chain=A), A @ pose_jacobian(p), atol=1e-15)
+    np.testing.assert_allclose(
+        pose_jacobian(p, chain=A, rvec=r), A @ pose_jacobian(p, rvec=r), atol=1e-14
+    )
+
+
+def test_so3_left_jacobian_small_and_large_angles(rng):
+    from labkit.geometry import so3_left_jacobian
+
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    # R(r + dr) = exp([J dr]x) R(r) to second order, on both sides of the series switch
+    # (theta = 1e-4) and at a large angle
+    for r in (0.5e-4 * axis, 2e-4 * axis, 2.5 * axis):
+        dr = 1e-7 * rng.normal(size=3)
+        lhs = R_from_rvec(r + dr)
+        rhs = R_from_rvec(so3_left_jacobian(r) @ dr) @ R_from_rvec(r)
+        np.testing.assert_allclose(lhs, rhs, atol=1e-13)
+    np.testing.assert_allclose(so3_left_jacobian(1e-9 * axis), np.eye(3), atol=1e-9)
+
+
+def test_rotate_left_batches_and_validates(rng):
+    from labkit.geometry import rotate_left
+
+    R = np.stack([R_from_rvec(rng.normal(size=3)) for _ in range(4)])
+    d = rng.normal(size=(4, 3))
+    out = rotate_left(R, d)
+    for k in range(4):
+        np.testing.assert_allclose(out[k], R_from_rvec(d[k]) @ R[k], atol=1e-15)
+    with pytest.raises(ValueError, match=r"expected `R` \(V, 3, 3\)"):
+        rotate_left(R, d[:3])

@@ -315,7 +315,9 @@ def test_params_round_trip_and_jacobian(m, rng) -> None:
 
 
 def test_all_models_satisfy_camera_model_protocol() -> None:
-    from labkit.models import CameraModel
+    from labkit.models import CameraModel, ParametricModel
+
+    assert all(isinstance(m, ParametricModel) for m in ALL)
 
     for m in ALL:
         assert isinstance(m, CameraModel)
@@ -331,3 +333,15 @@ def test_empty_inputs_give_empty_outputs(m) -> None:
     # e.g. projecting the visible subset when nothing is visible
     visible = np.zeros(4, dtype=bool)
     assert m.project(np.ones((4, 3))[visible], invalid="nan").shape == (0, 2)
+
+
+@pytest.mark.parametrize("m", FISHEYES, ids=FISH_IDS)
+def test_project_params_is_project_and_both_jacobians(m, rng) -> None:
+    p = _directions(rng, 40, 0.8 * min(m.max_theta, np.pi / 2))
+    q, J_p, J_t = type(m).project_params(m.params, p, jacobians=True)
+    np.testing.assert_array_equal(q, m.project(p))
+    np.testing.assert_array_equal(J_p, m.project_jacobian(p))
+    np.testing.assert_array_equal(J_t, m.params_jacobian(p))
+    bad = np.array([[0.0, 0.0, -1.0]])
+    q2, J2, T2 = type(m).project_params(m.params, bad, jacobians=True, invalid="nan")
+    assert np.all(np.isnan(q2)) and np.all(np.isnan(J2)) and np.all(np.isnan(T2))

@@ -260,3 +260,45 @@ def test_from_params_round_trip() -> None:
     assert PinholeCamera.from_params(bare.params).distortion is None
     with pytest.raises(ValueError, match=r"expected `params` with shape \(5,\) or \(10,\)"):
         PinholeCamera.from_params(np.zeros(4))
+
+
+# --------------------------------------------------------------------------- the kernel
+def test_project_params_is_project_and_both_jacobians(cam: PinholeCamera, rng) -> None:
+    p = _points(rng, 50)
+    q, J_p, J_t = PinholeCamera.project_params(cam.params, p, jacobians=True)
+    np.testing.assert_array_equal(q, cam.project(p))
+    np.testing.assert_array_equal(J_p, cam.project_jacobian(p))
+    np.testing.assert_array_equal(J_t, cam.params_jacobian(p))
+    np.testing.assert_array_equal(PinholeCamera.project_params(cam.params, p), q)
+    q5 = PinholeCamera.project_params(cam.params[:5], p)  # 5 entries: no distortion
+    np.testing.assert_array_equal(q5, dataclasses.replace(cam, distortion=None).project(p))
+
+
+def test_project_params_marks_points_behind_with_nan(cam: PinholeCamera) -> None:
+    p = np.array([[0.1, 0.0, 2.0], [0.0, 0.0, -1.0]])
+    q, J_p, J_t = PinholeCamera.project_params(cam.params, p, jacobians=True, invalid="nan")
+    assert np.all(np.isfinite(q[0])) and np.all(np.isnan(q[1]))
+    assert np.all(np.isnan(J_p[1])) and np.all(np.isnan(J_t[1]))
+    with pytest.raises(ValueError, match="1 point\\(s\\) are behind"):
+        PinholeCamera.project_params(cam.params, p)
+
+
+@pytest.mark.opencv
+def test_jacobians_agree_with_cv2_projectPoints(rng) -> None:
+    """OpenCV's projectPoints Jacobian: d/d(rvec, tvec, fx fy, cx cy, k1 k2 p1 p2 k3)."""
+    import cv2
+
+    from labkit.geometry import RigidTransform, pose_jacobian
+
+    cam = PinholeCamera(520.0, 515.0, 318.2, 241.7, distortion=STRONG)
+    P = rng.uniform(-0.5, 0.5, (30, 3))
+    T = RigidTransform.from_rvec_tvec([0.2, -0.3, 0.1], [0.1, -0.05, 3.0])
+    _, J_cv = cv2.projectPoints(P, T.rvec, T.t, cam.K, cam.dist_coeffs)
+    Rp = P @ T.R.T
+    _, J_p, J_t = PinholeCamera.project_params(cam.params, Rp + T.t, jacobians=True)
+    J_pose = pose_jacobian(Rp, rvec=T.rvec, chain=J_p).reshape(-1, 6)
+    J_t = J_t.reshape(-1, 10)
+    np.testing.assert_allclose(J_pose, J_cv[:, :6], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(J_t[:, [0, 1]], J_cv[:, 6:8], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(J_t[:, [2, 3]], J_cv[:, 8:10], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(J_t[:, 5:], J_cv[:, 10:15], rtol=1e-7, atol=1e-6)

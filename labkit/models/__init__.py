@@ -15,6 +15,7 @@ Conventions and the names of each model in OpenCV, Bouguet, MATLAB, mrcal and RO
 
 from __future__ import annotations
 
+from labkit.models.directions import project_directions
 from labkit.models.distortion import BrownConrady
 from labkit.models.fisheye import (
     FISHEYE_MODELS,
@@ -26,10 +27,11 @@ from labkit.models.fisheye import (
     fisheye_model,
 )
 from labkit.models.pinhole import PinholeCamera
-from labkit.models.protocol import CameraModel
+from labkit.models.protocol import CameraModel, ParametricModel
 
 __all__ = [
     "CameraModel",
+    "ParametricModel",
     "PinholeCamera",
     "BrownConrady",
     "Equidistant",
@@ -39,4 +41,5 @@ __all__ = [
     "KannalaBrandt",
     "fisheye_model",
     "FISHEYE_MODELS",
+    "project_directions",
 ]

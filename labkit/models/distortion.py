@@ -8,7 +8,7 @@ is the closed form; :meth:`BrownConrady.undistort` inverts it numerically.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from labkit._validate import check_points, check_positive, check_vector
 from labkit.models._scalars import check_invalid_mode, raise_or_nan, real
 
-__all__ = ["BrownConrady"]
+__all__ = ["BrownConrady", "distort_coeffs"]
 
 _EPS = np.finfo(np.float64).eps
 
@@ -141,8 +141,8 @@ class BrownConrady:
         r = self.max_radius
         if not np.isfinite(r):
             return float("inf")
-        s = r * r
-        return float(r * (1 + self.k1 * s + self.k2 * s * s + self.k3 * s**3))
+        radial, _ = _radial(np.array(r * r), self.k1, self.k2, self.k3)
+        return float(r * radial)
 
     # ------------------------------------------------------------------ forward
     def distort(self, x_n: ArrayLike) -> NDArray[np.float64]:
@@ -188,7 +188,39 @@ class BrownConrady:
                [0., 1.]])
         """
         x = check_points(x_n, 2, name="x_n", min_n=0)
-        return self._jacobian_x(x), _jacobian_coeffs(x)
+        _, J_x, J_c = distort_coeffs(self.coeffs, x, jacobians=True)
+        return J_x, J_c
+
+    @staticmethod
+    def distort_params(coeffs: ArrayLike, x_n: ArrayLike, *, jacobians: bool = False) -> Any:
+        r"""Distort with a coefficient vector instead of an instance (the estimators' kernel).
+
+        Parameters
+        ----------
+        coeffs : (5,) array_like
+            ``(k1, k2, p1, p2, k3)``.
+        x_n : (N, 2) array_like
+            Undistorted normalised coordinates.
+        jacobians : bool, keyword-only
+            Also return the two Jacobians of :meth:`jacobian`.
+
+        Returns
+        -------
+        x_d : (N, 2) ndarray of float64
+        J_x : (N, 2, 2) ndarray of float64
+            Only with ``jacobians``.
+        J_coeffs : (N, 2, 5) ndarray of float64
+            Only with ``jacobians``.
+
+        Examples
+        --------
+        >>> BrownConrady.distort_params([-0.3, 0.1, 0, 0, 0], [[0.5, 0.25]]).round(6)
+        array([[0.458008, 0.229004]])
+        """
+        c = check_vector(coeffs, 5, name="coeffs")
+        x = check_points(x_n, 2, name="x_n", min_n=0)
+        out = distort_coeffs(c, x, jacobians=jacobians)
+        return out if jacobians else out[0]
 
     def _jacobian_x(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         j00, j01, j10, j11 = self._jacobian_xy(x[:, 0], x[:, 1])
@@ -304,8 +336,7 @@ class BrownConrady:
         k1, k2, k3 = self.k1, self.k2, self.k3
 
         def f(r: NDArray[np.float64]) -> NDArray[np.float64]:
-            s2 = r * r
-            return r * (1 + s2 * (k1 + s2 * (k2 + s2 * k3)))
+            return r * _radial(r * r, k1, k2, k3)[0]
 
         rmax = self.max_radius
         lo = np.zeros_like(rd)
@@ -327,8 +358,8 @@ class BrownConrady:
                 break
             lo = np.where(F < 0, r, lo)
             hi = np.where(F > 0, r, hi)
-            s2 = r * r
-            d = 1 + s2 * (3 * k1 + s2 * (5 * k2 + s2 * 7 * k3))
+            radial, dradial = _radial(r * r, k1, k2, k3)
+            d = radial + 2 * r * r * dradial  # d/dr of r * radial(r^2)
             with np.errstate(divide="ignore", invalid="ignore"):
                 rn = r - F / d
             rn = np.where((rn > lo) & (rn < hi) & (d > 0), rn, 0.5 * (lo + hi))
@@ -444,11 +475,17 @@ class BrownConrady:
         return out
 
 
-# ---------------------------------------------------------------------- shared kernels
-# The one implementation of the Brown-Conrady forward model and its derivatives, on
-# coordinate arrays of any (equal) shape and plain float coefficients. The class above,
-# `PinholeCamera`, and the estimators' inner loops (`labkit.calib.zhang`,
-# `labkit.calib.refine`) all call these, so the equations live in one place.
+# ---------------------------------------------------------------------- the kernel
+# The one implementation of the Brown-Conrady forward model (the class Notes) and its
+# derivatives, on coordinate arrays of any (equal) shape and plain float coefficients. The
+# class, `PinholeCamera` and through it every estimator call these.
+def _radial(
+    r2: NDArray[np.float64], k1: float, k2: float, k3: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``1 + k1 r^2 + k2 r^4 + k3 r^6`` and its derivative by ``r^2``."""
+    return 1 + r2 * (k1 + r2 * (k2 + r2 * k3)), k1 + r2 * (2 * k2 + 3 * k3 * r2)
+
+
 def _distort_xy(
     xx: NDArray[np.float64],
     yy: NDArray[np.float64],
@@ -460,7 +497,7 @@ def _distort_xy(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Distorted normalised ``(x_d, y_d)`` of undistorted ``(x, y)`` (class Notes)."""
     r2 = xx * xx + yy * yy
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    radial, _ = _radial(r2, k1, k2, k3)
     xy2 = 2 * xx * yy
     return (
         xx * radial + p1 * xy2 + p2 * (r2 + 2 * xx * xx),
@@ -478,9 +515,7 @@ def _jacobian_xy(
     k3: float,
 ) -> tuple[NDArray[np.float64], ...]:
     """``d(x_d, y_d) / d(x, y)`` as its four entries ``(j00, j01, j10, j11)``."""
-    r2 = xx * xx + yy * yy
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2)
+    radial, dradial = _radial(xx * xx + yy * yy, k1, k2, k3)
     off = 2 * xx * yy * dradial + 2 * p1 * xx + 2 * p2 * yy
     return (
         radial + 2 * xx * xx * dradial + 2 * p1 * yy + 6 * p2 * xx,
@@ -502,6 +537,28 @@ def _jacobian_coeffs(x: NDArray[np.float64]) -> NDArray[np.float64]:
     J[:, 0, 3], J[:, 1, 3] = r2 + 2 * xx * xx, xy2
     J[:, 0, 4], J[:, 1, 4] = xx * r2**3, yy * r2**3
     return J
+
+
+def distort_coeffs(
+    coeffs: NDArray[np.float64], x: NDArray[np.float64], *, jacobians: bool = False
+) -> tuple[NDArray[np.float64], ...]:
+    """Unvalidated kernel of :meth:`BrownConrady.distort_params` (``(5,)`` and ``(N, 2)``).
+
+    Returns ``(x_d,)`` or ``(x_d, J_x, J_coeffs)``; inputs must already be float64 arrays
+    of the right shapes (estimators call this in their inner loop; everything else should
+    use the validating methods).
+    """
+    k1, k2, p1, p2, k3 = (float(c) for c in coeffs)
+    xx, yy = x[:, 0], x[:, 1]
+    xd = np.empty_like(x)
+    xd[:, 0], xd[:, 1] = _distort_xy(xx, yy, k1, k2, p1, p2, k3)
+    if not jacobians:
+        return (xd,)
+    J_x = np.empty((x.shape[0], 2, 2))
+    J_x[:, 0, 0], J_x[:, 0, 1], J_x[:, 1, 0], J_x[:, 1, 1] = _jacobian_xy(
+        xx, yy, k1, k2, p1, p2, k3
+    )
+    return xd, J_x, _jacobian_coeffs(x)
 
 
 def _first_positive_root(coeffs_low_to_high: list[float]) -> float:

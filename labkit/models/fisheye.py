@@ -216,6 +216,43 @@ class _Fisheye:
             J[on_axis, 1, 1] = sy * k
         return J
 
+    @classmethod
+    def project_params(
+        cls,
+        params: ArrayLike,
+        p_cam: ArrayLike,
+        *,
+        jacobians: bool = False,
+        invalid: str = "raise",
+    ) -> Any:
+        r"""Project with a parameter vector instead of an instance: the estimators' kernel.
+
+        ``cls.project_params(m.params, p)`` is ``m.project(p)``; with ``jacobians=True`` it
+        also returns :meth:`project_jacobian` ``(N, 2, 3)`` and :meth:`params_jacobian`
+        ``(N, 2, n)`` (NaN rows where ``invalid="nan"`` marks a point).
+
+        Examples
+        --------
+        >>> q, J_p, J_t = Equisolid.project_params([300.0, 320.0, 240.0], [[0.0, 0.0, 1.0]],
+        ...                                        jacobians=True)
+        >>> q, J_t[0]
+        (array([[320., 240.]]), array([[0., 1., 0.],
+               [0., 0., 1.]]))
+        """
+        model = cls.from_params(params)  # type: ignore[attr-defined]
+        invalid = check_invalid_mode(invalid)
+        q = model.project(p_cam, invalid=invalid)
+        if not jacobians:
+            return q
+        p = check_points(p_cam, 3, name="p_cam", min_n=0)
+        ok = np.all(np.isfinite(q), axis=1)
+        J_p = np.full((p.shape[0], 2, 3), np.nan)
+        J_t = np.full((p.shape[0], 2, len(cls.PARAM_NAMES)), np.nan)  # type: ignore[attr-defined]
+        if np.any(ok):
+            J_p[ok] = model.project_jacobian(p[ok])
+            J_t[ok] = model.params_jacobian(p[ok])
+        return q, J_p, J_t
+
     def _theta_array(self, theta: ArrayLike) -> NDArray[np.float64]:
         t = as_float_array(theta, "theta")
         bad = ~((t >= 0) & (t <= self.max_theta))

@@ -10,9 +10,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import check_image_size, check_matrix, check_points, check_vector
 from labkit.models._scalars import check_invalid_mode, positive, raise_or_nan, real
-from labkit.models.distortion import BrownConrady, _jacobian_coeffs
+from labkit.models.distortion import BrownConrady, distort_coeffs
 
-__all__ = ["PinholeCamera"]
+__all__ = ["PinholeCamera", "project_pinhole"]
 
 
 @dataclass(frozen=True)
@@ -242,20 +242,7 @@ class PinholeCamera:
         """
         invalid = check_invalid_mode(invalid)
         p = self._camera_points(p_cam, T_cam_world, "p_cam")
-        behind = ~(p[:, 2] > 0)
-        z = np.where(behind, 1.0, p[:, 2])
-        x = p[:, :2] / z[:, None]
-        if self.distortion is not None:
-            x = self.distortion._distort(x)
-        q = self._pixels(x)
-        return raise_or_nan(
-            q,
-            behind,
-            invalid,
-            "are behind or on the plane of the camera (Z <= 0)",
-            "check the pose direction (T_cam_world, not T_world_cam) or pass "
-            "invalid='nan' to mark them",
-        )
+        return project_pinhole(self._full_params(), p, invalid=invalid)[0]
 
     def unproject(self, q: ArrayLike, *, invalid: str = "raise") -> NDArray[np.float64]:
         """Back-project pixels to unit ray directions in the camera frame.
@@ -295,23 +282,7 @@ class PinholeCamera:
                [  0., 250.,  -0.]])
         """
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        raise_or_nan(
-            p,
-            ~(p[:, 2] > 0),
-            "raise",
-            "are behind or on the plane of the camera (Z <= 0)",
-            "the projection has no derivative there",
-        )
-        z = p[:, 2]
-        dxn = np.zeros((p.shape[0], 2, 3))
-        dxn[:, 0, 0] = 1 / z
-        dxn[:, 1, 1] = 1 / z
-        dxn[:, 0, 2] = -p[:, 0] / z**2
-        dxn[:, 1, 2] = -p[:, 1] / z**2
-        if self.distortion is not None:
-            dxn = self.distortion._jacobian_x(p[:, :2] / z[:, None]) @ dxn
-        A = np.array([[self.fx, self.skew], [0.0, self.fy]])
-        return A @ dxn
+        return project_pinhole(self._full_params(), p, invalid="raise", jacobians=True)[1]
 
     def params_jacobian(self, p_cam: ArrayLike) -> NDArray[np.float64]:
         r"""``(N, 2, 10)`` Jacobian of :meth:`project` w.r.t. :attr:`PARAM_NAMES`.
@@ -319,24 +290,133 @@ class PinholeCamera:
         Columns ``(fx, fy, cx, cy, skew, k1, k2, p1, p2, k3)``; the distortion columns
         are defined (and nonzero) even when ``distortion`` is ``None``, so estimators
         can free them.
+
+        Examples
+        --------
+        >>> J = PinholeCamera(500.0, 500.0, 0.0, 0.0).params_jacobian([[0.2, 0.0, 2.0]])
+        >>> J[0, 0, :5]
+        array([0.1, 0. , 1. , 0. , 0. ])
         """
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        raise_or_nan(
-            p,
-            ~(p[:, 2] > 0),
-            "raise",
-            "are behind or on the plane of the camera (Z <= 0)",
-            "the projection has no derivative there",
-        )
-        x = p[:, :2] / p[:, 2:3]
-        dist = self.distortion if self.distortion is not None else BrownConrady()
-        xd = dist._distort(x)
-        J = np.zeros((p.shape[0], 2, 10))
-        J[:, 0, 0] = xd[:, 0]
-        J[:, 1, 1] = xd[:, 1]
-        J[:, 0, 2] = 1.0
-        J[:, 1, 3] = 1.0
-        J[:, 0, 4] = xd[:, 1]
-        A = np.array([[self.fx, self.skew], [0.0, self.fy]])
-        J[:, :, 5:] = A @ _jacobian_coeffs(x)
-        return J
+        return project_pinhole(self._full_params(), p, invalid="raise", jacobians=True)[2]
+
+    @classmethod
+    def project_params(
+        cls,
+        params: ArrayLike,
+        p_cam: ArrayLike,
+        *,
+        jacobians: bool = False,
+        invalid: str = "raise",
+    ) -> Any:
+        r"""Project with a parameter vector instead of an instance: the estimators' kernel.
+
+        ``PinholeCamera.project_params(cam.params, p)`` is ``cam.project(p)``; with
+        ``jacobians=True`` it also returns :meth:`project_jacobian` and
+        :meth:`params_jacobian` from the same pass. Zhang's method, stereo, the GLSDC
+        refinement and the diagnostics all project through here.
+
+        Parameters
+        ----------
+        params : (10,) or (5,) array_like
+            :attr:`PARAM_NAMES` order (5 entries: no distortion).
+        p_cam : (N, 3) array_like
+            Points in the camera frame.
+        jacobians : bool, keyword-only
+        invalid : {'raise', 'nan'}, keyword-only
+            Points with ``Z <= 0``: raise, or NaN rows (pixels and Jacobians).
+
+        Returns
+        -------
+        q : (N, 2) ndarray of float64
+        J_point : (N, 2, 3) ndarray of float64
+            Only with ``jacobians``: :math:`\partial q / \partial p`.
+        J_params : (N, 2, 10) ndarray of float64
+            Only with ``jacobians``: :math:`\partial q / \partial \theta`.
+
+        Examples
+        --------
+        >>> q, J_p, J_t = PinholeCamera.project_params(
+        ...     [500.0, 500.0, 320.0, 240.0, 0.0], [[0.2, 0.0, 2.0]], jacobians=True)
+        >>> q, J_t.shape
+        (array([[370., 240.]]), (1, 2, 10))
+        """
+        v = check_vector(params, (5, 10), name="params")
+        if v.size == 5:
+            v = np.concatenate([v, np.zeros(5)])
+        p = check_points(p_cam, 3, name="p_cam", min_n=0)
+        out = project_pinhole(v, p, invalid=check_invalid_mode(invalid), jacobians=jacobians)
+        return out if jacobians else out[0]
+
+    def _full_params(self) -> NDArray[np.float64]:
+        return self.params
+
+
+def project_pinhole(
+    params: NDArray[np.float64],
+    p: NDArray[np.float64],
+    *,
+    invalid: str = "raise",
+    jacobians: bool = False,
+) -> tuple[NDArray[np.float64], ...]:
+    """Unvalidated kernel of :meth:`PinholeCamera.project_params` (the class Notes).
+
+    ``params`` a ``(10,)`` float64 array in :attr:`PinholeCamera.PARAM_NAMES` order, ``p``
+    ``(N, 3)`` float64 camera-frame points. Returns ``(q,)`` or ``(q, J_point, J_params)``.
+    ``invalid`` is ``"raise"`` or ``"nan"`` for points with ``Z <= 0``.
+    """
+    fx, fy, cx, cy, s = (float(c) for c in params[:5])
+    coeffs = params[5:10]
+    z = p[:, 2]
+    behind = ~(z > 0)
+    if np.any(behind):
+        if invalid == "raise":
+            raise_or_nan(
+                p,
+                behind,
+                "raise",
+                "are behind or on the plane of the camera (Z <= 0)",
+                "check the pose direction (T_cam_world, not T_world_cam) or pass "
+                "invalid='nan' to mark them",
+            )
+        z = np.where(behind, 1.0, z)
+    x = p[:, :2] / z[:, None]
+    distorted = bool(np.any(coeffs))
+    if distorted or jacobians:
+        dist_out = distort_coeffs(coeffs, x, jacobians=jacobians)
+        xd = dist_out[0]
+    else:
+        xd = x
+    q = np.empty_like(x)
+    q[:, 0] = fx * xd[:, 0] + s * xd[:, 1] + cx
+    q[:, 1] = fy * xd[:, 1] + cy
+    if not jacobians:
+        if np.any(behind):
+            q[behind] = np.nan
+        return (q,)
+    _, J_x, J_c = dist_out
+    n = p.shape[0]
+    iz = 1.0 / z
+    # d q / d x_d = A = [[fx, s], [0, fy]];  d x / d p = [[1, 0, -x], [0, 1, -y]] / Z
+    Dq = np.empty((n, 2, 2))
+    Dq[:, 0, 0] = fx * J_x[:, 0, 0] + s * J_x[:, 1, 0]
+    Dq[:, 0, 1] = fx * J_x[:, 0, 1] + s * J_x[:, 1, 1]
+    Dq[:, 1, 0] = fy * J_x[:, 1, 0]
+    Dq[:, 1, 1] = fy * J_x[:, 1, 1]
+    J_point = np.empty((n, 2, 3))
+    J_point[:, :, 0] = Dq[:, :, 0] * iz[:, None]
+    J_point[:, :, 1] = Dq[:, :, 1] * iz[:, None]
+    J_point[:, :, 2] = -(Dq[:, :, 0] * x[:, 0:1] + Dq[:, :, 1] * x[:, 1:2]) * iz[:, None]
+    J_params = np.zeros((n, 2, 10))
+    J_params[:, 0, 0] = xd[:, 0]
+    J_params[:, 1, 1] = xd[:, 1]
+    J_params[:, 0, 2] = 1.0
+    J_params[:, 1, 3] = 1.0
+    J_params[:, 0, 4] = xd[:, 1]
+    J_params[:, 0, 5:] = fx * J_c[:, 0] + s * J_c[:, 1]
+    J_params[:, 1, 5:] = fy * J_c[:, 1]
+    if np.any(behind):
+        q[behind] = np.nan
+        J_point[behind] = np.nan
+        J_params[behind] = np.nan
+    return q, J_point, J_params

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["CameraModel"]
+__all__ = ["CameraModel", "ParametricModel"]
 
 
 @runtime_checkable
@@ -39,4 +39,34 @@ class CameraModel(Protocol):
 
     def project_jacobian(self, p_cam: ArrayLike) -> NDArray[np.float64]:
         """``(N, 2, 3)`` derivative of the pixels with respect to the point."""
+        ...
+
+
+@runtime_checkable
+class ParametricModel(CameraModel, Protocol):
+    """A :class:`CameraModel` an estimator can fit: a parameter vector and its derivatives.
+
+    ``PARAM_NAMES`` names the entries of ``params``; ``from_params`` inverts ``params``;
+    ``project_params(params, p, jacobians=True)`` returns the pixels with the derivatives by
+    the point and by the parameters in one pass, the kernel every labkit estimator uses
+    (:mod:`labkit.calib.bundle`). All labkit models satisfy it.
+
+    Examples
+    --------
+    >>> from labkit.models import KannalaBrandt, PinholeCamera
+    >>> isinstance(KannalaBrandt(300.0, 300.0, 320.0, 240.0), ParametricModel)
+    True
+    >>> PinholeCamera.PARAM_NAMES[:4]
+    ('fx', 'fy', 'cx', 'cy')
+    """
+
+    PARAM_NAMES: ClassVar[tuple[str, ...]]
+
+    @property
+    def params(self) -> NDArray[np.float64]:
+        """``(n,)`` parameter vector in ``PARAM_NAMES`` order."""
+        ...
+
+    def params_jacobian(self, p_cam: ArrayLike) -> NDArray[np.float64]:
+        """``(N, 2, n)`` derivative of the pixels with respect to ``params``."""
         ...
