@@ -53,10 +53,10 @@ def _night(size: int = 600) -> tuple[Any, ...]:
     R = R_from_euler("zxy", [12.0, 0.8, -0.5], degrees=True) @ np.diag([-1.0, -1.0, 1.0])
     cam = Equisolid(f=size / 2 / np.sqrt(2) * 0.97, cx=size / 2 + 2.9, cy=size / 2 - 2.4)
     sky = render_sky(
+        cam,
         d,
         stars.vmag,
         R,
-        cam,
         (size, size),
         rng=np.random.default_rng(1),
         hr=stars.hr,
@@ -101,7 +101,7 @@ def _(quick: bool) -> dict[str, Any]:
     for i in range(2 if quick else 5):
         t0 = time.perf_counter()
         render_sky(
-            d, stars.vmag, R, cam, (600, 600), rng=np.random.default_rng(i), psf_sigma_px=0.9
+            cam, d, stars.vmag, R, (600, 600), rng=np.random.default_rng(i), psf_sigma_px=0.9
         )
         times.append(time.perf_counter() - t0)
     return {"median_s": float(np.median(times)), "stars_drawn": int(sky.pixels.shape[0])}

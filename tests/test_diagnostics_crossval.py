@@ -31,8 +31,8 @@ def _scene(seed: int, n: int, noise: float):
 
 def test_fit_board_pose_recovers_the_pose_exactly():
     poses, views = _scene(0, 3, 0.0)
-    for T, q in zip(poses, views):
-        est = fit_board_pose(CAM, BOARD, q)
+    for T, q in zip(poses, views, strict=True):
+        est = fit_board_pose(CAM, BOARD, q).pose
         assert rotation_angle_deg(est.R, T.R) < 1e-8
         np.testing.assert_allclose(est.t, T.t, atol=1e-7)
 

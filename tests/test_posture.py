@@ -11,12 +11,12 @@ from labkit.calib.posture import (
     WAHBA_METHODS,
     angular_errors_deg,
     calibrate_star_posture,
-    depth_error,
     equisolid_direction_from_pixel,
     equisolid_star_residuals,
     solve_wahba,
     wahba_loss,
 )
+from labkit.diagnostics.depth import depth_error
 from labkit.errors import DegenerateConfigurationError
 from labkit.geometry import R_from_rvec, rotation_angle_deg
 from labkit.models import Equidistant, Equisolid, Orthographic, Stereographic, fisheye_model
@@ -231,12 +231,12 @@ def test_star_posture_exact_recovery_without_prior(cls, rng):
     R, m, q = _sky_case(rng, cam, max_theta_deg=80.0)
     name = cls.__name__.lower()
     for image_size in (None, (800, 800)):
-        res = calibrate_star_posture(q, m, model=name, image_size=image_size)
+        res = calibrate_star_posture(m, q, model=name, image_size=image_size)
         assert rotation_angle_deg(res.R, R) < 1e-9
         assert res.f == pytest.approx(260.0, abs=1e-7)
         assert np.abs(res.center - [402.5, 397.25]).max() < 1e-7
         assert res.rms < 1e-7 and res.rms_deg < 1e-8
-        assert isinstance(res.model, cls)
+        assert isinstance(res.camera, cls)
 
 
 def test_star_posture_noise_level_accuracy(rng):
@@ -245,7 +245,7 @@ def test_star_posture_noise_level_accuracy(rng):
     errs_f, errs_rot = [], []
     for _ in range(8):
         R, m, q = _sky_case(rng, cam, n=80, noise=sigma)
-        res = calibrate_star_posture(q, m, image_size=(800, 800))
+        res = calibrate_star_posture(m, q, image_size=(800, 800))
         errs_f.append(res.f - 282.0)
         errs_rot.append(rotation_angle_deg(res.R, R))
         # residual RMS ~ sigma * sqrt((2N - 6) / 2N) per axis -> sqrt(2) sigma in the norm
@@ -259,17 +259,17 @@ def test_star_posture_rotation_only_keeps_intrinsics(rng):
     cam = Equisolid(f=280.0, cx=400.0, cy=400.0)
     R, m, q = _sky_case(rng, cam)
     tentative = {"f": 270.0, "center": (404.0, 397.0)}
-    res = calibrate_star_posture(q, m, fit=("rotation",), initial=tentative)
+    res = calibrate_star_posture(m, q, fit=("rotation",), initial=tentative)
     assert res.f == 270.0 and np.array_equal(res.center, [404.0, 397.0])
     assert res.fit == ("rotation",)
     # wrong intrinsics leave radially growing errors a rotation cannot absorb
     assert res.mean_pixel_error > 1.0
-    full = calibrate_star_posture(q, m, initial=tentative)
+    full = calibrate_star_posture(m, q, initial=tentative)
     assert full.rms < 1e-6
     # a model instance supplies the initial intrinsics too
-    res2 = calibrate_star_posture(q, m, model=Equisolid(270.0, 404.0, 397.0), fit="rotation")
+    res2 = calibrate_star_posture(m, q, model=Equisolid(270.0, 404.0, 397.0), fit="rotation")
     res3 = calibrate_star_posture(
-        q, m, model=Equisolid(270.0, 404.0, 397.0), fit="rotation", initial={"R": res.R}
+        m, q, model=Equisolid(270.0, 404.0, 397.0), fit="rotation", initial={"R": res.R}
     )
     assert res3.f == 270.0 and np.allclose(res3.R, res.R, atol=1e-10) and res3.converged
     assert np.allclose(res2.R, res.R, atol=1e-10)
@@ -279,9 +279,9 @@ def test_star_posture_rotation_only_keeps_intrinsics(rng):
 def test_star_posture_errors_consistent(rng):
     cam = Equisolid(f=280.0, cx=400.0, cy=400.0)
     R, m, q = _sky_case(rng, cam, noise=0.5)
-    res = calibrate_star_posture(q, m, image_size=(800, 800))
+    res = calibrate_star_posture(m, q, image_size=(800, 800))
     assert np.allclose(res.pixel_errors, np.hypot(*res.residuals.T))
-    v_meas = res.model.unproject(q)
+    v_meas = res.camera.unproject(q)
     assert np.allclose(res.angular_errors_deg, angular_errors_deg(v_meas, m @ res.R.T))
     assert res.rms_deg == pytest.approx(np.sqrt(np.mean(res.angular_errors_deg**2)))
     # near the zenith 1 px ~ 1/f rad for the equisolid model
@@ -298,27 +298,27 @@ def test_star_posture_invalid_inputs(rng):
     cam = Equisolid(f=280.0, cx=400.0, cy=400.0)
     R, m, q = _sky_case(rng, cam, n=10)
     q0, m0 = q.copy(), m.copy()
-    calibrate_star_posture(q, m)
+    calibrate_star_posture(m, q)
     assert np.array_equal(q, q0) and np.array_equal(m, m0)
     with pytest.raises(DegenerateConfigurationError, match="residuals for 6 unknowns"):
-        calibrate_star_posture(q[:2], m[:2])
+        calibrate_star_posture(m[:2], q[:2])
     with pytest.raises(DegenerateConfigurationError, match="non-parallel"):
         calibrate_star_posture(
-            q[:4],
             np.tile(m[:1], (4, 1)),
+            q[:4],
             fit=("rotation",),
             initial={"f": 280.0, "center": (400, 400)},
         )
     with pytest.raises(ValueError, match="same length"):
-        calibrate_star_posture(q, m[:5])
+        calibrate_star_posture(m[:5], q)
     with pytest.raises(ValueError, match="subset"):
-        calibrate_star_posture(q, m, fit=("rotation", "k1"))
+        calibrate_star_posture(m, q, fit=("rotation", "k1"))
     with pytest.raises(ValueError, match="unknown fisheye model"):
-        calibrate_star_posture(q, m, model="fisheye")
+        calibrate_star_posture(m, q, model="fisheye")
     with pytest.raises(ValueError, match="unknown keys"):
-        calibrate_star_posture(q, m, initial={"focal": 3.0})
+        calibrate_star_posture(m, q, initial={"focal": 3.0})
     res = calibrate_star_posture(
-        q, m, model=fisheye_model("equisolid", f=250.0, cx=390.0, cy=410.0)
+        m, q, model=fisheye_model("equisolid", f=250.0, cx=390.0, cy=410.0)
     )
     assert res.rms < 1e-6
 

@@ -229,12 +229,12 @@ def _zenith_camera():
 def test_project_directions_visibility():
     cam = _zenith_camera()
     v = enu_from_altaz([90.0, 30.0, -5.0, 1.0], [0.0, 90.0, 0.0, 180.0])
-    q, ok = project_directions(v, np.eye(3), cam, image_size=(400, 400), min_altitude_deg=0.0)
+    q, ok = project_directions(cam, v, np.eye(3), image_size=(400, 400), min_altitude_deg=0.0)
     assert ok.tolist() == [True, True, False, True]
     assert np.allclose(q[0], [199.5, 199.5]) and np.isnan(q[2]).all()
     # east (x) at altitude 30: theta = 60 deg, r = 2 f sin 30 = f
     assert np.allclose(q[1], [199.5 + 140.0, 199.5])
-    q2, ok2 = project_directions(v, np.eye(3), cam, image_size=(300, 300))
+    q2, ok2 = project_directions(cam, v, np.eye(3), image_size=(300, 300))
     assert not ok2[1]
 
 
@@ -242,10 +242,10 @@ def test_render_noise_free_truth_and_flux():
     cam = _zenith_camera()
     v = enu_from_altaz([90.0, 60.0, 45.0, -3.0], [0.0, 10.0, 200.0, 0.0])
     sky = render_sky(
+        cam,
         v,
         [1.0, 2.0, 3.0, 0.0],
         np.eye(3),
-        cam,
         (400, 400),
         noise=False,
         background=0.0,
@@ -268,7 +268,7 @@ def test_render_noise_free_truth_and_flux():
 def test_render_mask_noise_hot_pixels(rng):
     cam = _zenith_camera()
     v = enu_from_altaz([80.0], [0.0])
-    sky = render_sky(v, [2.0], np.eye(3), cam, (400, 400), rng=rng, n_hot_pixels=5)
+    sky = render_sky(cam, v, [2.0], np.eye(3), (400, 400), rng=rng, n_hot_pixels=5)
     assert sky.hot_pixels.shape == (5, 2)
     assert sky.image[0, 0] == 0 and not sky.mask[0, 0] and sky.mask[200, 200]
     r = np.hypot(*(np.argwhere(sky.mask)[:, ::-1] - 199.5).T).max()
@@ -277,9 +277,9 @@ def test_render_mask_noise_hot_pixels(rng):
     assert bg.mean() == pytest.approx(100.0, abs=3.0)
     assert bg.std() == pytest.approx(np.sqrt(100 + 25), rel=0.25)
     with pytest.raises(TypeError, match="needs `rng`"):
-        render_sky(v, [2.0], np.eye(3), cam, (400, 400))
+        render_sky(cam, v, [2.0], np.eye(3), (400, 400))
     with pytest.raises(ValueError, match="vmag"):
-        render_sky(v, [2.0, 3.0], np.eye(3), cam, (400, 400), noise=False)
+        render_sky(cam, v, [2.0, 3.0], np.eye(3), (400, 400), noise=False)
 
 
 def test_sky_chart_widget(monkeypatch):
@@ -300,7 +300,7 @@ def test_sky_chart_widget(monkeypatch):
 
     cam = _zenith_camera()
     v = enu_from_altaz([90.0, 60.0, 45.0, 30.0], [0.0, 10.0, 200.0, 300.0])
-    q, _ = project_directions(v, np.eye(3), cam)
+    q, _ = project_directions(cam, v, np.eye(3))
     box = sky_chart(
         q, v, [1.0, 2.0, 3.0, 0.5], np.eye(3), cam, image_size=(400, 400), names={0: "zenith star"}
     )

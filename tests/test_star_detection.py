@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from scipy.special import erf
 
-from labkit.calib.posture import identify_and_calibrate
 from labkit.geometry import R_from_euler, rotation_angle_deg
 from labkit.models import Equisolid
 from labkit.sky import POKER_FLAT, load_bright_stars, star_directions
 from labkit.sky.detect import detect_stars, identify_stars, match_catalog
+from labkit.sky.identify import identify_and_calibrate
 from labkit.sky.render import render_sky
 
 
@@ -32,10 +32,10 @@ def night():
     R = R_from_euler("xyz", [1.0, -2.0, 30.0], degrees=True)
     cam = Equisolid(f=277.0, cx=299.3, cy=300.6)
     sky = render_sky(
+        cam,
         d,
         stars.vmag,
         R,
-        cam,
         (600, 600),
         rng=np.random.default_rng(7),
         hr=stars.hr,
@@ -156,9 +156,11 @@ def test_match_and_calibrate_from_rough_posture(night):
     det = detect_stars(sky.image)
     R0 = R_from_euler("z", [28.0], degrees=True)  # "camera level, roughly this azimuth"
     cam0 = Equisolid(f=280.0, cx=300.0, cy=300.0)
-    rough = match_catalog(det, d, R0, cam0, image_size=(600, 600), max_distance_px=15.0)
+    rough = match_catalog(cam0, d, det, R0, image_size=(600, 600), max_distance_px=15.0)
     assert rough.directions.shape == (len(rough), 3)
-    res, mm = identify_and_calibrate(det, d, stars.vmag, R0, cam0, image_size=(600, 600))
+    res, mm = identify_and_calibrate(
+        d, stars.vmag, det, camera_initial=cam0, R_initial=R0, image_size=(600, 600)
+    )
     m_true = identify_stars(det.pixels, sky.pixels, max_distance_px=1.5)
     truth = dict(
         zip(m_true.detection_index.tolist(), sky.hr[m_true.catalog_index].tolist(), strict=True)
@@ -178,9 +180,17 @@ def test_roll_search_finds_unknown_azimuth(night):
     cam0 = Equisolid(f=280.0, cx=300.0, cy=300.0)
     R_far = R_from_euler("z", [30.0 + 137.0], degrees=True)  # turned the wrong way round
     with pytest.raises(Exception):  # noqa: B017 - without the search it fails one way or another
-        res_bad, _ = identify_and_calibrate(det, d, stars.vmag, R_far, cam0, image_size=(600, 600))
+        res_bad, _ = identify_and_calibrate(
+            d, stars.vmag, det, camera_initial=cam0, R_initial=R_far, image_size=(600, 600)
+        )
         assert rotation_angle_deg(res_bad.R, R) < 0.01
     res, _ = identify_and_calibrate(
-        det, d, stars.vmag, R_far, cam0, image_size=(600, 600), roll_search_deg=180
+        d,
+        stars.vmag,
+        det,
+        camera_initial=cam0,
+        R_initial=R_far,
+        image_size=(600, 600),
+        roll_search_deg=180,
     )
     assert rotation_angle_deg(res.R, R) < 0.01

@@ -57,14 +57,14 @@ def test_noise_free_recovers_relative_pose(fix):
     left, right, board, poses, L, R = _stereo_scene()
     assert len(L) == 10
     st = calibrate_stereo(board, L, R, IMAGE_SIZE, distortion="radial2", fix_intrinsics=fix)
-    np.testing.assert_allclose(st.R, T_RIGHT_LEFT.R, atol=1e-10)
-    np.testing.assert_allclose(st.T, T_RIGHT_LEFT.t, atol=1e-8)
-    np.testing.assert_allclose(st.K_left, left.K, rtol=1e-10)
-    np.testing.assert_allclose(st.K_right, right.K, rtol=1e-10)
-    np.testing.assert_allclose(st.dist_right, right.dist_coeffs, atol=1e-10)
+    np.testing.assert_allclose(st.T_right_left.R, T_RIGHT_LEFT.R, atol=1e-10)
+    np.testing.assert_allclose(st.T_right_left.t, T_RIGHT_LEFT.t, atol=1e-8)
+    np.testing.assert_allclose(st.camera.K, left.K, rtol=1e-10)
+    np.testing.assert_allclose(st.camera_right.K, right.K, rtol=1e-10)
+    np.testing.assert_allclose(st.camera_right.dist_coeffs, right.dist_coeffs, atol=1e-10)
     assert st.rms < 1e-8
     assert np.isclose(st.baseline, np.linalg.norm(T_RIGHT_LEFT.t))
-    for T, tv in zip(poses, st.tvecs, strict=False):
+    for T, tv in zip(poses, [T.t for T in st.poses], strict=False):
         np.testing.assert_allclose(tv, T.t, rtol=1e-9)
     # epipolar constraint with E and F on noise-free normalised / undistorted points
     xl = left.normalized_from_pixels(left.project(board, T_cam_world=poses[0]))
@@ -77,14 +77,14 @@ def test_noise_free_recovers_relative_pose(fix):
 def test_noisy_within_uncertainty_and_repr():
     _, _, board, _, L, R = _stereo_scene(n_views=12, noise_px=0.3)
     st = calibrate_stereo(board, L, R, IMAGE_SIZE, distortion="radial2")
-    z_t = (st.T - T_RIGHT_LEFT.t) / st.std_T
+    z_t = (st.T_right_left.t - T_RIGHT_LEFT.t) / np.array([st.std[n] for n in ("tx", "ty", "tz")])
     assert np.all(np.abs(z_t) < 5), z_t
-    angle = np.radians(rotation_angle_deg(st.R, T_RIGHT_LEFT.R))
-    assert angle < 5 * np.linalg.norm(st.std_rvec)
+    angle = np.radians(rotation_angle_deg(st.T_right_left.R, T_RIGHT_LEFT.R))
+    assert angle < 5 * np.linalg.norm([st.std[n] for n in ("rx", "ry", "rz")])
     assert 0.3 < st.rms < 0.5  # sqrt(2) * 0.3 = 0.42 per point
     assert st.per_view_rms.shape == (12, 2)
     assert repr(st).startswith("StereoCalibration(") and len(repr(st)) < 250
-    assert st.param_names[-6:] == ("om_x", "om_y", "om_z", "T_x", "T_y", "T_z")
+    assert st.param_names[-6:] == ("rx", "ry", "rz", "tx", "ty", "tz")
     assert st.T_right_left.t.shape == (3,)
 
 
@@ -131,9 +131,9 @@ def test_agrees_with_opencv_stereo_calibrate(real_pairs, fix):
         [q.astype(f32) for q in L],
         [q.astype(f32) for q in R],
         st.left.K.copy(),
-        st.left.dist.copy(),
+        st.left.dist_coeffs.copy(),
         st.right.K.copy(),
-        st.right.dist.copy(),
+        st.right.dist_coeffs.copy(),
         IMAGE_SIZE,
         flags=flags,
         criteria=crit,
@@ -141,21 +141,23 @@ def test_agrees_with_opencv_stereo_calibrate(real_pairs, fix):
     rms, K1, d1, K2, d2, R_cv, T_cv = out[:7]
     if fix:  # same problem, same optimum
         assert abs(st.rms - rms) < 1e-8
-        np.testing.assert_allclose(st.R, R_cv, atol=1e-8)
-        np.testing.assert_allclose(st.T, T_cv.ravel(), atol=1e-5)
+        np.testing.assert_allclose(st.T_right_left.R, R_cv, atol=1e-8)
+        np.testing.assert_allclose(st.T_right_left.t, T_cv.ravel(), atol=1e-5)
     else:  # OpenCV's joint stereo LM stops early (5.1: ~1e-9 px above our optimum, 4.14:
         # ~1e-5 px even with tight criteria): ours is never worse, and close
         # and OpenCV's stopping point lies well within our 1-sigma uncertainty
         assert st.rms <= rms + 1e-10
         assert abs(st.rms - rms) < 1e-4
-        sd = st.std_by_name
+        sd = st.std
         for side, K_cv in (("left", K1), ("right", K2)):
-            K_ours = st.K_left if side == "left" else st.K_right
+            K_ours = st.camera.K if side == "left" else st.camera_right.K
             for name, (i, j) in {"fx": (0, 0), "fy": (1, 1), "cx": (0, 2), "cy": (1, 2)}.items():
                 assert abs(K_ours[i, j] - K_cv[i, j]) < sd[f"{side}.{name}"], (side, name)
-        assert np.all(np.abs(st.T - T_cv.ravel()) < st.std_T)
+        assert np.all(
+            np.abs(st.T_right_left.t - T_cv.ravel()) < [st.std[n] for n in ("tx", "ty", "tz")]
+        )
     # Bouguet's published T = [-99.80, 1.12, 0.05] mm +- ~3 sigma [0.14, 0.11, 0.50]
-    assert abs(st.T[0] + 99.8) < 1.5 and abs(st.T[1] - 1.12) < 0.5
+    assert abs(st.T_right_left.t[0] + 99.8) < 1.5 and abs(st.T_right_left.t[1] - 1.12) < 0.5
 
 
 def test_corner_order_mismatch_is_detected_and_fixed():
@@ -167,4 +169,4 @@ def test_corner_order_mismatch_is_detected_and_fixed():
     for a, b in zip(fixed, R, strict=False):
         np.testing.assert_array_equal(a, b)
     st = calibrate_stereo(board, L, fixed, IMAGE_SIZE, distortion="radial2")
-    np.testing.assert_allclose(st.T, T_RIGHT_LEFT.t, atol=1e-8)
+    np.testing.assert_allclose(st.T_right_left.t, T_RIGHT_LEFT.t, atol=1e-8)

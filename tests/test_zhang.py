@@ -60,7 +60,7 @@ def _homography_of(K, T):
 def test_fit_homography_exact_and_scaled(rng):
     H_true = np.array([[1.2, 0.1, 300.0], [-0.05, 0.9, 200.0], [2e-4, -1e-4, 1.0]])
     src = rng.uniform(-100, 100, (30, 2))
-    dst = zhang._apply_h(H_true, src)
+    dst = zhang.apply_homography(H_true, src)
     H = fit_homography(src, dst)
     np.testing.assert_allclose(H, H_true, rtol=1e-10, atol=1e-13)
     assert H[2, 2] == 1.0
@@ -72,11 +72,11 @@ def test_fit_homography_exact_and_scaled(rng):
 def test_fit_homography_refine_lowers_geometric_error(rng):
     H_true = np.array([[1.2, 0.1, 300.0], [-0.05, 0.9, 200.0], [2e-4, -1e-4, 1.0]])
     src = rng.uniform(-100, 100, (40, 2))
-    dst = zhang._apply_h(H_true, src) + rng.normal(scale=1.0, size=(40, 2))
-    e_dlt = np.sum((zhang._apply_h(fit_homography(src, dst), src) - dst) ** 2)
-    e_ref = np.sum((zhang._apply_h(fit_homography(src, dst, refine=True), src) - dst) ** 2)
+    dst = zhang.apply_homography(H_true, src) + rng.normal(scale=1.0, size=(40, 2))
+    e_dlt = np.sum((zhang.apply_homography(fit_homography(src, dst), src) - dst) ** 2)
+    e_ref = np.sum((zhang.apply_homography(fit_homography(src, dst, refine=True), src) - dst) ** 2)
     assert e_ref <= e_dlt
-    assert e_ref < np.sum((zhang._apply_h(H_true, src) - dst) ** 2)
+    assert e_ref < np.sum((zhang.apply_homography(H_true, src) - dst) ** 2)
 
 
 def test_fit_homography_inputs_unchanged(rng):
@@ -198,28 +198,29 @@ def test_project_points_matches_models_and_opencv():
 def test_jacobian_matches_finite_differences(rng):
     full = np.array([800, 780, 320, 240, 1.5, -0.3, 0.1, 0.002, -0.001, 0.05])
     Rs = Rotation.from_rotvec(rng.normal(size=(2, 3)) * 0.3).as_matrix()
-    ts = np.array([[0.1, 0.2, 3.0], [0.0, -0.1, 2.5]])
+    L = np.column_stack([Rs.reshape(2, 9), [[0.1, 0.2, 3.0], [0.0, -0.1, 2.5]]])
     P = np.column_stack([rng.uniform(-1, 1, (10, 2)), np.zeros(10)])
     view = np.repeat([0, 1], 5)
-    q, Ji, Jp, _ = zhang._project_jac(full, Rs, ts, P, view, True)
+    prob = zhang.planar_problem(P, np.zeros((10, 2)), view, full, PinholeCamera.PARAM_NAMES)
+    _, Hg, Hl = prob.evaluate(full, L, True)
     h = 1e-6
+
+    def pred(g, loc):  # the prediction is minus the residual (observed is zero here)
+        return -prob.evaluate(g, loc, False)[0]
+
     for k in range(10):
-        fp, fm = full.copy(), full.copy()
-        fp[k] += h
-        fm[k] -= h
-        num = (
-            zhang._project_jac(fp, Rs, ts, P, view, False)[0]
-            - zhang._project_jac(fm, Rs, ts, P, view, False)[0]
-        ) / (2 * h)
-        np.testing.assert_allclose(Ji[:, :, k], num, rtol=1e-6, atol=1e-5)
-    for k in range(6):
-        d = np.zeros(6)
+        d = np.zeros(10)
         d[k] = h
-        out = []
-        for sgn in (1, -1):
-            R2 = np.einsum("ij,vjk->vik", Rotation.from_rotvec(sgn * d[:3]).as_matrix(), Rs)
-            out.append(zhang._project_jac(full, R2, ts + sgn * d[3:], P, view, False)[0])
-        np.testing.assert_allclose(Jp[:, :, k], (out[0] - out[1]) / (2 * h), rtol=1e-6, atol=1e-4)
+        num = (pred(full + d, L) - pred(full - d, L)) / (2 * h)
+        np.testing.assert_allclose(Hg[:, k], num, rtol=1e-6, atol=1e-5)
+    for k in range(6):
+        d = np.zeros((2, 6))
+        d[:, k] = h
+        num = (
+            pred(full, prob.retract(full, L, 0 * full, d)[1])
+            - pred(full, prob.retract(full, L, 0 * full, -d)[1])
+        ) / (2 * h)
+        np.testing.assert_allclose(Hl[:, k], num, rtol=1e-6, atol=1e-4)
 
 
 # ------------------------------------------------------------------ full calibration
@@ -230,7 +231,7 @@ def test_calibrate_zhang_noise_free_recovers_truth(model):
     cam, board, poses, views = _scene(model)
     cal = calibrate_zhang(board, views, IMAGE_SIZE, distortion=model)
     np.testing.assert_allclose(cal.K, cam.K, rtol=1e-10, atol=1e-8)
-    np.testing.assert_allclose(cal.dist, cam.dist_coeffs, atol=1e-10)
+    np.testing.assert_allclose(cal.dist_coeffs, cam.dist_coeffs, atol=1e-10)
     for T, rv, tv in zip(poses, cal.rvecs, cal.tvecs, strict=False):
         np.testing.assert_allclose(rv, T.rvec, atol=1e-10)
         np.testing.assert_allclose(tv, T.t, rtol=1e-10)
@@ -253,14 +254,14 @@ def test_calibrate_zhang_noisy_within_its_own_uncertainty():
     cam, board, poses, views = _scene("radial2", n_views=15, noise_px=noise)
     cal = calibrate_zhang(board, views, IMAGE_SIZE, distortion="radial2")
     truth = np.array([cam.fx, cam.fy, cam.cx, cam.cy, cam.dist_coeffs[0], cam.dist_coeffs[1]])
-    z = (cal.params - truth) / cal.std
+    z = (cal.params - truth) / np.array(list(cal.std.values()))
     assert np.all(np.abs(z) < 5), z
     # RMS per point of 2-D Gaussian noise is sigma*sqrt(2), reduced by the fitted dofs
     n = sum(len(v) for v in views)
     expected = noise * np.sqrt(2 * (2 * n - len(cal.params) - 6 * len(views)) / (2 * n))
     assert abs(cal.rms - expected) < 0.1 * expected
     # covariance scales with the noise: std / noise is stable
-    assert np.all(cal.std > 0)
+    assert all(s > 0 for s in cal.std.values())
 
 
 def test_residual_function_and_rms_definition():
@@ -290,10 +291,10 @@ def test_result_object():
     assert isinstance(cal.camera, PinholeCamera)
     np.testing.assert_allclose(cal.camera.K, cal.K)
     np.testing.assert_allclose(
-        cal.camera.project(board, T_cam_world=cal.T_cam_board[0]), views[0], atol=1e-8
+        cal.camera.project(board, T_cam_world=cal.poses[0]), views[0], atol=1e-8
     )
     assert cal.n_views == 4 and cal.image_size == IMAGE_SIZE
-    assert set(cal.std_by_name) == set(cal.param_names)
+    assert set(cal.std) == set(cal.param_names)
     assert "fx" in cal.summary()
 
 
@@ -405,12 +406,12 @@ def _cv_calibrate(cv2, objs, imgs, model):
 def _check_agreement(cal, ref):
     rms, K, d, std_i, pve = ref
     np.testing.assert_allclose(cal.K, K, rtol=1e-6, atol=1e-6 * K[0, 0])
-    np.testing.assert_allclose(cal.dist, d, atol=1e-6)
+    np.testing.assert_allclose(cal.dist_coeffs, d, atol=1e-6)
     assert abs(cal.rms - rms) < 1e-8
     np.testing.assert_allclose(cal.per_view_rms, pve, atol=1e-7)
     # OpenCV's stdDeviationsIntrinsics are fx fy cx cy k1 k2 p1 p2 k3 ...
     cv_std = dict(zip(["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"], std_i, strict=False))
-    for name, s in cal.std_by_name.items():
+    for name, s in cal.std.items():
         assert np.isclose(s, cv_std[name], rtol=1e-4), name
 
 

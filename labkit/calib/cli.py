@@ -82,10 +82,10 @@ def result_dict(cal: ZhangCalibration, names: list[str]) -> dict[str, Any]:
         "image_size": list(cal.image_size),
         "distortion_model": cal.distortion,
         "K": cal.K.tolist(),
-        "dist_coeffs": cal.dist.tolist(),
+        "dist_coeffs": cal.dist_coeffs.tolist(),
         "param_names": list(cal.param_names),
         "params": cal.params.tolist(),
-        "std_1sigma": cal.std.tolist(),
+        "std_1sigma": [cal.std[n] for n in cal.param_names],
         "rms_px": cal.rms,
         "rms_definition": "sqrt(sum of squared residuals / number of points), "
         "as cv2.calibrateCamera",
@@ -112,8 +112,8 @@ def write_result(cal: ZhangCalibration, names: list[str], path: Path) -> None:
         text += f"image_width: {cal.image_size[0]}\nimage_height: {cal.image_size[1]}\n"
         text += f'distortion_model: "{cal.distortion}"\n'
         text += _yaml_matrix("camera_matrix", cal.K)
-        text += _yaml_matrix("distortion_coefficients", cal.dist[None, :])
-        text += _yaml_matrix("std_1sigma", cal.std[None, :])
+        text += _yaml_matrix("distortion_coefficients", cal.dist_coeffs[None, :])
+        text += _yaml_matrix("std_1sigma", np.array([list(cal.std.values())]))
         text += f"avg_reprojection_error: {cal.rms:.17g}\n"
         text += _yaml_matrix("per_view_reprojection_errors", cal.per_view_rms[:, None])
         path.write_text(text, encoding="utf-8")
@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     np.set_printoptions(precision=6, suppress=True)
     print(f"\nK =\n{cal.K}")
-    print(f"dist (k1 k2 p1 p2 k3) = {cal.dist}")
+    print(f"dist (k1 k2 p1 p2 k3) = {cal.dist_coeffs}")
     print("\nparameters with 1 sigma:")
     print(cal.summary())
     print("\nRMS per view (px):")

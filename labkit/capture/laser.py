@@ -1,15 +1,7 @@
-r"""The galvo laser-plane model and a virtual galvo laser scanner with ground truth.
+r"""A virtual galvo laser scanner with ground truth.
 
-A one-mirror galvanometric scanner (Yang et al., *Nanomanufacturing and Metrology*, 2018;
-seed 001) turns a laser line into a plane that rotates about the galvo shaft as the control
-voltage ``U`` changes. In the galvo frame *G* (``Y_G`` along the shaft, ``X_G`` the plane's
-normal at ``U = U_0``) the plane at rotation angle :math:`\theta` is
-
-.. math::
-
-    X_G \cos\theta + Z_G \sin\theta = 0, \qquad \theta = (U - U_0) / a,
-
-with *a* the scale factor in volts per degree (ideal 1 V/°, measured 0.958 V/° in the paper).
+The laser-plane model is :class:`labkit.models.laser.LaserPlaneModel` (re-exported here);
+the stripes are drawn by :mod:`labkit.synthetic.laser`.
 
 :class:`VirtualScanner` puts that model together with a :class:`~labkit.capture.SimulatedGalvo`
 (the real protocol over a pty), a flat target on a simulated linear stage, and a
@@ -19,7 +11,6 @@ the target, so :func:`~labkit.capture.scan` records the paper's experiment with 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,68 +18,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import check_positive, check_vector
-from labkit.capture.virtual import RayCache, VirtualCamera, checker_albedo, default_camera
+from labkit.capture.virtual import VirtualCamera, camera_model_dict, default_camera
 from labkit.geometry import R_from_euler, RigidTransform
+from labkit.models.laser import LaserPlaneModel
+from labkit.synthetic import RayCache
+from labkit.synthetic.laser import render_stripe_image, stripe_truth
 
 __all__ = ["LaserPlaneModel", "StripeScene", "SimulatedStage", "VirtualScanner"]
-
-
-@dataclass(frozen=True)
-class LaserPlaneModel:
-    """Laser plane rotating about the galvo shaft, angle linear in the control voltage.
-
-    Parameters
-    ----------
-    T_cam_galvo : RigidTransform
-        Galvo frame *G* in the camera frame (``Y_G`` = shaft axis through ``O_G``).
-    volts_per_deg : float
-        Scale factor *a* (V/°).
-    u0 : float
-        Voltage at which the plane normal is ``X_G``.
-
-    Examples
-    --------
-    >>> m = LaserPlaneModel(RigidTransform(), volts_per_deg=1.0)
-    >>> round(m.angle_deg(5.0), 6)
-    5.0
-    >>> n, d = m.plane_cam(0.0)
-    >>> n.tolist(), d
-    ([1.0, 0.0, 0.0], 0.0)
-    """
-
-    T_cam_galvo: RigidTransform = field(default_factory=RigidTransform)
-    volts_per_deg: float = 1.0
-    u0: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.T_cam_galvo, RigidTransform):
-            raise TypeError("expected `T_cam_galvo` to be a labkit.geometry.RigidTransform")
-        if not (math.isfinite(self.volts_per_deg) and self.volts_per_deg != 0):
-            raise ValueError(
-                f"expected a finite non-zero `volts_per_deg`, got {self.volts_per_deg!r}"
-            )
-
-    def angle_deg(self, volts: float) -> float:
-        """Rotation angle θ of the plane (degrees) at control voltage ``volts``."""
-        return (float(volts) - self.u0) / self.volts_per_deg
-
-    def plane_galvo(self, volts: float) -> NDArray[np.float64]:
-        """Return the plane's unit normal ``(cos θ, 0, sin θ)`` in the galvo frame (through O_G)."""
-        th = math.radians(self.angle_deg(volts))
-        return np.array([math.cos(th), 0.0, math.sin(th)])
-
-    def plane_cam(self, volts: float) -> tuple[NDArray[np.float64], float]:
-        """Return the plane ``n . p = d`` in the camera frame: unit normal ``n`` (3,) and ``d``."""
-        n = self.T_cam_galvo.R @ self.plane_galvo(volts)
-        return n, float(n @ self.T_cam_galvo.t)
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready ground truth."""
-        return {
-            "T_cam_galvo": self.T_cam_galvo.as_matrix().tolist(),
-            "volts_per_deg": self.volts_per_deg,
-            "u0": self.u0,
-        }
 
 
 class SimulatedStage:
@@ -148,46 +84,16 @@ class StripeScene:
 
     def stripe_truth(self, volts: float, position: float) -> dict[str, Any]:
         """Sample the true 3-D line where the laser plane meets the target."""
-        n, d = self.laser.plane_cam(volts)
-        T = self.T_cam_target(position)
-        m = T.R[:, 2]
-        direction = np.cross(n, m)
-        if np.linalg.norm(direction) < 1e-9:
-            raise ValueError("the laser plane is parallel to the target: no stripe")
-        direction /= np.linalg.norm(direction)
-        # a point on both planes: least-norm solution of [n; m] p = [d; m . t]
-        A = np.vstack([n, m])
-        p0 = np.linalg.lstsq(A, np.array([d, m @ T.t]), rcond=None)[0]
-        cols, rows = self.pattern_size
-        s = self.square_size
-        # parametrise in target coordinates and keep the part on the board
-        p0_b = T.R.T @ (p0 - T.t)
-        dir_b = T.R.T @ direction
-        lo, hi = np.array([-2 * s, -2 * s]), np.array([(cols + 1) * s, (rows + 1) * s])
-        ts = []
-        for k in range(2):
-            if abs(dir_b[k]) > 1e-12:
-                ts += [(lo[k] - p0_b[k]) / dir_b[k], (hi[k] - p0_b[k]) / dir_b[k]]
-        ts = np.sort(ts)
-        t_in = [
-            t
-            for t in ts
-            if np.all(p0_b[:2] + t * dir_b[:2] >= lo - 1e-9)
-            and np.all(p0_b[:2] + t * dir_b[:2] <= hi + 1e-9)
-        ]
-        if len(t_in) < 2:
-            pts = np.empty((0, 3))
-        else:
-            t = np.linspace(min(t_in), max(t_in), self.n_truth)
-            pts = T.apply(p0_b + t[:, None] * dir_b)
-        return {
-            "volts": float(volts),
-            "position": float(position),
-            "angle_deg": self.laser.angle_deg(volts),
-            "plane_cam": [*n.tolist(), d],
-            "T_cam_target": T.as_matrix().tolist(),
-            "stripe_points_cam": pts,
-        }
+        truth = stripe_truth(
+            self.laser,
+            self.T_cam_target(position),
+            volts,
+            self.pattern_size,
+            self.square_size,
+            n=self.n_truth,
+        )
+        truth["position"] = float(position)
+        return truth
 
     def render(
         self, camera: Any, pose: Any, image_size: tuple[int, int], rng: np.random.Generator | None
@@ -196,20 +102,19 @@ class StripeScene:
         volts, position = (float(v) for v in pose)
         if self._rays is None or self._rays.image_size != tuple(image_size):
             self._rays = RayCache(camera, image_size, self.supersample)
-        T = self.T_cam_target(position)
-        n, d = self.laser.plane_cam(volts)
-        xy, hit, n_dot_p = self._rays.hit_plane(T, extra=n)
-        albedo = checker_albedo(xy, self.pattern_size, self.square_size, background=0.0)
-        dist = n_dot_p - np.float32(d)
-        on_target = hit & (albedo > 0)
-        sheet = np.exp(-0.5 * (dist / np.float32(self.sheet_sigma)) ** 2)
-        light = np.where(on_target, 255.0 * self.ambient * albedo + self.peak * sheet, 0.0)
-        img = self._rays.downsample(light)
-        if self.noise_std > 0:
-            if rng is None:
-                raise ValueError("noise_std > 0 needs an `rng`")
-            img = img + rng.normal(0.0, self.noise_std, img.shape)
-        image = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        image = render_stripe_image(
+            self._rays,
+            self.laser,
+            self.T_cam_target(position),
+            volts,
+            self.pattern_size,
+            self.square_size,
+            sheet_sigma=self.sheet_sigma,
+            peak=self.peak,
+            ambient=self.ambient,
+            noise_std=self.noise_std,
+            rng=rng,
+        )
         truth = self.stripe_truth(volts, position)
         pts = truth["stripe_points_cam"]
         truth["stripe_px"] = camera.project(pts, invalid="nan") if len(pts) else np.empty((0, 2))
@@ -285,8 +190,6 @@ class VirtualScanner:
 
     def truth(self) -> dict[str, Any]:
         """JSON-ready ground truth of the bench (for a manifest)."""
-        from labkit.capture.virtual import camera_model_dict
-
         return {
             "laser": self.laser.as_dict(),
             "T_cam_target0": self.scene.T_cam_target0.as_matrix().tolist(),

@@ -5,7 +5,8 @@ more parameters always lower it. Three honest checks:
 
 - :func:`heldout_errors` - calibrate on training views, then predict test views (with a
   known pose, as in a lab where the board's pose is measured, or with the pose fitted to
-  the test view alone, :func:`fit_board_pose`, which leaves only the intrinsics to judge).
+  the test view alone, :func:`labkit.calib.board_pose.fit_board_pose`, which leaves only
+  the intrinsics to judge).
 - :func:`cross_validate_subsets` - calibrate disjoint subsets of the views and map how far
   apart their projections are over the image (:func:`projection_difference_map`), next to
   the spread that the covariance predicts (:mod:`labkit.diagnostics.uncertainty`): if the
@@ -24,14 +25,11 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
 
 from labkit._validate import check_image_size, check_rng
-from labkit.diagnostics.errors import _check_camera, _pair
+from labkit.calib.board_pose import fit_board_pose
+from labkit.diagnostics.checks import check_camera, check_view, per_view_objects, pixel_grid
 from labkit.diagnostics.uncertainty import projection_covariance
-from labkit.diagnostics.views import per_view_objects
-from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import RigidTransform
 
 __all__ = [
     "fit_board_pose",
@@ -44,62 +42,6 @@ __all__ = [
     "ModelComparison",
     "compare_models_heldout",
 ]
-
-
-def fit_board_pose(camera: Any, board_points: ArrayLike, q: ArrayLike) -> RigidTransform:
-    """Pose of a planar board from one view with known intrinsics (a PnP for boards).
-
-    Parameters
-    ----------
-    camera : PinholeCamera
-    board_points : (N, 3) array_like
-        ``z = 0`` in the board frame, ``N >= 4``.
-    q : (N, 2) array_like
-        Observed pixels.
-
-    Returns
-    -------
-    RigidTransform
-        ``T_cam_board`` minimising the reprojection error.
-
-    Notes
-    -----
-    Start: homography from the board plane to the undistorted normalised points, decomposed
-    with ``K = I`` (:func:`labkit.calib.zhang.extrinsics_from_homography`); then
-    Levenberg-Marquardt over the rotation vector and translation (``scipy.optimize.least_squares``).
-
-    Examples
-    --------
-    >>> from labkit.models import PinholeCamera
-    >>> from labkit.synthetic import make_chessboard
-    >>> cam = PinholeCamera(500.0, 500.0, 320.0, 240.0)
-    >>> board = make_chessboard((5, 4), 10.0)
-    >>> T = RigidTransform.from_rvec_tvec([0.2, -0.1, 0.05], [-20.0, -15.0, 200.0])
-    >>> est = fit_board_pose(cam, board, cam.project(board, T_cam_world=T))
-    >>> np.round(est.t, 6)
-    array([-20., -15., 200.])
-    """
-    from labkit.calib.zhang import extrinsics_from_homography, fit_homography
-
-    cam = _check_camera(camera)
-    P, qq = _pair(board_points, q)
-    if P.shape[0] < 4:
-        raise DegenerateConfigurationError(
-            f"a board pose needs at least 4 points, got {P.shape[0]}; detect more corners"
-        )
-    x = cam.normalized_from_pixels(qq)
-    if cam.distortion is not None:
-        x = cam.distortion.undistort(x)
-    H = fit_homography(P[:, :2], x)
-    R0, t0 = extrinsics_from_homography(np.eye(3), H)
-    T0 = RigidTransform(R0, t0)
-
-    def fun(z: NDArray[np.float64]) -> NDArray[np.float64]:
-        T = RigidTransform.from_rvec_tvec(z[:3], z[3:])
-        return (cam.project(P, T_cam_world=T, invalid="nan") - qq).ravel()
-
-    sol = least_squares(fun, np.r_[T0.rvec, T0.t], method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    return RigidTransform.from_rvec_tvec(sol.x[:3], sol.x[3:])
 
 
 @dataclass(frozen=True, repr=False)
@@ -173,12 +115,15 @@ def heldout_errors(
 
     Examples
     --------
-    >>> from labkit.synthetic import make_camera, make_chessboard, make_board_poses, synthesize_views
+    >>> from labkit.synthetic import (make_camera, make_chessboard, make_board_poses,
+    ...                               synthesize_views)
     >>> rng = np.random.default_rng(1)
     >>> cam = make_camera(rng, distortion="mild")
     >>> board = make_chessboard((7, 5), 30.0)
-    >>> views = synthesize_views(cam, board, make_board_poses(rng, 6, board_points=board, camera=cam))
-    >>> h = heldout_errors(board, views, (640, 480), train=[0, 1, 2, 3, 4], test=[5], distortion="brown5")
+    >>> poses = make_board_poses(rng, 6, board_points=board, camera=cam)
+    >>> views = synthesize_views(cam, board, poses)
+    >>> h = heldout_errors(board, views, (640, 480), train=[0, 1, 2, 3, 4], test=[5],
+    ...                    distortion="brown5")
     >>> h.rms < 1e-6
     True
     """
@@ -190,7 +135,8 @@ def heldout_errors(
     tr, te = _indices(train, nv, "train"), _indices(test, nv, "test")
     if set(tr) & set(te):
         raise ValueError(
-            f"`train` and `test` share views {sorted(set(tr) & set(te))}: a held-out view must not be trained on"
+            f"`train` and `test` share views {sorted(set(tr) & set(te))}: a held-out view must "
+            "not be trained on"
         )
     cal = calibrate_zhang(
         [objs[i] for i in tr], [views[i] for i in tr], image_size, distortion=distortion
@@ -200,8 +146,8 @@ def heldout_errors(
         raise ValueError(f"got {len(test_poses)} test poses for {len(te)} test views")
     poses, res = [], []
     for k, i in enumerate(te):
-        T = test_poses[k] if test_poses is not None else fit_board_pose(cam, objs[i], views[i])
-        P, q = _pair(objs[i], views[i])
+        T = test_poses[k] if test_poses is not None else fit_board_pose(cam, objs[i], views[i]).pose
+        P, q = check_view(objs[i], views[i])
         poses.append(T)
         res.append(q - cam.project(P, T_cam_world=T))
     sq = np.concatenate([np.sum(r**2, axis=1) for r in res])
@@ -272,13 +218,11 @@ def projection_difference_map(
     >>> d[0, 0], d.shape
     (array([1., 0.]), (2, 2, 2))
     """
-    from labkit.diagnostics.uncertainty import _grid
-
-    a, b = _check_camera(camera_a), _check_camera(camera_b)
+    a, b = check_camera(camera_a), check_camera(camera_b)
     size = image_size if image_size is not None else a.image_size
     if size is None:
         raise ValueError("pass `image_size`: camera A has none")
-    u, v = _grid(check_image_size(size), float(step))
+    u, v = pixel_grid(check_image_size(size), float(step))
     U, V = np.meshgrid(u, v)
     q = np.column_stack([U.ravel(), V.ravel()])
     rays = a.unproject(q, invalid="nan")
@@ -328,7 +272,8 @@ class CrossValidation:
         return (
             f"CrossValidation(subsets of {len(self.subsets[0])} and {len(self.subsets[1])} views, "
             f"difference rms {np.sqrt(np.nanmean(n**2)):.3g} px (max {np.nanmax(n):.3g}), "
-            f"predicted rms {np.sqrt(np.nanmean(self.predicted_sigma**2)):.3g} px, ratio {self.ratio:.2f})"
+            f"predicted rms {np.sqrt(np.nanmean(self.predicted_sigma**2)):.3g} px, "
+            f"ratio {self.ratio:.2f})"
         )
 
 
@@ -367,12 +312,13 @@ def cross_validate_subsets(
 
     Examples
     --------
-    >>> from labkit.synthetic import make_camera, make_chessboard, make_board_poses, synthesize_views
+    >>> from labkit.synthetic import (make_camera, make_chessboard, make_board_poses,
+    ...                               synthesize_views)
     >>> rng = np.random.default_rng(3)
     >>> cam = make_camera(rng, distortion="mild")
     >>> board = make_chessboard((7, 5), 30.0)
-    >>> views = synthesize_views(cam, board, make_board_poses(rng, 8, board_points=board, camera=cam),
-    ...                          noise_px=0.2, rng=rng)
+    >>> poses = make_board_poses(rng, 8, board_points=board, camera=cam)
+    >>> views = synthesize_views(cam, board, poses, noise_px=0.2, rng=rng)
     >>> cv = cross_validate_subsets(board, views, (640, 480), step=80)
     >>> cv.difference.shape, 0.2 < cv.ratio < 5
     ((6, 8, 2), True)
@@ -439,12 +385,15 @@ class ModelComparison:
         lines = [f"{'model':>8} {'params':>6} {'train rms':>10} {'held-out rms':>13}"]
         lines += [
             f"{m:>8} {n:6d} {t:10.4f} {h:13.4f}"
-            for m, n, t, h in zip(self.models, self.n_params, self.train_rms, self.heldout_rms)
+            for m, n, t, h in zip(
+                self.models, self.n_params, self.train_rms, self.heldout_rms, strict=True
+            )
         ]
         return "\n".join(lines)
 
     def __repr__(self) -> str:
-        return f"ModelComparison(models={self.models}, heldout_rms={np.round(self.heldout_rms, 4).tolist()}, best={self.best!r})"
+        held = np.round(self.heldout_rms, 4).tolist()
+        return f"ModelComparison(models={self.models}, heldout_rms={held}, best={self.best!r})"
 
 
 def compare_models_heldout(
@@ -461,12 +410,13 @@ def compare_models_heldout(
 
     Examples
     --------
-    >>> from labkit.synthetic import make_camera, make_chessboard, make_board_poses, synthesize_views
+    >>> from labkit.synthetic import (make_camera, make_chessboard, make_board_poses,
+    ...                               synthesize_views)
     >>> rng = np.random.default_rng(2)
     >>> cam = make_camera(rng, distortion="mild")
     >>> board = make_chessboard((7, 5), 30.0)
-    >>> views = synthesize_views(cam, board, make_board_poses(rng, 6, board_points=board, camera=cam),
-    ...                          noise_px=0.2, rng=rng)
+    >>> poses = make_board_poses(rng, 6, board_points=board, camera=cam)
+    >>> views = synthesize_views(cam, board, poses, noise_px=0.2, rng=rng)
     >>> mc = compare_models_heldout(board, views, (640, 480), models=("none", "radial2"))
     >>> mc.best
     'radial2'

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import check_points
+from labkit.diagnostics.checks import check_camera, check_pose, check_residual_views, check_view
 from labkit.errors import DegenerateConfigurationError
 
 __all__ = [
@@ -47,40 +48,6 @@ __all__ = [
     "errors_in_three_spaces",
     "error_formulas",
 ]
-
-
-def _check_camera(camera: Any) -> Any:
-    if hasattr(camera, "camera") and not hasattr(camera, "project"):  # a calibration result
-        camera = camera.camera
-    for attr in ("project", "normalized_from_pixels", "pixels_from_normalized", "unproject"):
-        if not hasattr(camera, attr):
-            raise TypeError(
-                f"expected `camera` to be a labkit.models.PinholeCamera (or a calibration "
-                f"result with .camera), got {type(camera).__name__}"
-            )
-    return camera
-
-
-def _check_pose(T_cam_board: Any) -> Any:
-    if not (
-        hasattr(T_cam_board, "R") and hasattr(T_cam_board, "t") and hasattr(T_cam_board, "apply")
-    ):
-        raise TypeError(
-            "expected `T_cam_board` to be a labkit.geometry.RigidTransform, got "
-            f"{type(T_cam_board).__name__}; build one with RigidTransform.from_rvec_tvec(rvec, tvec)"
-        )
-    return T_cam_board
-
-
-def _pair(board_points: ArrayLike, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    P = check_points(board_points, 3, name="board_points")
-    qq = check_points(q, 2, name="q")
-    if P.shape[0] != qq.shape[0]:
-        raise ValueError(
-            f"`board_points` has {P.shape[0]} points but `q` has {qq.shape[0]}; pass the "
-            f"corners of one view in the board's corner order"
-        )
-    return P, qq
 
 
 def distorted_pixel_residuals(
@@ -112,9 +79,9 @@ def distorted_pixel_residuals(
     >>> distorted_pixel_residuals(cam, [[1.0, 0.0, 0.0]], [[371.0, 240.0]], T)
     array([[1., 0.]])
     """
-    cam = _check_camera(camera)
-    P, qq = _pair(board_points, q)
-    T = _check_pose(T_cam_board)
+    cam = check_camera(camera)
+    P, qq = check_view(board_points, q)
+    T = check_pose(T_cam_board)
     return qq - cam.project(P, T_cam_world=T)
 
 
@@ -156,9 +123,9 @@ def undistorted_pixel_residuals(
     >>> undistorted_pixel_residuals(cam, [[1.0, 0.0, 0.0]], [[371.0, 240.0]], T)
     array([[1., 0.]])
     """
-    cam = _check_camera(camera)
-    P, qq = _pair(board_points, q)
-    T = _check_pose(T_cam_board)
+    cam = check_camera(camera)
+    P, qq = check_view(board_points, q)
+    T = check_pose(T_cam_board)
     p = T.apply(P)
     if np.any(p[:, 2] <= 0):
         raise ValueError("some board points are behind the camera (Z <= 0): check T_cam_board")
@@ -199,9 +166,9 @@ def board_points_from_pixels(camera: Any, q: ArrayLike, T_cam_board: Any) -> NDA
     >>> board_points_from_pixels(cam, [[370.0, 240.0]], T).round(12)
     array([[1., 0., 0.]])
     """
-    cam = _check_camera(camera)
+    cam = check_camera(camera)
     qq = check_points(q, 2, name="q")
-    T = _check_pose(T_cam_board)
+    T = check_pose(T_cam_board)
     R, t = np.asarray(T.R, float), np.asarray(T.t, float)
     d = cam.unproject(qq)
     n = R[:, 2]
@@ -223,8 +190,9 @@ def _planar(P: NDArray[np.float64]) -> None:
     scale = max(1.0, float(np.abs(P[:, :2]).max()))
     if np.abs(P[:, 2]).max() > 1e-9 * scale:
         raise ValueError(
-            "object-space errors need a planar board with z = 0 in its own frame; got points with "
-            f"|z| up to {np.abs(P[:, 2]).max():.3g}: pass one board (e.g. make_chessboard) and its pose"
+            "object-space errors need a planar board with z = 0 in its own frame; got points "
+            f"with |z| up to {np.abs(P[:, 2]).max():.3g}: pass one board (e.g. "
+            "make_chessboard) and its pose"
         )
 
 
@@ -254,7 +222,7 @@ def object_space_residuals(
     >>> object_space_residuals(cam, [[1.0, 0.0, 0.0]], [[375.0, 240.0]], T).round(12)
     array([[0.1, 0. ]])
     """
-    P, qq = _pair(board_points, q)
+    P, qq = check_view(board_points, q)
     _planar(P)
     return board_points_from_pixels(camera, qq, T_cam_board)[:, :2] - P[:, :2]
 
@@ -296,7 +264,8 @@ class ThreeSpaceErrors:
     def __repr__(self) -> str:
         r = self.rms
         return (
-            f"ThreeSpaceErrors(n={self.distorted_px.shape[0]}, rms distorted={r['distorted_px']:.4g} px, "
+            f"ThreeSpaceErrors(n={self.distorted_px.shape[0]}, "
+            f"rms distorted={r['distorted_px']:.4g} px, "
             f"undistorted={r['undistorted_px']:.4g} px, object={r['object']:.4g} board units)"
         )
 
@@ -320,18 +289,6 @@ def errors_in_three_spaces(
         undistorted_pixel_residuals(camera, board_points, q, T_cam_board),
         object_space_residuals(camera, board_points, q, T_cam_board),
     )
-
-
-def _views(residuals: Any) -> list[NDArray[np.float64]]:
-    if isinstance(residuals, np.ndarray) and residuals.ndim == 2:
-        residuals = [residuals]
-    try:
-        views = [check_points(r, 2, name=f"residuals[{i}]") for i, r in enumerate(residuals)]
-    except TypeError:
-        raise
-    if not views:
-        raise ValueError("expected at least one view of residuals, got none")
-    return views
 
 
 @dataclass(frozen=True, repr=False)
@@ -365,7 +322,7 @@ class ErrorFormulas:
     n_views: int
 
     def table(self) -> str:
-        """The five numbers, one per line, with their formulas."""
+        """Return the five numbers, one per line, with their formulas."""
         rows = [
             ("rms", self.rms, "sqrt(sum |e|^2 / N)        cv2.calibrateCamera"),
             ("rms_per_coordinate", self.rms_per_coordinate, "sqrt(sum |e|^2 / 2N)       per axis"),
@@ -383,7 +340,8 @@ class ErrorFormulas:
         return (
             f"ErrorFormulas(rms={self.rms:.4g}, rms_per_coordinate={self.rms_per_coordinate:.4g}, "
             f"mean_norm={self.mean_norm:.4g}, mean_view_rms={self.mean_view_rms:.4g}, "
-            f"opencv_tutorial={self.opencv_tutorial:.4g}, n_points={self.n_points}, n_views={self.n_views})"
+            f"opencv_tutorial={self.opencv_tutorial:.4g}, n_points={self.n_points}, "
+            f"n_views={self.n_views})"
         )
 
 
@@ -415,7 +373,7 @@ def error_formulas(residuals: Sequence[ArrayLike] | ArrayLike) -> ErrorFormulas:
     >>> round(f.rms, 6), round(f.mean_norm, 6), round(f.opencv_tutorial, 6)
     (0.5, 0.5, 0.1)
     """
-    views = _views(residuals)
+    views = check_residual_views(residuals)
     sq = [np.sum(r**2, axis=1) for r in views]
     allsq = np.concatenate(sq)
     n = int(allsq.size)

@@ -36,6 +36,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_points, check_rng
+from labkit.diagnostics.checks import pixel_grid
+from labkit.models import PinholeCamera
 
 __all__ = [
     "ParameterCorrelationWarning",
@@ -47,7 +49,7 @@ __all__ = [
     "monte_carlo_projection_sigma",
 ]
 
-_ALL = ("fx", "fy", "cx", "cy", "skew", "k1", "k2", "p1", "p2", "k3")
+_ALL = PinholeCamera.PARAM_NAMES
 
 
 class ParameterCorrelationWarning(UserWarning):
@@ -92,11 +94,11 @@ class CorrelationReport:
     messages: tuple[str, ...]
 
     def table(self) -> str:
-        """The correlation matrix as text."""
+        """Return the correlation matrix as text."""
         head = "      " + " ".join(f"{n:>7}" for n in self.names)
         rows = [
             f"{n:>5} " + " ".join(f"{v:7.3f}" for v in row)
-            for n, row in zip(self.names, self.correlation)
+            for n, row in zip(self.names, self.correlation, strict=True)
         ]
         return "\n".join([head, *rows])
 
@@ -147,8 +149,9 @@ def correlation_from_covariance(
     >>> rep.correlation.round(3)
     array([[1.  , 0.99],
            [0.99, 1.  ]])
-    >>> rep.messages[0]
-    'k2 and k3 are highly correlated (rho = +0.990): the data cannot tell them apart; fix one or add views covering the image corners'
+    >>> print(rep.messages[0])  # doctest: +NORMALIZE_WHITESPACE
+    k2 and k3 are highly correlated (rho = +0.990): the data cannot tell them apart; fix one
+    or add views covering the image corners
     """
     C = _check_cov(covariance)
     n = C.shape[0]
@@ -180,8 +183,8 @@ def correlation_from_covariance(
     ]
     if cond > max_condition:
         msgs.append(
-            f"the correlation matrix is nearly singular (condition number {cond:.3g}): some combination "
-            f"of parameters is not determined; simplify the model or add varied views"
+            f"the correlation matrix is nearly singular (condition number {cond:.3g}): some "
+            f"combination of parameters is not determined; simplify the model or add varied views"
         )
     if warn:
         for m in msgs:
@@ -290,13 +293,6 @@ class UncertaintyMap:
         )
 
 
-def _grid(
-    image_size: tuple[int, int], step: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    w, h = image_size
-    return np.arange(0.0, w - 0.5, step), np.arange(0.0, h - 0.5, step)
-
-
 def projection_uncertainty_map(
     camera: Any,
     covariance: ArrayLike | None = None,
@@ -305,7 +301,7 @@ def projection_uncertainty_map(
     image_size: tuple[int, int] | None = None,
     step: float = 20.0,
 ) -> UncertaintyMap:
-    """The 1-sigma projection uncertainty (px) over the whole image, from the covariance.
+    """Map the 1-sigma projection uncertainty (px) over the whole image, from the covariance.
 
     Parameters
     ----------
@@ -342,7 +338,7 @@ def projection_uncertainty_map(
     if size is None:
         raise ValueError("pass `image_size`: the camera has none")
     size = check_image_size(size)
-    u, v = _grid(size, float(step))
+    u, v = pixel_grid(size, float(step))
     U, V = np.meshgrid(u, v)
     cov = projection_covariance(cam, np.column_stack([U.ravel(), V.ravel()]), C, names)
     cov = cov.reshape(len(v), len(u), 2, 2)
@@ -383,8 +379,6 @@ def monte_carlo_projection_sigma(
     >>> bool(abs(s[0] - np.sqrt(2)) < 0.05)
     True
     """
-    from labkit.models import PinholeCamera
-
     cam, C, names = _unpack(camera, covariance, param_names)
     qq = check_points(q, 2, name="q")
     g = check_rng(rng) if rng is not None else np.random.default_rng()

@@ -33,7 +33,7 @@ from labkit._validate import (
     check_pattern_size,
     check_points,
 )
-from labkit.diagnostics.errors import _check_camera
+from labkit.diagnostics.checks import check_camera
 
 __all__ = [
     "undistort_maps",
@@ -63,7 +63,7 @@ def _new_K(cam: Any, new_K: ArrayLike | None) -> NDArray[np.float64]:
 def undistort_maps(
     camera: Any, *, new_K: ArrayLike | None = None, image_size: tuple[int, int] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Sampling maps ``(map_u, map_v)``, each ``(H, W)`` float64, that undistort an image.
+    """Return sampling maps ``(map_u, map_v)``, each ``(H, W)`` float64, undistorting an image.
 
     Parameters
     ----------
@@ -83,12 +83,13 @@ def undistort_maps(
     Examples
     --------
     >>> from labkit.models import PinholeCamera, BrownConrady
-    >>> cam = PinholeCamera(100.0, 100.0, 1.5, 1.0, distortion=BrownConrady(k1=-0.5), image_size=(4, 3))
+    >>> cam = PinholeCamera(100.0, 100.0, 1.5, 1.0, distortion=BrownConrady(k1=-0.5),
+    ...                     image_size=(4, 3))
     >>> mu, mv = undistort_maps(cam)
     >>> mu.shape, float(mu[1, 1].round(6)), float(mu[0, 0].round(6))
     ((3, 4), 1.000006, 0.000244)
     """
-    cam = _check_camera(camera)
+    cam = check_camera(camera)
     size = image_size if image_size is not None else cam.image_size
     if size is None:
         raise ValueError("pass `image_size`: the camera has none")
@@ -165,7 +166,7 @@ def undistort_pixels(
     >>> undistort_pixels(PinholeCamera(100.0, 100.0, 1.5, 1.0), [[2.0, 3.0]])
     array([[2., 3.]])
     """
-    cam = _check_camera(camera)
+    cam = check_camera(camera)
     qq = check_points(q, 2, name="q", min_n=0)
     x = cam.normalized_from_pixels(qq)
     if cam.distortion is not None:
@@ -175,7 +176,7 @@ def undistort_pixels(
 
 
 def board_lines(corners: ArrayLike, pattern_size: Any) -> list[NDArray[np.float64]]:
-    """The rows and then the columns of a detected chessboard, as point sequences.
+    """Return the rows and then the columns of a detected chessboard, as point sequences.
 
     Parameters
     ----------

@@ -22,27 +22,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_positive
-from labkit.diagnostics.errors import _views
+from labkit.diagnostics.checks import check_residual_views, per_view_objects
 from labkit.errors import DegenerateConfigurationError
+from labkit.robust import robust_z
 
 __all__ = ["PerViewStats", "per_view_stats", "robust_outlier_flags", "LeaveOneOut", "leave_one_out"]
-
-#: ``0.6745 = Phi^-1(3/4)``: makes the MAD a consistent estimate of sigma for Gaussian data.
-_MAD_SCALE = 0.6744897501960817
-
-
-def per_view_objects(object_points: Any, n_views: int) -> list[Any]:
-    """One board for every view, or a list of per-view boards, as a list of length ``n_views``."""
-    if isinstance(object_points, np.ndarray) or (
-        len(object_points) and np.ndim(object_points[0]) == 1
-    ):
-        return [object_points] * n_views
-    objs = list(object_points)
-    if len(objs) != n_views:
-        raise ValueError(
-            f"got {len(objs)} boards for {n_views} views; pass one board, or one per view"
-        )
-    return objs
 
 
 @dataclass(frozen=True, repr=False)
@@ -63,7 +47,8 @@ class PerViewStats:
     def __repr__(self) -> str:
         worst = int(np.argmax(self.rms))
         return (
-            f"PerViewStats(views={self.n_views}, rms {self.rms.min():.3g}..{self.rms.max():.3g} px, "
+            f"PerViewStats(views={self.n_views}, "
+            f"rms {self.rms.min():.3g}..{self.rms.max():.3g} px, "
             f"worst view index {worst})"
         )
 
@@ -86,7 +71,7 @@ def per_view_stats(residuals: Sequence[ArrayLike] | ArrayLike) -> PerViewStats:
     >>> s.rms.round(6), s.max_norm
     (array([0.353553, 1.      ]), array([0.5, 1. ]))
     """
-    views = _views(residuals)
+    views = check_residual_views(residuals)
     norms = [np.sqrt(np.sum(r**2, axis=1)) for r in views]
     return PerViewStats(
         rms=np.array([np.sqrt(np.mean(n**2)) for n in norms]),
@@ -148,14 +133,7 @@ def robust_outlier_flags(
     if not np.all(np.isfinite(x)):
         raise ValueError("expected finite `values`; drop views whose error is NaN first")
     thr = check_positive(threshold, name="threshold")
-    med = np.median(x)
-    dev = x - med
-    mad = np.median(np.abs(dev))
-    if mad > 0:
-        z = _MAD_SCALE * dev / mad
-    else:
-        meanad = np.mean(np.abs(dev))
-        z = dev / (meanad * np.sqrt(np.pi / 2)) if meanad > 0 else np.zeros_like(x)
+    z = robust_z(x)
     flags = (np.abs(z) if two_sided else z) > thr
     return flags, z
 
@@ -199,7 +177,7 @@ class LeaveOneOut:
         head = f"{'view':>8} " + " ".join(f"{'d' + n + '/sigma':>11}" for n in self.names)
         lines = [head] + [
             f"{lab:>8} " + " ".join(f"{v:11.2f}" for v in row)
-            for lab, row in zip(labels, self.influence)
+            for lab, row in zip(labels, self.influence, strict=True)
         ]
         return "\n".join(lines)
 
@@ -207,7 +185,8 @@ class LeaveOneOut:
         worst = np.abs(self.influence).max(axis=1)
         v = int(np.argmax(worst))
         return (
-            f"LeaveOneOut(views={len(self.without)}, params={self.names}, most influential view index "
+            f"LeaveOneOut(views={len(self.without)}, params={self.names}, "
+            "most influential view index "
             f"{v} ({worst[v]:.2f} sigma))"
         )
 
@@ -253,12 +232,13 @@ def leave_one_out(
 
     Examples
     --------
-    >>> from labkit.synthetic import make_camera, make_chessboard, make_board_poses, synthesize_views
+    >>> from labkit.synthetic import (make_camera, make_chessboard, make_board_poses,
+    ...                               synthesize_views)
     >>> rng = np.random.default_rng(0)
     >>> cam = make_camera(rng, distortion="mild")
     >>> board = make_chessboard((7, 5), 30.0)
-    >>> views = synthesize_views(cam, board, make_board_poses(rng, 5, board_points=board, camera=cam),
-    ...                          noise_px=0.2, rng=rng)
+    >>> poses = make_board_poses(rng, 5, board_points=board, camera=cam)
+    >>> views = synthesize_views(cam, board, poses, noise_px=0.2, rng=rng)
     >>> loo = leave_one_out(board, views, (640, 480))
     >>> loo.without.shape
     (5, 3)
@@ -270,7 +250,8 @@ def leave_one_out(
     nv = len(views)
     if nv < min_views() + 1:
         raise DegenerateConfigurationError(
-            f"leave-one-out needs at least {min_views() + 1} views (one more than a calibration), got {nv}; "
+            f"leave-one-out needs at least {min_views() + 1} views (one more than a "
+            f"calibration), got {nv}; "
             f"add views"
         )
     objs = per_view_objects(object_points, nv)
@@ -279,7 +260,8 @@ def leave_one_out(
     for n in names:
         if n not in full.param_names:
             raise ValueError(
-                f"{n!r} is not a free parameter of the {distortion!r} model; free: {full.param_names}"
+                f"{n!r} is not a free parameter of the {distortion!r} model; "
+                f"free: {full.param_names}"
             )
     idx = [full.param_names.index(n) for n in names]
     rows = []
@@ -290,5 +272,5 @@ def leave_one_out(
         )
         rows.append(np.asarray(cal.params)[idx])
     return LeaveOneOut(
-        names, np.asarray(full.params)[idx], np.asarray(full.std)[idx], np.array(rows)
+        names, np.asarray(full.params)[idx], np.array([full.std[n] for n in names]), np.array(rows)
     )

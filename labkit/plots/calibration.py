@@ -1,10 +1,10 @@
 """Figures that judge a calibration: per-view error, residual vectors, extrinsics in 3-D.
 
-Every function takes either a calibration result (anything with the attributes of
-:class:`labkit.calib.zhang.ZhangCalibration`: ``per_view_rms``, ``rms``, ``residuals``,
-``image_points``, ``object_points``, ``rvecs``, ``tvecs``, ``K``, ``image_size``) or the
-plain arrays, an optional ``ax``, and returns the axes it drew on. None calls
-``plt.show()``.
+Every function takes either a calibration result (the contract of
+:mod:`labkit.calib.result`, e.g. :class:`labkit.calib.zhang.ZhangCalibration`:
+``per_view_rms``, ``rms``, ``residuals`` (observed minus predicted), ``image_points``,
+``object_points``, ``poses``, ``camera``, ``image_size``) or the plain arrays, an optional
+``ax``, and returns the axes it drew on. None calls ``plt.show()``.
 """
 
 from __future__ import annotations
@@ -239,10 +239,14 @@ def plot_extrinsics(
     """
     if frame not in ("camera", "board"):
         raise ValueError(f"expected frame 'camera' or 'board', got {frame!r}")
-    rv = np.asarray(rvecs if rvecs is not None else result.rvecs, float).reshape(-1, 3)
-    tv = np.asarray(tvecs if tvecs is not None else result.tvecs, float).reshape(-1, 3)
+    if rvecs is None:
+        rvecs = [T.rvec for T in result.poses]
+    if tvecs is None:
+        tvecs = [T.t for T in result.poses]
+    rv = np.asarray(rvecs, float).reshape(-1, 3)
+    tv = np.asarray(tvecs, float).reshape(-1, 3)
     obj = object_points if object_points is not None else result.object_points
-    Km = np.asarray(K if K is not None else result.K, float)
+    Km = np.asarray(K if K is not None else result.camera.K, float)
     size = image_size if image_size is not None else result.image_size
     idx = list(views) if views is not None else list(range(len(rv)))
     ax = _axes(ax, projection="3d", figsize=(6, 5))
@@ -297,12 +301,12 @@ def plot_std(result: Any, ax: Any = None, *, relative: bool = True) -> Any:
     >>> matplotlib.use("Agg")
     >>> from types import SimpleNamespace
     >>> r = SimpleNamespace(param_names=("fx", "k1"), params=np.array([500.0, -0.2]),
-    ...                     std=np.array([1.0, 0.01]))
+    ...                     std={"fx": 1.0, "k1": 0.01})
     >>> len(plot_std(r).patches)
     2
     """
     names = list(result.param_names)
-    s = np.asarray(result.std, float)
+    s = np.array([result.std[n] for n in names], float)
     v = np.asarray(result.params, float)
     val = 100 * s / np.maximum(np.abs(v), 1e-300) if relative else s
     ax = _axes(ax, figsize=(5, 0.35 * len(names) + 1))

@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from labkit._validate import check_image, check_points, check_positive
-from labkit.sky.projection import project_directions
+from labkit.models import project_directions
+from labkit.robust import robust_sigma
 
 __all__ = ["StarDetections", "StarMatches", "detect_stars", "identify_stars", "match_catalog"]
 
@@ -176,8 +177,7 @@ def detect_stars(
         raise ValueError("the mask leaves no pixel to search")
     bg = _background(img, valid, int(background_tile))
     res = img - bg
-    mad = np.median(np.abs(res[valid] - np.median(res[valid])))
-    sigma = float(1.4826 * mad) if mad > 0 else float(np.std(res[valid]) or 1.0)
+    sigma = robust_sigma(res[valid]) or float(np.std(res[valid]) or 1.0)
     # hot pixels: a pixel far above all four neighbours (a real PSF always spills into them),
     # isolated or sitting on a star; replace it by the mean of its neighbours
     pad = np.pad(res, 1, mode="edge")
@@ -347,10 +347,10 @@ def identify_stars(
 
 
 def match_catalog(
-    detected: ArrayLike,
-    directions: ArrayLike,
-    R_cam_ref: ArrayLike,
     camera: Any,
+    directions: ArrayLike,
+    detected: ArrayLike,
+    R_cam_ref: ArrayLike,
     *,
     image_size: tuple[int, int] | None = None,
     min_altitude_deg: float | None = 0.0,
@@ -361,16 +361,16 @@ def match_catalog(
 
     Parameters
     ----------
-    detected : (K, 2) array_like or StarDetections
-        Detected centroids.
-    directions : (N, 3) array_like or StarDirections
-        Reference-frame (ENU) directions of the catalogue stars.
-    R_cam_ref : (3, 3) array_like
-        Approximate posture.
     camera : fisheye model
         Approximate intrinsics.
+    directions : (N, 3) array_like or StarDirections
+        Reference-frame (ENU) directions of the catalogue stars.
+    detected : (K, 2) array_like or StarDetections
+        Detected centroids.
+    R_cam_ref : (3, 3) array_like
+        Approximate posture.
     image_size, min_altitude_deg
-        Visibility of predictions (see :func:`labkit.sky.projection.project_directions`).
+        Visibility of predictions (see :func:`labkit.models.project_directions`).
     max_distance_px, ambiguity_ratio
         As in :func:`identify_stars`. Pick ``max_distance_px`` larger than the expected
         prediction error but smaller than the typical star spacing.
@@ -387,7 +387,7 @@ def match_catalog(
         directions = directions.enu
     v = check_points(directions, 3, name="directions")
     pred, _ = project_directions(
-        v, R_cam_ref, camera, image_size=image_size, min_altitude_deg=min_altitude_deg
+        camera, v, R_cam_ref, image_size=image_size, min_altitude_deg=min_altitude_deg
     )
     m = identify_stars(
         detected, pred, max_distance_px=max_distance_px, ambiguity_ratio=ambiguity_ratio

@@ -97,8 +97,9 @@ def distortion_sliders(
     def redraw(_change: Any = None) -> None:
         v = {n: s.value for n, s in sl.items()}
         png = _png(draw_distortion(**v))
-        status.value = "k1 %.2f, k2 %.2f, p1 %.4f, p2 %.4f, k3 %.2f" % tuple(
-            v[n] for n in ("k1", "k2", "p1", "p2", "k3")
+        status.value = (
+            f"k1 {v['k1']:.2f}, k2 {v['k2']:.2f}, p1 {v['p1']:.4f}, p2 {v['p2']:.4f}, "
+            f"k3 {v['k3']:.2f}"
         )
         with out:
             out.clear_output(wait=True)

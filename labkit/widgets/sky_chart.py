@@ -52,15 +52,15 @@ def draw_sky_chart(
     from matplotlib.figure import Figure
     from scipy.spatial import cKDTree
 
+    from labkit.models import project_directions
     from labkit.plots.sky import plot_star_overlay
-    from labkit.sky.projection import project_directions
 
     det = np.asarray(getattr(detected, "pixels", detected), dtype=np.float64).reshape(-1, 2)
     v = np.asarray(getattr(directions, "enu", directions), dtype=np.float64).reshape(-1, 3)
     mags = np.asarray(vmag, dtype=np.float64).reshape(-1)
     sel = np.flatnonzero(mags <= max_magnitude)
     q, ok = project_directions(
-        v[sel], R_cam_ref, camera, image_size=image_size, min_altitude_deg=0.0
+        camera, v[sel], R_cam_ref, image_size=image_size, min_altitude_deg=0.0
     )
     fig = Figure(figsize=(5.6, 5.6), dpi=80)
     ax = fig.add_subplot()

@@ -72,8 +72,9 @@ def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None)
     >>> from types import SimpleNamespace
     >>> cal = SimpleNamespace(
     ...     per_view_rms=np.array([0.2, 0.3]), rms=0.25, residuals=[np.zeros((1, 2))] * 2,
-    ...     image_points=[np.array([[10.0, 10]])] * 2, image_size=(64, 48), K=np.eye(3),
-    ...     param_names=("fx",), params=np.array([1.0]), std=np.array([0.1]), distortion="none")
+    ...     image_points=[np.array([[10.0, 10]])] * 2, image_size=(64, 48),
+    ...     camera=SimpleNamespace(K=np.eye(3)), param_names=("fx",), params=np.array([1.0]),
+    ...     std={"fx": 0.1}, distortion="none")
     >>> len(draw_zhang_views(cal).axes)
     2
     """
@@ -86,8 +87,8 @@ def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None)
     ax2 = fig.add_subplot(1, 2, 2)
     plot_per_view_rms(cal, ax1, labels=labels)
     plot_residuals(cal, ax2)
-    std = dict(zip(cal.param_names, cal.std, strict=False))
-    K = cal.K
+    std = cal.std
+    K = cal.camera.K
     fig.suptitle(
         f"fx = {K[0, 0]:.2f} ± {std.get('fx', 0):.2f}   "
         f"fy = {K[1, 1]:.2f} ± {std.get('fy', 0):.2f}   "
