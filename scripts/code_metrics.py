@@ -53,6 +53,55 @@ def imports(tree: ast.AST, mod: str, is_pkg: bool):
                     yield a.name, []
 
 
+# Lines that write (part of) the Brown-Conrady model, in any of the spellings the kit has
+# used: the radial polynomial 1 + k1 r^2 + ... (expanded or Horner), its derivative by r^2,
+# and the coefficient columns x r^2, x r^4, x r^6 of its linear form.
+_BC_PATTERNS = [
+    r"1(\.0)?\s*\+\s*k1\s*\*\s*r2",
+    r"k1\s*\*\s*r2\s*\+\s*k2\s*\*\s*r(2\s*\*\*\s*2|4)",
+    r"1(\.0)?\s*\+\s*r2\s*\*\s*\(\s*k1",
+    r"k1\s*\+\s*(2\s*\*\s*k2\s*\*\s*r2|r2\s*\*\s*\(\s*2\s*\*\s*k2)",
+    r"\b\w+\s*\*\s*r2\s*\*\*\s*[23]\b",
+    r"\b\w+\s*\*\s*r4\s*\*\s*r2\b",
+]
+# The pinhole projection with skew, u = fx x_d + s y_d + cx, however its operands are named.
+_PROJ_PATTERN = re.compile(
+    r"(\bfx|self\.fx|x\[0\])\s*\*\s*[\w\[\]:, ]+\s*\+\s*(\bs|self\.skew|x\[4\])\s*\*"
+)
+
+
+def _enclosing(tree: ast.AST) -> dict[int, str]:
+    """Line number -> name of the innermost function containing it."""
+    out: dict[int, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for ln in range(node.lineno, (node.end_lineno or node.lineno) + 1):
+                if ln not in out or node.lineno > out[ln][0]:
+                    out[ln] = (node.lineno, node.name)  # type: ignore[assignment]
+    return {k: v[1] for k, v in out.items()}  # type: ignore[index]
+
+
+def _model_sites(paths: dict[str, Path]) -> tuple[list[str], list[str]]:
+    """Functions writing the Brown-Conrady model, and those writing the pinhole projection."""
+    bc_re = [re.compile(p) for p in _BC_PATTERNS]
+    bc: list[str] = []
+    proj: list[str] = []
+    for p in paths.values():
+        text = p.read_text(encoding="utf-8")
+        where = _enclosing(ast.parse(text))
+        for i, line in enumerate(text.splitlines(), 1):
+            code = line.split("#")[0]
+            if code.lstrip().startswith((">>>", "...")) or code.strip().startswith(('"', "'")):
+                continue  # doctests and strings (hints, messages) are not code
+            code = code.replace("d[0]", "k1")
+            site = f"{p.relative_to(ROOT)}:{where.get(i, '<module>')}"
+            if any(r.search(code) for r in bc_re) and site not in bc:
+                bc.append(site)
+            if _PROJ_PATTERN.search(code) and site not in proj:
+                proj.append(site)
+    return bc, proj
+
+
 def main() -> int:
     mods: dict[str, ast.AST] = {}
     paths: dict[str, Path] = {}
@@ -93,15 +142,7 @@ def main() -> int:
     cycles = sorted(
         {tuple(sorted((a, b))) for a, bs in pgraph.items() for b in bs if a in pgraph.get(b, set())}
     )
-    bc = []
-    pat = re.compile(
-        r"1(\.0)?\s*\+\s*k1\s*\*\s*r2|k1\s*\*\s*r2\s*\+\s*k2\s*\*\s*r2\s*\*\*\s*2|"
-        r"1(\.0)?\s*\+\s*r2\s*\*\s*\(\s*k1"
-    )
-    for m, p in paths.items():
-        for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1):
-            if pat.search(line.replace("d[0]", "k1")):
-                bc.append(f"{p.relative_to(ROOT)}:{i}")
+    bc, proj = _model_sites(paths)
     report = {
         "lines": lines,
         "modules": len(mods),
@@ -109,6 +150,8 @@ def main() -> int:
         "package_import_cycles": [list(c) for c in cycles],
         "private_cross_module_imports": private,
         "brown_conrady_radial_polynomial_sites": bc,
+        "brown_conrady_files": sorted({b.split(":")[0] for b in bc}),
+        "pinhole_projection_sites": proj,
     }
     if "--json" in sys.argv:
         print(json.dumps(report, indent=2))
@@ -123,8 +166,15 @@ def main() -> int:
     print(f"private names imported across modules: {len(private)}")
     for s in private[:40]:
         print(f"  {s}")
-    print(f"places writing the Brown-Conrady radial polynomial: {len(bc)}")
+    bc_files = sorted({b.split(":")[0] for b in bc})
+    print(
+        f"places writing the Brown-Conrady model (radial polynomial, its derivatives or its "
+        f"coefficient columns): {len(bc)} functions in {len(bc_files)} file(s)"
+    )
     for s in bc:
+        print(f"  {s}")
+    print(f"places writing the pinhole projection u = fx x_d + s y_d + cx: {len(proj)}")
+    for s in proj:
         print(f"  {s}")
     return 0
 

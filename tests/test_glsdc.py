@@ -55,8 +55,8 @@ def exp_problem():
     t = np.linspace(0.0, 2.0, 15)
     y = 3.0 * np.exp(-0.7 * t) + 0.5
 
-    def r(x):
-        return x[0] * np.exp(x[1] * t) + x[2] - y
+    def r(x):  # observed minus predicted
+        return y - (x[0] * np.exp(x[1] * t) + x[2])
 
     def J(x):
         e = np.exp(x[1] * t)
@@ -136,19 +136,20 @@ def test_glsdc_linear_model_is_one_step_and_covariance_formula(rng):
     x_true = np.array([1.0, -2.0, 0.5])
     sigma = 0.1
     y = A @ x_true + rng.normal(scale=sigma, size=50)
-    res = glsdc(lambda x: A @ x - y, np.zeros(3), jacobian=lambda x: A)
+    res = glsdc(lambda x: y - A @ x, np.zeros(3), jacobian=lambda x: A)
     x_ls = np.linalg.lstsq(A, y, rcond=None)[0]
     np.testing.assert_allclose(res.x, x_ls, rtol=1e-12)
     assert res.iterations <= 2
-    r = A @ x_ls - y
+    r = y - A @ x_ls
     s2 = r @ r / (50 - 3)
+    np.testing.assert_allclose(res.residuals, r, atol=1e-12)  # observed minus predicted
     np.testing.assert_allclose(res.covariance, s2 * np.linalg.inv(A.T @ A), rtol=1e-10)
     assert res.sigma2 == pytest.approx(s2, rel=1e-12)
     np.testing.assert_allclose(res.std, np.sqrt(np.diag(res.covariance)))
     # absolute weights: covariance (A^T W A)^-1 with W = 1/sigma^2
     w = np.full(50, 1 / sigma**2)
     res_abs = glsdc(
-        lambda x: A @ x - y, np.zeros(3), jacobian=lambda x: A, weights=w, absolute_sigma=True
+        lambda x: y - A @ x, np.zeros(3), jacobian=lambda x: A, weights=w, absolute_sigma=True
     )
     np.testing.assert_allclose(res_abs.covariance, sigma**2 * np.linalg.inv(A.T @ A), rtol=1e-10)
     assert res_abs.sigma2 == 1.0
@@ -158,7 +159,7 @@ def test_glsdc_weights_change_estimate_as_weighted_ls(rng):
     A = rng.normal(size=(20, 2))
     y = rng.normal(size=20)
     w = rng.uniform(0.1, 10, size=20)
-    res = glsdc(lambda x: A @ x - y, np.zeros(2), jacobian=lambda x: A, weights=w)
+    res = glsdc(lambda x: y - A @ x, np.zeros(2), jacobian=lambda x: A, weights=w)
     expected = np.linalg.solve(A.T @ (w[:, None] * A), A.T @ (w * y))
     np.testing.assert_allclose(res.x, expected, rtol=1e-11)
 
@@ -173,12 +174,12 @@ def test_glsdc_agrees_with_scipy_on_noisy_data(rng):
     t, y, r, J = exp_problem()
     y_noisy = y + rng.normal(scale=0.05, size=y.shape)
 
-    def rn(x):
-        return r(x) + y - y_noisy
+    def rn(x):  # observed (noisy) minus predicted
+        return r(x) - y + y_noisy
 
     res = glsdc(rn, [1.0, -0.1, 0.0], jacobian=J, tol=1e-14)
-    ref = least_squares(
-        rn, [1.0, -0.1, 0.0], jac=J, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15
+    ref = least_squares(  # scipy takes predicted minus observed
+        lambda x: -rn(x), [1.0, -0.1, 0.0], jac=J, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15
     )
     np.testing.assert_allclose(res.x, ref.x, rtol=1e-8)
 
@@ -199,7 +200,7 @@ def test_covariance_and_std_helpers(rng):
 def test_numerical_jacobian_matches_analytic():
     t, y, r, J = exp_problem()
     x = np.array([2.0, -0.4, 0.1])
-    np.testing.assert_allclose(numerical_jacobian(r, x), J(x), rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(numerical_jacobian(r, x), -J(x), rtol=1e-8, atol=1e-9)
 
 
 def test_glsdc_input_validation():
@@ -279,7 +280,7 @@ def test_refine_camera_subset_keeps_fixed_values():
     q = pixels_from_params(x_true, X)
     free = [n for n in PARAM_NAMES if n not in ("skew", "k3", "p1", "p2", "k2")]
     res = refine_camera(X, q, free=free)
-    assert res.free == tuple(free)
+    assert res.param_names == tuple(free)
     assert res.x[PARAM_NAMES.index("skew")] == params_from_dlt(calibrate_dlt(X, q))[4]
     assert res.x[PARAM_NAMES.index("k2")] == 0.0
     assert res.rms < 0.05  # skew held at the DLT's small value
@@ -426,7 +427,8 @@ def test_refine_camera_fixed_parameters():
     X = rig_points()
     q = pixels_from_params(x_true, X)
     res = refine_camera(X, q, fixed={"skew": 0.0, "k3": 0.0})
-    assert len(res.free) == 14 and "skew" not in res.free and "k3" not in res.free
+    assert len(res.param_names) == 14
+    assert "skew" not in res.param_names and "k3" not in res.param_names
     assert res.x[4] == 0.0 and res.x[9] == 0.0
     np.testing.assert_allclose(res.x, x_true, rtol=1e-9, atol=1e-9)
     with pytest.raises(ValueError, match="both free and fixed"):

@@ -359,6 +359,50 @@ def solve_bundle(
     reduction of the module docstring.
     """
     g = as_float_array(x_global, "x_global").reshape(-1)
+    L, nl = _local_start(problem, x_local)
+    st = _Structure(problem.view_index, L.shape[0], nl)
+    n_unknown = g.size + st.nv * nl
+    if st.m < n_unknown:
+        raise DegenerateConfigurationError(
+            f"{st.m} residuals for {n_unknown} unknowns: add observations or fix parameters"
+        )
+    r, Hg, Hl = problem.evaluate(g, L, True)
+    if not np.all(np.isfinite(r)):
+        raise ConvergenceError(
+            "the residuals are not finite at the start (a point behind a camera, or NaN "
+            "input); start from a better initial guess"
+        )
+    state = _State(g, L, r, st.normal(r, Hg, Hl), float(r @ r))
+    _check_columns(state.normal, problem.global_names, problem.local_names)
+    it, n_eval, converged, message = _iterate(
+        problem, st, state, max_iter=max_iter, ftol=ftol, xtol=xtol, mu0=mu0
+    )
+    S = state.normal.information()
+    dof = st.m - n_unknown
+    sigma2 = 1.0 if absolute_sigma else (state.cost / dof if dof > 0 else float("nan"))
+    return BundleSolution(
+        x_global=state.g,
+        x_local=state.L,
+        residuals=state.r,
+        view_index=st.view,
+        cost=state.cost,
+        information=S,
+        covariance=_covariance(S, sigma2, problem.global_names),
+        sigma2=float(sigma2),
+        dof=int(dof),
+        iterations=it,
+        n_evaluations=n_eval,
+        converged=converged,
+        message=message,
+        global_names=problem.global_names,
+        local_names=problem.local_names,
+    )
+
+
+def _local_start(
+    problem: BundleProblem, x_local: ArrayLike | None
+) -> tuple[NDArray[np.float64], int]:
+    """Return the local start ``(V, k)`` (``(V, 0)`` if dense) and the local step size."""
     view = problem.view_index
     nv_rows = int(view.max()) + 1 if view.size else 0
     if x_local is None:
@@ -369,127 +413,108 @@ def solve_bundle(
             L = np.zeros((max(nv_rows, L.shape[0] if L.ndim == 2 else 0), 0))
     if L.ndim != 2:
         raise ValueError(f"expected `x_local` with shape (V, n_local), got {L.shape}")
-    nv, ng = L.shape[0], g.size
-    nl = (
-        problem.local_dim
-        if problem.local_dim is not None
-        else (len(problem.local_names) if problem.local_names else L.shape[1])
-    )
-    if view.size and view.max() >= nv:
-        raise ValueError(f"`view_index` refers to view {int(view.max())} but x_local has {nv}")
-    m = view.size
-    n_unknown = ng + nv * nl
-    if m < n_unknown:
-        raise DegenerateConfigurationError(
-            f"{m} residuals for {n_unknown} unknowns: add observations or fix parameters"
+    if view.size and view.max() >= L.shape[0]:
+        raise ValueError(
+            f"`view_index` refers to view {int(view.max())} but x_local has {L.shape[0]}"
         )
-    counts = np.bincount(view, minlength=nv).astype(np.intp)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
-    equal = bool(nv > 0 and np.all(counts == counts[0]))
-    retract = problem.retract
+    if problem.local_dim is not None:
+        return L, int(problem.local_dim)
+    return L, len(problem.local_names) if problem.local_names else L.shape[1]
 
-    def step_to(g0, L0, dg, dl):  # noqa: ANN001, ANN202 - local helper
-        if retract is None:
-            return g0 + dg, L0 + dl
-        return retract(g0, L0, dg, dl)
 
-    def linearise(g0, L0):  # noqa: ANN001, ANN202 - local helper
-        r0, Hg, Hl = problem.evaluate(g0, L0, True)
-        Hg = np.zeros((m, 0)) if Hg is None else Hg
-        Hl = np.zeros((m, 0)) if Hl is None else Hl
-        return r0, _Normal(Hg, Hl, r0, starts, counts, equal)
+class _Structure:
+    """Which residual rows belong to which view (fixed for a problem)."""
 
-    r, normal = linearise(g, L)
-    n_eval = 1
-    if not np.all(np.isfinite(r)):
-        raise ConvergenceError(
-            "the residuals are not finite at the start (a point behind a camera, or NaN "
-            "input); start from a better initial guess"
-        )
-    _check_columns(normal, problem.global_names, problem.local_names)
-    cost = float(r @ r)
+    def __init__(self, view: NDArray[np.intp], nv: int, nl: int) -> None:
+        self.view, self.nv, self.nl, self.m = view, nv, nl, view.size
+        self.counts = np.bincount(view, minlength=nv).astype(np.intp)
+        self.starts = np.concatenate([[0], np.cumsum(self.counts)[:-1]]).astype(np.intp)
+        self.equal = bool(nv > 0 and np.all(self.counts == self.counts[0]))
+
+    def normal(
+        self,
+        r: NDArray[np.float64],
+        Hg: NDArray[np.float64] | None,
+        Hl: NDArray[np.float64] | None,
+    ) -> _Normal:
+        Hg = np.zeros((self.m, 0)) if Hg is None else Hg
+        Hl = np.zeros((self.m, 0)) if Hl is None else Hl
+        return _Normal(Hg, Hl, r, self.starts, self.counts, self.equal)
+
+
+@dataclass
+class _State:
+    """The current point of the iteration and its linearisation."""
+
+    g: NDArray[np.float64]
+    L: NDArray[np.float64]
+    r: NDArray[np.float64]
+    normal: _Normal
+    cost: float
+
+
+def _predicted_decrease(
+    normal: _Normal, dg: NDArray[np.float64], dl: NDArray[np.float64], mu: float
+) -> float:
+    """Decrease of the cost the linear model predicts: ``d^T g + mu d^T diag(A) d``."""
+    pred = float(dg @ normal.gg + np.sum(dl * normal.gl))
+    pred += mu * float(dg @ (np.diag(normal.U) * dg))
+    if dl.size:
+        pred += mu * float(np.sum(np.diagonal(normal.V, axis1=1, axis2=2) * dl * dl))
+    return pred
+
+
+def _iterate(
+    problem: BundleProblem,
+    st: _Structure,
+    state: _State,
+    *,
+    max_iter: int,
+    ftol: float,
+    xtol: float,
+    mu0: float,
+) -> tuple[int, int, bool, str]:
+    """Levenberg-Marquardt with Nielsen's damping; updates ``state`` in place."""
     mu, nu = float(mu0), 2.0
-    converged = False
-    message = f"stopped after max_iter={max_iter} linear solves"
+    n_eval = 1
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported after the loop
-        sol = normal.solve(mu)
+        sol = state.normal.solve(mu)
         if sol is None:
-            mu *= nu
-            nu *= 2.0
+            mu, nu = mu * nu, 2.0 * nu
             if mu > 1e16:
-                message = "the damped normal equations stay singular"
-                break
+                return it, n_eval, False, "the damped normal equations stay singular"
             continue
         dg, dl, _ = sol
-        # decrease predicted by the linear model: d^T g + mu d^T diag(A) d
-        pred = float(dg @ normal.gg + np.sum(dl * normal.gl))
-        pred += mu * float(dg @ (np.diag(normal.U) * dg))
-        if nl:
-            pred += mu * float(np.sum(np.diagonal(normal.V, axis1=1, axis2=2) * dl * dl))
+        pred = _predicted_decrease(state.normal, dg, dl, mu)
         small_step = bool(
-            np.all(np.abs(dg) <= xtol * (np.abs(g) + xtol))
-            and (nl == 0 or np.abs(dl).max() <= xtol * (1.0 + np.abs(L).max()))
+            np.all(np.abs(dg) <= xtol * (np.abs(state.g) + xtol))
+            and (st.nl == 0 or np.abs(dl).max() <= xtol * (1.0 + np.abs(state.L).max()))
         )
-        if not pred > ftol * cost or small_step:
-            converged = True
-            message = (
-                "the step is below xtol" if small_step else "the predicted decrease is below ftol"
-            )
-            break
-        g_new, L_new = step_to(g, L, dg, dl)
-        r_new, Hg_new, Hl_new = problem.evaluate(g_new, L_new, True)
+        if small_step:
+            return it, n_eval, True, "the step is below xtol"
+        if not pred > ftol * state.cost:
+            return it, n_eval, True, "the predicted decrease is below ftol"
+        if problem.retract is None:
+            g_new, L_new = state.g + dg, state.L + dl
+        else:
+            g_new, L_new = problem.retract(state.g, state.L, dg, dl)
+        r_new, Hg, Hl = problem.evaluate(g_new, L_new, True)
         n_eval += 1
         cost_new = float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
-        rho = (cost - cost_new) / pred
-        if rho > 0:
-            drop = cost - cost_new
-            g, L, r, cost = g_new, L_new, r_new, cost_new
-            normal = _Normal(
-                np.zeros((m, 0)) if Hg_new is None else Hg_new,
-                np.zeros((m, 0)) if Hl_new is None else Hl_new,
-                r,
-                starts,
-                counts,
-                equal,
-            )
-            mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-            nu = 2.0
-            if drop <= ftol * cost:
-                converged = True
-                message = "the cost decrease is below ftol"
-                break
+        rho = (state.cost - cost_new) / pred
+        if rho > 0:  # accept; the trial's Jacobian is the next linearisation
+            drop = state.cost - cost_new
+            state.g, state.L, state.r, state.cost = g_new, L_new, r_new, cost_new
+            state.normal = st.normal(r_new, Hg, Hl)
+            mu, nu = mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 2.0
+            if drop <= ftol * state.cost:
+                return it, n_eval, True, "the cost decrease is below ftol"
         else:
-            mu *= nu
-            nu *= 2.0
+            mu, nu = mu * nu, 2.0 * nu
             if mu > 1e16:
-                converged = True
-                message = "no step decreases the cost (machine precision reached)"
-                break
-    S = normal.information()
-    dof = m - n_unknown
-    if absolute_sigma:
-        sigma2 = 1.0
-    else:
-        sigma2 = cost / dof if dof > 0 else float("nan")
-    cov = _covariance(S, sigma2, problem.global_names)
-    return BundleSolution(
-        x_global=g,
-        x_local=L,
-        residuals=r,
-        view_index=view,
-        cost=cost,
-        information=S,
-        covariance=cov,
-        sigma2=float(sigma2),
-        dof=int(dof),
-        iterations=it,
-        n_evaluations=n_eval,
-        converged=converged,
-        message=message,
-        global_names=problem.global_names,
-        local_names=problem.local_names,
-    )
+                return it, n_eval, True, "no step decreases the cost (machine precision reached)"
+    return it, n_eval, False, f"stopped after max_iter={max_iter} linear solves"
 
 
 def _check_columns(

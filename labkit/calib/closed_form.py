@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_matrix, check_points
 from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import nearest_rotation
+from labkit.models import PinholeCamera
 
 __all__ = [
     "DISTORTION_MODELS",
@@ -340,13 +340,8 @@ def extrinsics_from_homography(
     """
     K = check_matrix(K, (3, 3), name="K")
     H = check_matrix(H, (3, 3), name="H")
-    M = np.linalg.solve(K, H)
-    lam = 1.0 / np.linalg.norm(M[:, 0])
-    if M[2, 2] * lam < 0:
-        lam = -lam
-    r1, r2, t = lam * M[:, 0], lam * M[:, 1], lam * M[:, 2]
-    R = nearest_rotation(np.column_stack([r1, r2, np.cross(r1, r2)]))
-    return R, t
+    R, t = extrinsics_from_homographies(K, H[None])
+    return R[0], t[0]
 
 
 def extrinsics_from_homographies(
@@ -415,13 +410,16 @@ def fit_distortion_linear(
     Notes
     -----
     Given the ideal normalised point ``x = K^-1 q_ideal``, the distorted pixel is linear in
-    the coefficients. For Zhang's two radial terms (zero skew) each point gives::
+    the coefficients (:class:`labkit.models.BrownConrady`), so each point gives two rows
+    of a linear system whose columns are the projection's derivative by the coefficients
+    (:meth:`labkit.models.PinholeCamera.project_params`). For Zhang's two radial terms
+    (zero skew)::
 
         [(u - u0) r^2   (u - u0) r^4] [k1]   [u_obs - u]
         [(v - v0) r^2   (v - v0) r^4] [k2] = [v_obs - v]
 
-    solved with ``numpy.linalg.lstsq`` (SVD). The other models add the columns of ``r^6`` and
-    of the tangential terms ``2xy``, ``r^2 + 2x^2``, ``r^2 + 2y^2`` scaled by the focal lengths.
+    solved with ``numpy.linalg.lstsq`` (SVD); the other models add the columns of ``k3`` and
+    of the tangential terms.
 
     Examples
     --------
@@ -443,15 +441,14 @@ def fit_distortion_linear(
     if not names:
         return out
     xn = np.linalg.solve(K, np.vstack([qi.T, np.ones(len(qi))]))
-    x, y = xn[0] / xn[2], xn[1] / xn[2]
-    r2 = x * x + y * y
-    cols_x = {"k1": x * r2, "k2": x * r2**2, "k3": x * r2**3, "p1": 2 * x * y, "p2": r2 + 2 * x * x}
-    cols_y = {"k1": y * r2, "k2": y * r2**2, "k3": y * r2**3, "p1": r2 + 2 * y * y, "p2": 2 * x * y}
-    fx, s, fy = K[0, 0], K[0, 1], K[1, 1]
-    A = np.zeros((2 * len(x), len(names)))
+    p = np.column_stack([xn[0] / xn[2], xn[1] / xn[2], np.ones(len(qi))])
+    # the distorted pixel is linear in the coefficients: its columns are the model's
+    # derivative by them (labkit.models.PinholeCamera.project_params) at zero distortion
+    _, _, J = PinholeCamera.project_params(PinholeCamera.from_K(K).params, p, jacobians=True)
+    A = np.zeros((2 * len(p), len(names)))
     for c, nm in enumerate(names):
-        A[0::2, c] = fx * cols_x[nm] + s * cols_y[nm]
-        A[1::2, c] = fy * cols_y[nm]
+        A[0::2, c] = J[:, 0, 5 + _COEFF_INDEX[nm]]
+        A[1::2, c] = J[:, 1, 5 + _COEFF_INDEX[nm]]
     rhs = (qo - qi).ravel()
     coef, *_ = np.linalg.lstsq(A, rhs, rcond=None)
     for nm, v in zip(names, coef, strict=False):

@@ -11,8 +11,10 @@ Conventions of this module
   observed points positive depth, ``P[2] @ [X, 1] > 0`` (points in front of the camera).
 - Rows of the design matrix come in pairs, the ``u`` row of point *i* at ``2 i`` and its
   ``v`` row at ``2 i + 1``; ``p = P.ravel()`` (row-major).
-- Residuals are *projected minus observed* pixels; the RMS is
-  ``sqrt(sum_i ||e_i||^2 / N)`` (per point, not per coordinate).
+- :attr:`DLTResult.residuals` are *observed minus predicted* pixels, labkit's one sign
+  (``docs/conventions.md``); :func:`reprojection_errors` keeps lab 01's exercise sign,
+  projected minus observed. The RMS is ``sqrt(sum_i ||e_i||^2 / N)`` (per point, not per
+  coordinate).
 """
 
 from __future__ import annotations
@@ -24,10 +26,13 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_matrix
+from labkit.calib.result import CalibrationResult
 from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import from_homogeneous, to_homogeneous
+from labkit.geometry import RigidTransform, from_homogeneous, to_homogeneous
+from labkit.models import PinholeCamera
 
 __all__ = [
+    "P_NAMES",
     "DLTResult",
     "calibrate_dlt",
     "decompose_projection",
@@ -272,7 +277,7 @@ def project_with_P(P: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64]:
     """
     P = check_matrix(P, (3, 4), name="P")
     X = _points(points_3d, 3, "points_3d")
-    x = np.hstack([X, np.ones((X.shape[0], 1))]) @ P.T
+    x = to_homogeneous(X) @ P.T
     if np.any(np.abs(x[:, 2]) < 1e-300):
         raise ValueError("a point lies on the camera's principal plane (depth 0): no finite pixel")
     return x[:, :2] / x[:, 2:3]
@@ -372,20 +377,31 @@ def decompose_projection(
 
 
 # ------------------------------------------------------------------------------- result
-@dataclass(frozen=True, repr=False)
-class DLTResult:
-    """Result of :func:`calibrate_dlt`.
+#: Names of the entries of ``P.ravel()`` (row-major, 1-based as in Hartley & Zisserman).
+P_NAMES: tuple[str, ...] = tuple(f"p{r}{c}" for r in (1, 2, 3) for c in (1, 2, 3, 4))
+
+
+@dataclass(frozen=True, repr=False, kw_only=True)
+class DLTResult(CalibrationResult):
+    """Result of :func:`calibrate_dlt` (frozen; the contract of :mod:`labkit.calib.result`).
 
     Attributes
     ----------
-    P : (3, 4) ndarray
-        ``||P||_F = 1``, sign giving the observed points positive depth.
-    K, R, t : ndarray
-        ``P ~ K [R | t]`` (see :func:`decompose_projection`); ``R``, ``t`` are ``T_cam_world``.
+    camera : PinholeCamera
+        ``K`` of the decomposition (no distortion: the DLT cannot model it).
     residuals : (N, 2) ndarray
-        Projected minus observed pixels.
+        Observed minus predicted (through ``P``) pixels.
     rms : float
         ``sqrt(sum ||e_i||^2 / N)`` in pixels.
+    param_names, params : tuple of str, (12,) ndarray
+        ``p11 .. p34``, the entries of ``P`` (``||P||_F = 1``).
+    covariance : (12, 12) ndarray
+        NaN: the DLT minimises an algebraic error, so it gives no parameter covariance;
+        :func:`labkit.calib.refine.refine_camera` does.
+    poses : tuple of one RigidTransform
+        ``T_cam_world`` (``R``, ``t`` of ``P ~ K [R | t]``).
+    P : (3, 4) ndarray
+        ``||P||_F = 1``, sign giving the observed points positive depth.
     condition_number : float
         ``s_1 / s_11`` of the design matrix that was solved (the normalised one when
         ``normalized``): how strongly noise in ``A`` is amplified in the null vector.
@@ -396,14 +412,24 @@ class DLTResult:
     """
 
     P: NDArray[np.float64]
-    K: NDArray[np.float64]
-    R: NDArray[np.float64]
-    t: NDArray[np.float64]
-    residuals: NDArray[np.float64]
-    rms: float
     condition_number: float
     singular_values: NDArray[np.float64]
     normalized: bool
+
+    @property
+    def K(self) -> NDArray[np.float64]:
+        """``(3, 3)`` intrinsics of ``P ~ K [R | t]`` (``camera.K``)."""
+        return np.asarray(self.camera.K)
+
+    @property
+    def R(self) -> NDArray[np.float64]:
+        """``R_cam_world`` (``poses[0].R``)."""
+        return np.asarray(self.poses[0].R)
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        """``t_cam_world``: ``p_cam = R @ p_world + t`` (``poses[0].t``)."""
+        return np.asarray(self.poses[0].t)
 
     @property
     def camera_center(self) -> NDArray[np.float64]:
@@ -487,14 +513,16 @@ def calibrate_dlt(
     if np.sum(depth) < 0:
         P = -P
     K, R, t = decompose_projection(P)
-    residuals = project_with_P(P, X) - q
+    residuals = q - project_with_P(P, X)
     return DLTResult(
-        P=P,
-        K=K,
-        R=R,
-        t=t,
+        camera=PinholeCamera.from_K(K),
         residuals=residuals,
         rms=rms_error(residuals),
+        param_names=P_NAMES,
+        params=P.ravel().copy(),
+        covariance=np.full((12, 12), np.nan),
+        poses=(RigidTransform(R, t),),
+        P=P,
         condition_number=float(s[0] / s[10]),
         singular_values=s,
         normalized=bool(normalize),

@@ -12,10 +12,13 @@ noise; up to the variance factor otherwise).
 
 Conventions of this module
 --------------------------
-``residual_fn(x)`` returns ``r = f(x) - y`` (model minus measurement; the same function
-``scipy.optimize.least_squares`` takes), so ``dy = -r`` and ``H = dr/dx``. ``weights`` is
-``None`` (identity), a vector of per-residual weights ``w_i = 1 / sigma_i^2`` (diagonal
-``W``) or a full symmetric positive definite ``(m, m)`` matrix.
+``residual_fn(x)`` returns ``dy = y - f(x)``, **observed minus predicted** (labkit's one
+residual sign, ``docs/conventions.md``; note that ``scipy.optimize.least_squares`` takes
+the opposite sign), and ``jacobian(x)`` returns ``H = d f / d x``, the derivative of the
+*model* (so ``dy`` decreases along ``H dx``). ``weights`` is ``None`` (identity), a vector
+of per-residual weights ``w_i = 1 / sigma_i^2`` (diagonal ``W``) or a full symmetric
+positive definite ``(m, m)`` matrix. The shared engine of the planar calibrations,
+:mod:`labkit.calib.bundle`, follows the same convention.
 """
 
 from __future__ import annotations
@@ -297,7 +300,7 @@ class GLSDCResult:
     sigma2 : float
         Variance factor used (1 with ``absolute_sigma``).
     residuals : (m,) ndarray
-        ``r = f(x) - y`` at the solution.
+        ``dy = y - f(x)`` at the solution (observed minus predicted).
     cost : float
         ``r^T W r``.
     jacobian : (m, n) ndarray
@@ -344,6 +347,32 @@ class GLSDCResult:
 
 
 # --------------------------------------------------------------------------------- loop
+def _halved_step(
+    res: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    wh: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    x: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    cost: float,
+    it: int,
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, NDArray[np.float64], int
+]:
+    """Take ``x + dx``, halving ``dx`` (at most 30 times) until the cost does not rise."""
+    halvings = 0
+    while True:
+        x_new = x + dx
+        r_new = res(x_new)
+        if np.all(np.isfinite(r_new)):
+            rw_new = wh(r_new)
+            cost_new = float(rw_new @ rw_new)
+            if cost_new <= cost * (1 + 1e-12) or halvings >= 30:
+                return x_new, r_new, rw_new, cost_new, dx, halvings
+        elif halvings >= 30:
+            raise ValueError(f"the model is not finite near x at iteration {it}")
+        dx = dx / 2
+        halvings += 1
+
+
 def glsdc(
     residual_fn: ResidualFn,
     x0: ArrayLike,
@@ -359,11 +388,11 @@ def glsdc(
     Parameters
     ----------
     residual_fn : callable ``x -> (m,) array``
-        ``r(x) = f(x) - y``, model minus measurement.
+        ``dy(x) = y - f(x)``, observed minus predicted.
     x0 : (n,) array_like
         Starting parameters (e.g. from the DLT).
     jacobian : callable ``x -> (m, n) array``, optional
-        ``dr/dx``. Central finite differences if omitted.
+        ``H = df/dx`` (``= -d dy / dx``). Central finite differences if omitted.
     weights : (m,) or (m, m) array_like, optional
         ``W`` (``1 / sigma_i^2`` per residual, or a full inverse covariance).
     tol : float, optional
@@ -385,7 +414,7 @@ def glsdc(
 
     Notes
     -----
-    Each step is :func:`glsdc_step` with ``dy = -r``. If a full step increases the cost
+    Each step is :func:`glsdc_step` with ``dy = residual_fn(x)``. If a full step increases the cost
     (far from the optimum) it is halved until it does not (at most 30 times); near the
     optimum every step is a plain Gauss-Newton step, which converges quadratically for
     small residuals. Crassidis & Junkins, *Optimal Estimation of Dynamic Systems*, 2nd ed.,
@@ -397,7 +426,7 @@ def glsdc(
 
     >>> t = np.linspace(0.0, 1.0, 8)
     >>> y = 2.0 * np.exp(-1.5 * t)
-    >>> res = glsdc(lambda x: x[0] * np.exp(x[1] * t) - y, [1.0, 0.0])
+    >>> res = glsdc(lambda x: y - x[0] * np.exp(x[1] * t), [1.0, 0.0])
     >>> np.round(res.x, 8), res.converged
     (array([ 2. , -1.5]), True)
     """
@@ -416,7 +445,7 @@ def glsdc(
 
     def jac(xv: NDArray[np.float64]) -> NDArray[np.float64]:
         if jacobian is None:
-            return numerical_jacobian(res, xv)
+            return -numerical_jacobian(res, xv)
         J = np.asarray(jacobian(xv), dtype=float)
         if J.shape != (m, n):
             raise ValueError(f"`jacobian` returned shape {J.shape}, expected ({m}, {n})")
@@ -439,25 +468,13 @@ def glsdc(
     it = 0
     for it in range(1, max_iter + 1):
         H = jac(x)
-        dx, rank = _scaled_lstsq(wh(H), -rw)
+        dx, rank = _scaled_lstsq(wh(H), rw)
         if rank < n:
             raise DegenerateConfigurationError(
                 f"H^T W H is singular at iteration {it} (rank {rank} < {n}): some parameters "
                 f"cannot be told apart; fix some or add measurements"
             )
-        halvings = 0
-        while True:
-            x_new = x + dx
-            r_new = res(x_new)
-            if np.all(np.isfinite(r_new)):
-                rw_new = wh(r_new)
-                cost_new = float(rw_new @ rw_new)
-                if cost_new <= cost * (1 + 1e-12) or halvings >= 30:
-                    break
-            elif halvings >= 30:
-                raise ValueError(f"the model is not finite near x at iteration {it}")
-            dx = dx / 2
-            halvings += 1
+        x_new, r_new, rw_new, cost_new, dx, halvings = _halved_step(res, wh, x, dx, cost, it)
         step = float(np.linalg.norm(dx))
         change = float(np.linalg.norm(rw_new - rw))
         x, r, rw, cost = x_new, r_new, rw_new, cost_new

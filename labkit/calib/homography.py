@@ -158,33 +158,7 @@ def fit_homography(src: ArrayLike, dst: ArrayLike, *, refine: bool = False) -> N
             f"a homography needs at least 4 point correspondences, got {s.shape[0]}; use a "
             f"board with more corners"
         )
-    Ts, Td = normalising_similarity(s), normalising_similarity(d)
-    sn = s @ Ts[:2, :2].T + Ts[:2, 2]
-    dn = d @ Td[:2, :2].T + Td[:2, 2]
-    # collinearity of the source points
-    sv = np.linalg.svd(sn - sn.mean(axis=0), compute_uv=False)
-    if sv[1] < 1e-9 * sv[0]:
-        raise DegenerateConfigurationError(
-            "the board points are collinear: a homography needs points spanning the plane; "
-            "use the full grid of corners, not one row"
-        )
-    n = s.shape[0]
-    A = np.zeros((2 * n, 9))
-    X, Y = sn[:, 0], sn[:, 1]
-    u, v = dn[:, 0], dn[:, 1]
-    A[0::2, 0], A[0::2, 1], A[0::2, 2] = X, Y, 1.0
-    A[0::2, 6], A[0::2, 7], A[0::2, 8] = -u * X, -u * Y, -u
-    A[1::2, 3], A[1::2, 4], A[1::2, 5] = X, Y, 1.0
-    A[1::2, 6], A[1::2, 7], A[1::2, 8] = -v * X, -v * Y, -v
-    _, _, Vt = np.linalg.svd(A, full_matrices=False)
-    Hn = Vt[-1].reshape(3, 3)
-    H = np.linalg.solve(Td, Hn @ Ts)
-    if abs(H[2, 2]) < 1e-12 * np.abs(H).max():
-        raise DegenerateConfigurationError(
-            "the homography maps the board origin to infinity; the board must be in front of "
-            "the camera with its origin visible"
-        )
-    H = H / H[2, 2]
+    H = _normalised_dlt(s[None], d[None])[0]
     if refine:
         H = _refine_homography(H, s, d)
     return H
@@ -253,15 +227,26 @@ def fit_homographies(
     n = sizes.pop()
     if n < 4:
         return np.array([fit_homography(s, d) for s, d in zip(src_views, dst_views, strict=True)])
-    S = np.asarray(src_views, dtype=np.float64)
-    D = np.asarray(dst_views, dtype=np.float64)
+    return _normalised_dlt(
+        np.asarray(src_views, dtype=np.float64), np.asarray(dst_views, dtype=np.float64)
+    )
+
+
+def _normalised_dlt(S: NDArray[np.float64], D: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Solve the normalised DLT of ``(V, N, 2)`` board points and pixels: ``(V, 3, 3)``.
+
+    One batched SVD for all views (each view's numbers are those of a single-view solve).
+    """
+    nv, n = S.shape[0], S.shape[1]
     Ts, Td = _similarities(S), _similarities(D)
     sn = S @ Ts[:, :2, :2].transpose(0, 2, 1) + Ts[:, None, :2, 2]
     dn = D @ Td[:, :2, :2].transpose(0, 2, 1) + Td[:, None, :2, 2]
     sv = np.linalg.svd(sn - sn.mean(axis=1, keepdims=True), compute_uv=False)
     if np.any(sv[:, 1] < 1e-9 * sv[:, 0]):
-        k = int(np.argmax(sv[:, 1] < 1e-9 * sv[:, 0]))
-        fit_homography(src_views[k], dst_views[k])  # raises with the single-view message
+        raise DegenerateConfigurationError(
+            "the board points are collinear: a homography needs points spanning the plane; "
+            "use the full grid of corners, not one row"
+        )
     A = np.zeros((nv, 2 * n, 9))
     X, Y = sn[:, :, 0], sn[:, :, 1]
     u, v = dn[:, :, 0], dn[:, :, 1]
@@ -270,12 +255,13 @@ def fit_homographies(
     A[:, 1::2, 3], A[:, 1::2, 4], A[:, 1::2, 5] = X, Y, 1.0
     A[:, 1::2, 6], A[:, 1::2, 7], A[:, 1::2, 8] = -v * X, -v * Y, -v
     _, _, Vt = np.linalg.svd(A, full_matrices=False)
-    Hn = Vt[:, -1].reshape(nv, 3, 3)
-    H = np.linalg.solve(Td, Hn @ Ts)
+    H = np.linalg.solve(Td, Vt[:, -1].reshape(nv, 3, 3) @ Ts)
     h22 = H[:, 2, 2]
     if np.any(np.abs(h22) < 1e-12 * np.abs(H).max(axis=(1, 2))):
-        k = int(np.argmax(np.abs(h22) < 1e-12 * np.abs(H).max(axis=(1, 2))))
-        fit_homography(src_views[k], dst_views[k])  # raises with the single-view message
+        raise DegenerateConfigurationError(
+            "the homography maps the board origin to infinity; the board must be in front of "
+            "the camera with its origin visible"
+        )
     return H / h22[:, None, None]
 
 

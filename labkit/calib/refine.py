@@ -5,14 +5,12 @@ from it, :func:`refine_camera` minimises the reprojection error over all (or a c
 subset) of the 16 parameters in :data:`PARAM_NAMES` with :func:`labkit.calib.glsdc.glsdc`
 and an analytic Jacobian, and reports each parameter's standard deviation.
 
-The model (OpenCV's, with an optional skew ``s`` as in the DLT's ``K``)::
-
-    p = R(rvec) X + t                       (R, t = T_cam_world)
-    x, y = p_x / p_z, p_y / p_z              r^2 = x^2 + y^2
-    radial = 1 + k1 r^2 + k2 r^4 + k3 r^6
-    x_d = x radial + 2 p1 x y + p2 (r^2 + 2 x^2)
-    y_d = y radial + p1 (r^2 + 2 y^2) + 2 p2 x y
-    u = fx x_d + s y_d + cx,   v = fy y_d + cy
+The camera is ``p = R(rvec) X + t`` (``R, t = T_cam_world``) seen by
+:class:`labkit.models.PinholeCamera` with :class:`labkit.models.BrownConrady` distortion
+(their docstrings hold the equations; an optional skew ``s`` as in the DLT's ``K``):
+:func:`pixels_from_params` and :func:`jacobian_from_params` go through
+:meth:`~labkit.models.PinholeCamera.project_params` and
+:func:`labkit.geometry.pose_jacobian`.
 
 Parameter vector layout (``x``, 16 values): see :data:`PARAM_NAMES`. Pixel vectors are
 interleaved ``[u0, v0, u1, v1, ...]`` (``q.ravel()`` of an ``(N, 2)`` array).
@@ -30,8 +28,11 @@ from scipy.spatial.transform import Rotation
 from labkit._validate import as_float_array, check_matrix, check_vector
 from labkit.calib.dlt import DLTResult, calibrate_dlt, check_correspondences, rms_error
 from labkit.calib.glsdc import GLSDCResult, glsdc
+from labkit.calib.result import CalibrationResult
 from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import skew
+from labkit.geometry import R_from_rvec, RigidTransform, pose_jacobian
+from labkit.models import PinholeCamera
+from labkit.models.pinhole import project_pinhole
 
 __all__ = [
     "PARAM_NAMES",
@@ -92,15 +93,12 @@ def params_from_camera(
     >>> x[:2].tolist(), float(x[-1])
     ([800.0, 790.0], 5.0)
     """
-    K = check_matrix(K, (3, 3), name="K")
-    d = np.zeros(5)
-    if dist_coeffs is not None:
-        dc = check_vector(dist_coeffs, (4, 5), name="dist_coeffs")
-        d[: dc.shape[0]] = dc
+    d = None if dist_coeffs is None else check_vector(dist_coeffs, (4, 5), name="dist_coeffs")
+    intrinsics = PinholeCamera.from_K(K, dist_coeffs=d).params
     R = check_matrix(R, (3, 3), name="R")
     rvec = Rotation.from_matrix(R).as_rotvec()
     t = check_vector(t, 3, name="t")
-    return np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2], K[0, 1]], d, rvec, t])
+    return np.concatenate([intrinsics, rvec, t])
 
 
 def params_from_dlt(result: DLTResult) -> NDArray[np.float64]:
@@ -120,26 +118,23 @@ def split_params(
     (320.0, (5,), True, 5.0)
     """
     x = _params(x)
-    K = np.array([[x[0], x[4], x[2]], [0.0, x[1], x[3]], [0.0, 0.0, 1.0]])
-    return K, x[5:10].copy(), Rotation.from_rotvec(x[10:13]).as_matrix(), x[13:16].copy()
+    K = PinholeCamera.from_params(x[:10]).K
+    return K, x[5:10].copy(), R_from_rvec(x[10:13]), x[13:16].copy()
 
 
-def _forward(x: NDArray[np.float64], X: NDArray[np.float64]):  # noqa: ANN202 - private
-    R = Rotation.from_rotvec(x[10:13]).as_matrix()
-    p = X @ R.T + x[13:16]
+def _camera_frame(
+    x: NDArray[np.float64], X: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(R X, R X + t)`` of the world points for the 16-vector ``x``; raise if behind."""
+    Rp = X @ R_from_rvec(x[10:13]).T
+    p = Rp + x[13:16]
     z = p[:, 2]
     if np.any(z <= 0):
         raise ValueError(
             f"{int(np.sum(z <= 0))} point(s) are behind the camera for these parameters; "
             f"start from a valid pose (e.g. the DLT's)"
         )
-    xn, yn = p[:, 0] / z, p[:, 1] / z
-    k1, k2, p1, p2, k3 = x[5:10]
-    r2 = xn * xn + yn * yn
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
-    yd = yn * radial + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
-    return R, p, z, xn, yn, r2, radial, xd, yd
+    return Rp, p
 
 
 def pixels_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64]:
@@ -152,36 +147,8 @@ def pixels_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64
     array([[400., 200.]])
     """
     x = _params(x)
-    X = _pts3(points_3d)
-    *_, xd, yd = _forward(x, X)
-    u = x[0] * xd + x[4] * yd + x[2]
-    v = x[1] * yd + x[3]
-    return np.column_stack([u, v])
-
-
-def _drot(rvec: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``dR/dr_i`` for i = 0, 1, 2 as a (3, 3, 3) array (Gallego & Yezzi 2015, eq. 9)."""
-    th2 = float(rvec @ rvec)
-    out = np.empty((3, 3, 3))
-    if th2 < 1e-14:
-        for i in range(3):
-            e = np.zeros(3)
-            e[i] = 1.0
-            out[i] = skew(e) @ R
-        return out
-    rx = skew(rvec)
-    IR = np.eye(3) - R
-    for i in range(3):
-        w = IR[:, i]  # (I - R) e_i
-        c = np.array(
-            [
-                rvec[1] * w[2] - rvec[2] * w[1],
-                rvec[2] * w[0] - rvec[0] * w[2],
-                rvec[0] * w[1] - rvec[1] * w[0],
-            ]
-        )
-        out[i] = (rvec[i] * rx + skew(c)) @ R / th2
-    return out
+    _, p = _camera_frame(x, _pts3(points_3d))
+    return project_pinhole(x[:10], p)[0]
 
 
 def jacobian_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64]:
@@ -192,9 +159,11 @@ def jacobian_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float
 
     Notes
     -----
-    Chain rule through ``(x_d, y_d) <- (x, y) <- p <- (rvec, t)``; the derivative of the
-    rotation by its rotation vector is Gallego & Yezzi, "A compact formula for the
-    derivative of a 3-D rotation in exponential coordinates", JMIV 2015.
+    The intrinsic columns are :meth:`labkit.models.PinholeCamera.project_params`'s; the
+    pose columns chain its derivative by the point with
+    :func:`labkit.geometry.pose_jacobian` for a rotation-vector pose (the SO(3) left
+    Jacobian; the same derivative as Gallego & Yezzi, "A compact formula for the
+    derivative of a 3-D rotation in exponential coordinates", JMIV 2015).
 
     Examples
     --------
@@ -204,48 +173,10 @@ def jacobian_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float
     ((2, 16), 0.1, 160.0)
     """
     x = _params(x)
-    X = _pts3(points_3d)
-    n = X.shape[0]
-    R, p, z, xn, yn, r2, radial, xd, yd = _forward(x, X)
-    fx, fy, s = x[0], x[1], x[4]
-    k1, k2, p1, p2, k3 = x[5:10]
-    J = np.zeros((n, 2, 16))
-    # intrinsics
-    J[:, 0, 0] = xd
-    J[:, 0, 4] = yd
-    J[:, 0, 2] = 1.0
-    J[:, 1, 1] = yd
-    J[:, 1, 3] = 1.0
-    # distortion: (u, v) = A (xd, yd) + c with A = [[fx, s], [0, fy]]; xd, yd linear in k, p
-    r4 = r2 * r2
-    xy2 = 2 * xn * yn
-    ddx = (xn * r2, xn * r4, xy2, r2 + 2 * xn * xn, xn * r4 * r2)
-    ddy = (yn * r2, yn * r4, r2 + 2 * yn * yn, xy2, yn * r4 * r2)
-    for k in range(5):
-        J[:, 0, 5 + k] = fx * ddx[k] + s * ddy[k]
-        J[:, 1, 5 + k] = fy * ddy[k]
-    # d(xd, yd)/d(xn, yn)
-    D = k1 + 2 * k2 * r2 + 3 * k3 * r4
-    off = 2 * xn * yn * D + 2 * p1 * xn + 2 * p2 * yn
-    a00 = radial + 2 * xn * xn * D + 2 * p1 * yn + 6 * p2 * xn
-    a11 = radial + 2 * yn * yn * D + 6 * p1 * yn + 2 * p2 * xn
-    # d(xd, yd)/dp = d(xd, yd)/d(xn, yn) @ d(xn, yn)/dp
-    # with d(xn, yn)/dp = [[1, 0, -xn], [0, 1, -yn]] / z
-    iz = 1.0 / z
-    m0 = (a00 * iz, off * iz, -(a00 * xn + off * yn) * iz)  # row of xd
-    m1 = (off * iz, a11 * iz, -(off * xn + a11 * yn) * iz)  # row of yd
-    du = [fx * m0[a] + s * m1[a] for a in range(3)]
-    dv = [fy * m1[a] for a in range(3)]
-    for a in range(3):
-        J[:, 0, 13 + a] = du[a]
-        J[:, 1, 13 + a] = dv[a]
-    # dp/d(rvec_i) = (dR/dr_i) X
-    dR = _drot(x[10:13], R)
-    for i in range(3):
-        V = X @ dR[i].T
-        J[:, 0, 10 + i] = du[0] * V[:, 0] + du[1] * V[:, 1] + du[2] * V[:, 2]
-        J[:, 1, 10 + i] = dv[0] * V[:, 0] + dv[1] * V[:, 1] + dv[2] * V[:, 2]
-    return J.reshape(2 * n, 16)
+    Rp, p = _camera_frame(x, _pts3(points_3d))
+    _, J_point, J_intr = project_pinhole(x[:10], p, jacobians=True)
+    J_pose = pose_jacobian(Rp, rvec=x[10:13], chain=J_point)
+    return np.concatenate([J_intr, J_pose], axis=2).reshape(2 * p.shape[0], 16)
 
 
 # --------------------------------------------------------------------------- estimation
@@ -292,7 +223,8 @@ def refine_params(
     Returns
     -------
     GLSDCResult
-        ``x`` holds the *free* parameters only, in :data:`PARAM_NAMES` order.
+        ``x`` holds the *free* parameters only, in :data:`PARAM_NAMES` order; ``residuals``
+        are observed minus predicted pixels, interleaved.
     """
     X, q = check_correspondences(points_3d, points_2d)
     x_full = _params(x0)
@@ -305,7 +237,7 @@ def refine_params(
         return out
 
     def residual(xf: NDArray[np.float64]) -> NDArray[np.float64]:
-        return pixels_from_params(full(xf), X).ravel() - y
+        return y - pixels_from_params(full(xf), X).ravel()
 
     def jac(xf: NDArray[np.float64]) -> NDArray[np.float64]:
         return jacobian_from_params(full(xf), X)[:, idx]
@@ -326,28 +258,29 @@ def refine_params(
     )
 
 
-@dataclass(frozen=True, repr=False)
-class CameraRefinement:
-    """Result of :func:`refine_camera`.
+@dataclass(frozen=True, repr=False, kw_only=True)
+class CameraRefinement(CalibrationResult):
+    """Result of :func:`refine_camera` (frozen; the contract of :mod:`labkit.calib.result`).
 
     Attributes
     ----------
-    x : (16,) ndarray
-        All parameters (:data:`PARAM_NAMES` order), fixed ones included.
-    free : tuple of str
-        The estimated parameters.
-    std : dict
-        Standard deviation of each free parameter (same units as the parameter).
-    covariance : (n_free, n_free) ndarray
-    K : (3, 3) ndarray
-    dist_coeffs : (5,) ndarray
-        ``k1, k2, p1, p2, k3`` (OpenCV order).
-    R, t : ndarray
-        ``T_cam_world``.
+    camera : PinholeCamera
+        The refined intrinsics and distortion.
     residuals : (N, 2) ndarray
-        Projected minus observed pixels.
+        Observed minus predicted pixels.
     rms : float
         ``sqrt(sum ||e_i||^2 / N)`` px.
+    param_names : tuple of str
+        The estimated parameters (the others were held fixed).
+    params : (n_free,) ndarray
+        Their values.
+    covariance : (n_free, n_free) ndarray
+    std : dict
+        Standard deviation of each estimated parameter (same units as the parameter).
+    poses : tuple of one RigidTransform
+        ``T_cam_world``.
+    x : (16,) ndarray
+        All parameters (:data:`PARAM_NAMES` order), fixed ones included.
     initial : (16,) ndarray
         The starting point (DLT).
     fit : GLSDCResult
@@ -355,37 +288,36 @@ class CameraRefinement:
     """
 
     x: NDArray[np.float64]
-    free: tuple[str, ...]
-    std: dict[str, float]
-    covariance: NDArray[np.float64]
-    K: NDArray[np.float64]
-    dist_coeffs: NDArray[np.float64]
-    R: NDArray[np.float64]
-    t: NDArray[np.float64]
-    residuals: NDArray[np.float64]
-    rms: float
     initial: NDArray[np.float64]
     fit: GLSDCResult
 
     @property
-    def params(self) -> dict[str, float]:
-        """All 16 parameters by name."""
-        return {n: float(v) for n, v in zip(PARAM_NAMES, self.x, strict=True)}
+    def K(self) -> NDArray[np.float64]:
+        """``(3, 3)`` intrinsic matrix (``camera.K``)."""
+        return split_params(self.x)[0]
 
     @property
-    def camera(self):  # noqa: ANN201 - labkit.models may be absent in minimal installs
-        """The intrinsics as a :class:`labkit.models.PinholeCamera` (with distortion)."""
-        from labkit.models import PinholeCamera
+    def dist_coeffs(self) -> NDArray[np.float64]:
+        """``(5,)`` ``k1, k2, p1, p2, k3`` (OpenCV order)."""
+        return self.x[5:10].copy()
 
-        return PinholeCamera.from_K(self.K, dist_coeffs=self.dist_coeffs)
+    @property
+    def R(self) -> NDArray[np.float64]:
+        """``R_cam_world`` (``poses[0].R``)."""
+        return np.asarray(self.poses[0].R)
+
+    @property
+    def t(self) -> NDArray[np.float64]:
+        """``t_cam_world`` (``poses[0].t``)."""
+        return np.asarray(self.poses[0].t)
 
     def __repr__(self) -> str:
-        p = self.params
+        p = dict(zip(PARAM_NAMES, self.x, strict=True))
         return (
             f"CameraRefinement(fx={p['fx']:.3f}, fy={p['fy']:.3f}, cx={p['cx']:.3f}, "
-            f"cy={p['cy']:.3f}, k1={p['k1']:.4g}, k2={p['k2']:.4g}, n_free={len(self.free)}, "
-            f"rms={self.rms:.4g} px, iterations={self.fit.iterations}, "
-            f"converged={self.fit.converged})"
+            f"cy={p['cy']:.3f}, k1={p['k1']:.4g}, k2={p['k2']:.4g}, "
+            f"n_free={len(self.param_names)}, rms={self.rms:.4g} px, "
+            f"iterations={self.fit.iterations}, converged={self.fit.converged})"
         )
 
 
@@ -475,18 +407,15 @@ def refine_camera(
     x[idx] = fit.x
     K, d, R, t = split_params(x)
     residuals = fit.residuals.reshape(-1, 2)
-    names = tuple(PARAM_NAMES[i] for i in idx)
     return CameraRefinement(
-        x=x,
-        free=names,
-        std={n: float(s) for n, s in zip(names, fit.std, strict=True)},
-        covariance=fit.covariance,
-        K=K,
-        dist_coeffs=d,
-        R=R,
-        t=t,
+        camera=PinholeCamera.from_K(K, dist_coeffs=d),
         residuals=residuals,
         rms=rms_error(residuals),
+        param_names=tuple(PARAM_NAMES[i] for i in idx),
+        params=fit.x.copy(),
+        covariance=fit.covariance,
+        poses=(RigidTransform(R, t),),
+        x=x,
         initial=x0,
         fit=fit,
     )

@@ -128,7 +128,7 @@ def project_points(
             )
         d[: dv.size] = dv
     T = RigidTransform.from_rvec_tvec(as_float_array(rvec, "rvec").reshape(3), tvec)
-    full = np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2], K[0, 1]], d])
+    full = PinholeCamera.from_K(K, dist_coeffs=d).params
     return project_pinhole(full, T.apply(P), invalid="raise")[0]
 
 

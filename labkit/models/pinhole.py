@@ -195,10 +195,8 @@ class PinholeCamera:
         return self._normalized(qq)
 
     def _pixels(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        out = np.empty_like(x)
-        out[:, 0] = self.fx * x[:, 0] + self.skew * x[:, 1] + self.cx
-        out[:, 1] = self.fy * x[:, 1] + self.cy
-        return out
+        K_only = np.concatenate([self.params[:5], np.zeros(5)])
+        return project_pinhole(K_only, np.column_stack([x, np.ones(x.shape[0])]))[0]
 
     def _normalized(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         out = np.empty_like(q)

@@ -20,7 +20,10 @@ from labkit.geometry import R_from_rvec
 __all__ = ["plot_per_view_rms", "plot_residuals", "plot_extrinsics", "plot_std"]
 
 
-def _axes(ax: Any, projection: str | None = None, figsize=(6, 4)):
+def axes_or_new(
+    ax: Any, projection: str | None = None, figsize: tuple[float, float] = (6, 4)
+) -> Any:
+    """Return ``ax``, or the axes of a new figure of ``figsize`` (3-D with ``projection``)."""
     if ax is not None:
         return ax
     import matplotlib.pyplot as plt
@@ -79,7 +82,7 @@ def plot_per_view_rms(
     )
     if overall is None:
         overall = float(np.sqrt(np.mean(e**2)))
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     x = np.arange(len(e))
     colors = ["tab:red" if highlight and v > highlight * overall else "tab:blue" for v in e]
     ax.bar(x, e, color=colors)
@@ -137,7 +140,7 @@ def plot_residuals(
     r = residuals if residuals is not None else result.residuals
     size = image_size if image_size is not None else getattr(result, "image_size", None)
     idx = list(views) if views is not None else list(range(len(q)))
-    ax = _axes(ax, figsize=(6.4, 4.8))
+    ax = axes_or_new(ax, figsize=(6.4, 4.8))
     cols = _colors(len(q))
     allr = np.vstack([np.asarray(r[i], float) for i in idx]) if idx else np.zeros((1, 2))
     rmax = float(np.sqrt((allr**2).sum(1)).max()) or 1.0
@@ -249,7 +252,7 @@ def plot_extrinsics(
     Km = np.asarray(K if K is not None else result.camera.K, float)
     size = image_size if image_size is not None else result.image_size
     idx = list(views) if views is not None else list(range(len(rv)))
-    ax = _axes(ax, projection="3d", figsize=(6, 5))
+    ax = axes_or_new(ax, projection="3d", figsize=(6, 5))
     cols = _colors(len(rv))
     outline = _board_outline(np.asarray(obj[0], float))
     depth = float(np.median(tv[:, 2])) * 0.3 if len(tv) else 1.0
@@ -309,7 +312,7 @@ def plot_std(result: Any, ax: Any = None, *, relative: bool = True) -> Any:
     s = np.array([result.std[n] for n in names], float)
     v = np.asarray(result.params, float)
     val = 100 * s / np.maximum(np.abs(v), 1e-300) if relative else s
-    ax = _axes(ax, figsize=(5, 0.35 * len(names) + 1))
+    ax = axes_or_new(ax, figsize=(5, 0.35 * len(names) + 1))
     ax.barh(np.arange(len(names)), val, color="tab:green")
     ax.set_yticks(np.arange(len(names)))
     ax.set_yticklabels(names)

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from labkit.plots.calibration import _axes
+from labkit.plots.calibration import axes_or_new
 
 __all__ = [
     "distortion_displacement",
@@ -113,7 +113,7 @@ def plot_distortion_field(
     Uf, Vf, dUf, dVf = distortion_displacement(
         camera, component=component, step=max(step / 2, 5.0), image_size=size
     )
-    ax = _axes(ax, figsize=(6.4, 4.8))
+    ax = axes_or_new(ax, figsize=(6.4, 4.8))
     mag = np.hypot(dUf, dVf)
     if np.ptp(mag) > 1e-9:
         cs = ax.contour(Uf, Vf, mag, levels=levels, colors="tab:blue", linewidths=0.8)
@@ -153,7 +153,7 @@ def plot_distorted_grid(
     """
     size = image_size if image_size is not None else camera.image_size
     w, h = size
-    ax = _axes(ax, figsize=(6.4, 4.8))
+    ax = axes_or_new(ax, figsize=(6.4, 4.8))
     t = np.linspace(0.0, 1.0, 60)
     for s in np.linspace(0.0, 1.0, n_lines):
         for q in (
@@ -182,7 +182,7 @@ def plot_uncertainty_map(umap: Any, ax: Any = None, *, title: str | None = None)
     """Draw filled contours of the 1-sigma projection uncertainty (px) of an `UncertaintyMap`."""
     import matplotlib.pyplot as plt
 
-    ax = _axes(ax, figsize=(6.4, 4.8))
+    ax = axes_or_new(ax, figsize=(6.4, 4.8))
     cf = ax.contourf(umap.u, umap.v, umap.sigma, levels=12, cmap="viridis")
     cs = ax.contour(umap.u, umap.v, umap.sigma, levels=6, colors="w", linewidths=0.6)
     ax.clabel(cs, fmt="%.2g", fontsize=7)
@@ -199,7 +199,7 @@ def plot_crossval_map(cv: Any, ax: Any = None) -> Any:
     """Draw the difference between two subset calibrations (colour) and its prediction (lines)."""
     import matplotlib.pyplot as plt
 
-    ax = _axes(ax, figsize=(6.4, 4.8))
+    ax = axes_or_new(ax, figsize=(6.4, 4.8))
     cf = ax.contourf(cv.u, cv.v, cv.norm, levels=12, cmap="magma")
     cs = ax.contour(cv.u, cv.v, cv.predicted_sigma, levels=6, colors="c", linewidths=0.8)
     ax.clabel(cs, fmt="%.2g", fontsize=7)

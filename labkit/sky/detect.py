@@ -94,6 +94,91 @@ def _background(
     )
 
 
+def _search_mask(img: NDArray[np.float64], mask: ArrayLike | None) -> NDArray[np.bool_]:
+    """Pixels to search: ``mask``, or (a masked all-sky image) the non-zero ones."""
+    if mask is None:
+        zero = img == 0
+        masked = zero.mean() > 0.01 and np.median(img) > 0
+        valid = ~zero if masked else np.ones_like(zero)
+    else:
+        valid = np.asarray(mask, dtype=bool)
+        if valid.shape != img.shape:
+            raise ValueError(f"expected `mask` with shape {img.shape}, got {valid.shape}")
+    if not np.any(valid):
+        raise ValueError("the mask leaves no pixel to search")
+    return valid
+
+
+def _repair_hot_pixels(
+    res: NDArray[np.float64],
+    img: NDArray[np.float64],
+    valid: NDArray[np.bool_],
+    level: float,
+    ratio: float,
+    saturation: float,
+) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.intp]]:
+    """Replace isolated spikes by the mean of their four neighbours; return where they were.
+
+    A hot pixel is far above all four neighbours (a real PSF always spills into them),
+    isolated or sitting on a star.
+    """
+    pad = np.pad(res, 1, mode="edge")
+    nb = np.stack([pad[:-2, 1:-1], pad[2:, 1:-1], pad[1:-1, :-2], pad[1:-1, 2:]])
+    hot = valid & (res > level) & (nb.max(axis=0) < ratio * res) & (img < saturation)
+    hy, hx = np.nonzero(hot)
+    if hy.size:
+        res = res.copy()
+        res[hy, hx] = nb[:, hy, hx].mean(axis=0)
+    return res, hy, hx
+
+
+def _measure_components(
+    binary: NDArray[np.uint8],
+    res: NDArray[np.float64],
+    img: NDArray[np.float64],
+    sigma: float,
+    window: int,
+    min_area: int,
+    max_area: int | None,
+    saturation: float,
+) -> tuple[list[Any], list[float], list[float], list[int], list[bool], list[float]]:
+    """Centroid, flux, peak, area, saturation and SNR of each 8-connected component."""
+    h, w = res.shape
+    n_lab, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
+    pix: list[Any] = []
+    flux: list[float] = []
+    peak: list[float] = []
+    area: list[int] = []
+    sat: list[bool] = []
+    snr: list[float] = []
+    for k in range(1, n_lab):
+        x0, y0, ww, hh, a = (int(v) for v in stats[k])
+        sub = labels[y0 : y0 + hh, x0 : x0 + ww] == k
+        vals = np.where(sub, res[y0 : y0 + hh, x0 : x0 + ww], -np.inf)
+        jy, jx = np.unravel_index(int(np.argmax(vals)), vals.shape)
+        py, px = y0 + jy, x0 + jx
+        pk = float(res[py, px])
+        if a < min_area or (max_area is not None and a > max_area):
+            continue
+        ya, yb = max(py - window, 0), min(py + window + 1, h)
+        xa, xb = max(px - window, 0), min(px + window + 1, w)
+        wts = res[ya:yb, xa:xb]
+        s = float(wts.sum())
+        if s <= 0:
+            wts = np.clip(wts, 0, None)
+            s = float(wts.sum())
+            if s <= 0:
+                continue
+        gy, gx = np.mgrid[ya:yb, xa:xb]
+        pix.append(((wts * gx).sum() / s, (wts * gy).sum() / s))
+        flux.append(s)
+        peak.append(pk)
+        area.append(a)
+        sat.append(bool(np.any(img[y0 : y0 + hh, x0 : x0 + ww][sub] >= saturation)))
+        snr.append(s / (sigma * np.sqrt(wts.size)))
+    return pix, flux, peak, area, sat, snr
+
+
 def detect_stars(
     image: Any,
     *,
@@ -164,60 +249,15 @@ def detect_stars(
     if saturation is None:
         kind = np.asarray(image).dtype
         saturation = float(np.iinfo(kind).max) if kind.kind in "ui" else np.inf
-    h, w = img.shape
-    if mask is None:
-        zero = img == 0
-        masked = zero.mean() > 0.01 and np.median(img) > 0
-        valid = ~zero if masked else np.ones_like(zero)
-    else:
-        valid = np.asarray(mask, dtype=bool)
-        if valid.shape != img.shape:
-            raise ValueError(f"expected `mask` with shape {img.shape}, got {valid.shape}")
-    if not np.any(valid):
-        raise ValueError("the mask leaves no pixel to search")
+    valid = _search_mask(img, mask)
     bg = _background(img, valid, int(background_tile))
     res = img - bg
     sigma = robust_sigma(res[valid]) or float(np.std(res[valid]) or 1.0)
-    # hot pixels: a pixel far above all four neighbours (a real PSF always spills into them),
-    # isolated or sitting on a star; replace it by the mean of its neighbours
-    pad = np.pad(res, 1, mode="edge")
-    nb = np.stack([pad[:-2, 1:-1], pad[2:, 1:-1], pad[1:-1, :-2], pad[1:-1, 2:]])
-    hot_mask = (
-        valid & (res > thr * sigma) & (nb.max(axis=0) < hot_pixel_ratio * res) & (img < saturation)
-    )
-    hy, hx = np.nonzero(hot_mask)
-    if hy.size:
-        res = res.copy()
-        res[hy, hx] = nb[:, hy, hx].mean(axis=0)
+    res, hy, hx = _repair_hot_pixels(res, img, valid, thr * sigma, hot_pixel_ratio, saturation)
     binary = ((res > thr * sigma) & valid).astype(np.uint8)
-    n_lab, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
-
-    pix, flux, peak, area, sat, snr = [], [], [], [], [], []
-    for k in range(1, n_lab):
-        x0, y0, ww, hh, a = (int(v) for v in stats[k])
-        sub = labels[y0 : y0 + hh, x0 : x0 + ww] == k
-        vals = np.where(sub, res[y0 : y0 + hh, x0 : x0 + ww], -np.inf)
-        jy, jx = np.unravel_index(int(np.argmax(vals)), vals.shape)
-        py, px = y0 + jy, x0 + jx
-        pk = float(res[py, px])
-        if a < min_area or (max_area is not None and a > max_area):
-            continue
-        ya, yb = max(py - window, 0), min(py + window + 1, h)
-        xa, xb = max(px - window, 0), min(px + window + 1, w)
-        wts = res[ya:yb, xa:xb]
-        s = float(wts.sum())
-        if s <= 0:
-            wts = np.clip(wts, 0, None)
-            s = float(wts.sum())
-            if s <= 0:
-                continue
-        gy, gx = np.mgrid[ya:yb, xa:xb]
-        pix.append(((wts * gx).sum() / s, (wts * gy).sum() / s))
-        flux.append(s)
-        peak.append(pk)
-        area.append(a)
-        sat.append(bool(np.any(img[y0 : y0 + hh, x0 : x0 + ww][sub] >= saturation)))
-        snr.append(s / (sigma * np.sqrt(wts.size)))
+    pix, flux, peak, area, sat, snr = _measure_components(
+        binary, res, img, sigma, window, min_area, max_area, saturation
+    )
     order = np.argsort(-np.asarray(flux, dtype=np.float64), kind="stable")
     if max_stars is not None:
         order = order[: int(max_stars)]

@@ -207,8 +207,6 @@ def render_board_image(
     >>> img.shape, img.dtype, corners.shape
     ((480, 640), dtype('uint8'), (54, 2))
     """
-    from scipy import ndimage  # local: keep `import labkit.synthetic` light
-
     cols, rows = check_pattern_size(pattern_size)
     s = check_positive(square_size, name="square_size")
     w, h = camera_image_size(camera, image_size)
@@ -234,15 +232,32 @@ def render_board_image(
         if rng is None:
             raise ValueError("`noise_std` > 0 needs `rng`, e.g. rng=np.random.default_rng(0)")
         gen = check_rng(rng)
+    img = _board_levels(camera, T_cam_board, w, h, cols, rows, s, border, int(supersample))
+    image = _finish_image(img, camera, blur, vig, noise, gen)
+    corners = project_nan(camera, T_cam_board.apply(make_chessboard((cols, rows), s)))
+    return image, np.asarray(corners, dtype=np.float64)
 
-    X, Y, miss = _board_coords(camera, T_cam_board, w, h, s)
+
+def _board_levels(
+    camera: Any,
+    T: RigidTransform,
+    w: int,
+    h: int,
+    cols: int,
+    rows: int,
+    s: float,
+    border: float,
+    supersample: int,
+) -> NDArray[np.float32]:
+    """Grey levels 0..1 of every pixel, the pixels an edge crosses supersampled."""
+    X, Y, miss = _board_coords(camera, T, w, h, s)
     label = _cell(X, Y, cols, rows, s, border)
     # a pixel whose four corners lie in one region is uniform; only the others (edges)
     # are supersampled (unless squares are so small that one could hide inside a pixel)
     l00, l10, l01, l11 = label[:-1, :-1], label[:-1, 1:], label[1:, :-1], label[1:, 1:]
     mixed = (l00 != l10) | (l00 != l01) | (l00 != l11)
     anymiss = miss[:-1, :-1] | miss[:-1, 1:] | miss[1:, :-1] | miss[1:, 1:]
-    q_grid = project_nan(camera, T_cam_board.apply(make_chessboard((2, 2), s)))
+    q_grid = project_nan(camera, T.apply(make_chessboard((2, 2), s)))
     side = np.linalg.norm(q_grid[[1, 2, 3]] - q_grid[[0, 0, 1]], axis=1)
     if not np.all(np.isfinite(side)) or side.min() < 3.0:
         mixed[:] = True
@@ -261,7 +276,21 @@ def render_board_image(
         img[iv, iu] = acc / np.float32(supersample * supersample)
     # pixels touching a missed ray: background (no interpolation across the horizon)
     img[anymiss] = BACKGROUND
+    return img
 
+
+def _finish_image(
+    img: NDArray[np.float32],
+    camera: Any,
+    blur: float,
+    vig: float,
+    noise: float,
+    gen: np.random.Generator | None,
+) -> NDArray[np.uint8]:
+    """Blur, vignetting, 8-bit conversion and noise."""
+    from scipy import ndimage  # local: keep `import labkit.synthetic` light
+
+    h, w = img.shape
     if blur > 0:
         img = ndimage.gaussian_filter(img, blur, mode="nearest")
     if vig > 0:
@@ -273,10 +302,7 @@ def render_board_image(
     img = img * 255.0
     if gen is not None:
         img = img + gen.normal(0.0, noise, img.shape).astype(np.float32)
-    image = np.clip(np.rint(img), 0, 255).astype(np.uint8)
-
-    corners = project_nan(camera, T_cam_board.apply(make_chessboard((cols, rows), s)))
-    return image, np.asarray(corners, dtype=np.float64)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
 class RayCache:
