@@ -74,7 +74,7 @@ def test_undistorted_image_has_straight_board_lines():
     after_pts = undistort_pixels(CAM, corners)
     after = line_straightness(board_lines(after_pts, (9, 6)))
     assert before > 0.3 and after < 1e-8
-    und = undistort_image(img, CAM)
+    und = undistort_image(CAM, img)
     assert und.shape == img.shape and und.dtype == img.dtype
     det = detect_board(und, (9, 6))
     assert det.found
@@ -92,4 +92,4 @@ def test_line_straightness_and_board_lines_validate():
     with pytest.raises(ValueError, match="new_K"):
         undistort_maps(CAM, new_K=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="interpolation"):
-        undistort_image(np.zeros((4, 4), np.uint8), CAM, interpolation="spline")
+        undistort_image(CAM, np.zeros((4, 4), np.uint8), interpolation="spline")

@@ -96,8 +96,8 @@ def test_project_and_reprojection_errors():
     K, R, t, X, q = scene()
     P = P_of(K, R, t)
     np.testing.assert_allclose(project_with_P(P, X), q, rtol=0, atol=1e-10)
-    e = reprojection_errors(P, X, q + [0.3, -0.4])
-    np.testing.assert_allclose(e, np.tile([-0.3, 0.4], (len(X), 1)), atol=1e-10)
+    e = reprojection_errors(P, X, q + [0.3, -0.4])  # observed minus predicted
+    np.testing.assert_allclose(e, np.tile([0.3, -0.4], (len(X), 1)), atol=1e-10)
     assert rms_error(e) == pytest.approx(0.5, rel=1e-10)
 
 

@@ -203,12 +203,13 @@ def test_equisolid_residuals_match_model(rng):
     m[:, 2] = np.abs(m[:, 2])
     m = m @ R  # so that R m is in the upper hemisphere of the camera
     q = cam.project(m @ R.T)
-    assert np.abs(equisolid_star_residuals([*rvec, 250.0, 399.0, 402.0], q, m)).max() < 1e-10
-    r = equisolid_star_residuals([*rvec, 251.0, 399.0, 402.0], q, m)
+    assert np.abs(equisolid_star_residuals([*rvec, 250.0, 399.0, 402.0], m, q)).max() < 1e-10
+    r = equisolid_star_residuals([*rvec, 251.0, 399.0, 402.0], m, q)
     assert r.shape == (40,)
-    # a focal error moves every star radially by r(theta)/f
+    # a focal error moves every predicted star radially outward by r(theta)/f: the
+    # residuals (observed minus predicted) point inward
     rad = q - [399.0, 402.0]
-    assert np.allclose(r.reshape(-1, 2), rad / 250.0, atol=1e-9)
+    assert np.allclose(r.reshape(-1, 2), -rad / 250.0, atol=1e-9)
 
 
 # ----------------------------------------------------------------------------- calibration

@@ -416,7 +416,9 @@ for normalize in (True, False):
 # times angle in radians, OpenCV's Rodrigues vector) — hence an iterative method.
 #
 # In the figure each arrow starts at a measured corner and shows its residual, magnified by the
-# factor in the panel's title (a different factor in each panel) and coloured by its length:
+# factor in the panel's title (a different factor in each panel) and coloured by its length. The
+# library reports residuals as observed minus predicted (the opposite sign of exercise 6's
+# projected minus observed): each arrow points away from where the model puts the corner.
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))

@@ -214,7 +214,7 @@ labkit.check("build_zhang_v")
 # normalisation; that changes $K$ by a known affine map, undone afterwards.)
 
 # %%
-N_pre = zhang._preconditioner(Hs, IMAGE_SIZE)  # pixels -> about unit coordinates
+N_pre = zhang.pixel_conditioning(Hs, IMAGE_SIZE)  # pixels -> about unit coordinates
 V_all = zhang.zhang_v_matrix([N_pre @ H / np.linalg.norm(N_pre @ H) for H in Hs])
 sv_V = np.linalg.svd(V_all, compute_uv=False)
 print("V has shape", V_all.shape)
@@ -461,7 +461,7 @@ labkit.check("zhang_residuals")
 cal_d = zhang.calibrate_zhang(board, views_d, IMAGE_SIZE, distortion="radial2")
 print(cal_d)
 print(f"K error: {np.abs(cal_d.K - cam_d.K).max() / cam_d.fx:.1e} (relative)")
-print(f"k1, k2 error: {np.abs(cal_d.dist[:2] - cam_d.dist_coeffs[:2]).max():.1e}")
+print(f"k1, k2 error: {np.abs(cal_d.dist_coeffs[:2] - cam_d.dist_coeffs[:2]).max():.1e}")
 print(f"RMS reprojection error: {cal_d.rms:.1e} px")
 
 # %% [markdown]
@@ -489,7 +489,8 @@ truth = dict(
     k2=cam_d.dist_coeffs[1],
 )
 print(f"{'':>4} {'truth':>11} {'estimate':>11} {'error':>9} {'1 sigma':>9} {'error/sigma':>11}")
-for name, value, s in zip(cal_n.param_names, cal_n.params, cal_n.std, strict=True):
+for name, value in zip(cal_n.param_names, cal_n.params, strict=True):
+    s = cal_n.std[name]
     e = value - truth[name]
     print(f"{name:>4} {truth[name]:11.5f} {value:11.5f} {e:9.5f} {s:9.5f} {e / s:11.2f}")
 print(f"RMS = {cal_n.rms:.3f} px")
@@ -588,8 +589,9 @@ plt.show()
 #
 # Bouguet's toolbox estimates $k_1, k_2, p_1, p_2$ with $k_3 = 0$ — the library's model
 # `"brown4"` (OpenCV: `CALIB_FIX_K3`). His squares are **30 mm**.
-# `calibrate_stereo` refines both cameras' intrinsics, the relative pose $(R, T)$ with
-# $p_\text{right} = R\,p_\text{left} + T$, and every board pose jointly. Because the two cameras
+# `calibrate_stereo` refines both cameras' intrinsics, the relative pose
+# `T_right_left` $= (R, t)$ with $p_\text{right} = R\,p_\text{left} + t$ (OpenCV's $R, T$),
+# and every board pose jointly. Because the two cameras
 # then share each board pose, the intrinsics differ slightly (a fraction of a pixel) from the
 # single-camera ones printed first.
 
@@ -648,7 +650,10 @@ opencv_left = dict(
     p2=-0.00028,
 )
 
-std = st.std_by_name
+std = st.std
+rvec_rl, t_rl = st.T_right_left.rvec, st.T_right_left.t
+std_r = [std[n] for n in ("rx", "ry", "rz")]
+std_t = [std[n] for n in ("tx", "ty", "tz")]
 print(
     f"{'':>9} {'labkit':>10} {'1 sigma':>8} {'3 sigma':>8} | "
     f"{'Bouguet':>10} {'+-(~3s)':>8} | {'OpenCV yml':>10}"
@@ -667,13 +672,13 @@ om_b, om_bs = [0.00669, 0.00452, -0.00350], [0.00270, 0.00308, 0.00029]
 T_b, T_bs = [-99.80198, 1.12443, 0.05041], [0.14200, 0.11352, 0.49773]
 for k in range(3):
     print(
-        f"{'om_' + 'xyz'[k]:>9} {st.rvec[k]:10.5f} {st.std_rvec[k]:8.5f} "
-        f"{3 * st.std_rvec[k]:8.5f} | {om_b[k]:10.5f} {om_bs[k]:8.5f} |"
+        f"{'om_' + 'xyz'[k]:>9} {rvec_rl[k]:10.5f} {std_r[k]:8.5f} "
+        f"{3 * std_r[k]:8.5f} | {om_b[k]:10.5f} {om_bs[k]:8.5f} |"
     )
 for k in range(3):
     print(
-        f"{'T_' + 'xyz'[k] + ' mm':>9} {st.T[k]:10.4f} {st.std_T[k]:8.4f} "
-        f"{3 * st.std_T[k]:8.4f} | {T_b[k]:10.4f} {T_bs[k]:8.4f} |"
+        f"{'T_' + 'xyz'[k] + ' mm':>9} {t_rl[k]:10.4f} {std_t[k]:8.4f} "
+        f"{3 * std_t[k]:8.4f} | {T_b[k]:10.4f} {T_bs[k]:8.4f} |"
     )
 print(f"baseline {st.baseline:.2f} mm, stereo RMS {st.rms:.3f} px")
 ratios = [
@@ -681,8 +686,8 @@ ratios = [
     for c in bouguet
     for p in bouguet[c]
 ]
-ratios += [abs(st.rvec[k] - om_b[k]) / om_bs[k] for k in range(3)]
-ratios += [abs(st.T[k] - T_b[k]) / T_bs[k] for k in range(3)]
+ratios += [abs(rvec_rl[k] - om_b[k]) / om_bs[k] for k in range(3)]
+ratios += [abs(t_rl[k] - T_b[k]) / T_bs[k] for k in range(3)]
 print(f"largest |labkit - Bouguet| / Bouguet's +-: {max(ratios):.2f} (< 1: within his ~3 sigma)")
 
 # %% [markdown]
@@ -695,8 +700,8 @@ print(f"largest |labkit - Bouguet| / Bouguet's +-: {max(ratios):.2f} (< 1: withi
 
 # %%
 st25 = calibrate_stereo(make_chessboard((9, 6), 25.0), left, right, IMAGE_SIZE, distortion="brown4")
-print(f"fx (left): 30 mm board {st.K_left[0, 0]:.6f}, 25 mm board {st25.K_left[0, 0]:.6f}")
-print(f"T: 30 mm board {st.T}, 25 mm board {st25.T}")
+print(f"fx (left): 30 mm board {st.camera.fx:.6f}, 25 mm board {st25.camera.fx:.6f}")
+print(f"t: 30 mm board {st.T_right_left.t}, 25 mm board {st25.T_right_left.t}")
 print(f"ratio of baselines {st25.baseline / st.baseline:.6f} (25/30 = {25 / 30:.6f})")
 
 # %% [markdown]
@@ -714,7 +719,8 @@ rms_cv, K_cv, d_cv = cv2.calibrateCamera(
 )[:3]
 print(f"RMS: labkit {cal_l.rms:.10f}   OpenCV {rms_cv:.10f}")
 print(f"largest relative difference in K: {np.abs(cal_l.K - K_cv).max() / K_cv[0, 0]:.1e}")
-print(f"largest difference in k1 k2 p1 p2: {np.abs(cal_l.dist[:4] - d_cv.ravel()[:4]).max():.1e}")
+dk = np.abs(cal_l.dist_coeffs[:4] - d_cv.ravel()[:4]).max()
+print(f"largest difference in k1 k2 p1 p2: {dk:.1e}")
 
 # %% [markdown]
 # ### Diagnostics of the real calibration (left camera)

@@ -248,7 +248,7 @@ pred_dlt = project_with_P(dlt.P, X_world)
 
 cam_zh = cal.camera  # K and k1 k2 p1 p2
 cam_zh_nodist = PinholeCamera.from_K(cal.K, image_size=IMAGE_SIZE)
-T_cam_test_zh = cal.T_cam_board[0] @ T_world_test  # world = board of training view 1
+T_cam_test_zh = cal.poses[0] @ T_world_test  # world = board of training view 1
 pred_zh = cam_zh.project(board, T_cam_world=T_cam_test_zh)
 cam_dlt = PinholeCamera.from_K(dlt.K, image_size=IMAGE_SIZE)
 T_cam_test_dlt = RigidTransform(dlt.R, dlt.t) @ T_world_test
@@ -537,7 +537,7 @@ T_show = RigidTransform.from_rvec_tvec([0.1, -0.25, 0.05], [-115.0, -70.0, 330.0
 img, true_corners = render_board_image(
     truth, T_show, (9, 6), 25.0, rng=np.random.default_rng(1), noise_std=2.0
 )
-und = dg.undistort_image(img, cam_zh)
+und = dg.undistort_image(cam_zh, img)
 scores = []
 for im in (img, und):
     det = detect_board(im, (9, 6))
@@ -717,7 +717,7 @@ good = [detect_board(im, (9, 6)).corners for im in images]
 cal_g = zhang.calibrate_zhang(board30, good, IMAGE_SIZE, distortion="brown5")
 print(cal_g)
 print("per view:", np.round(cal_g.per_view_rms, 3))
-print(f"k3 = {cal_g.params[-1]:.3f} +- {cal_g.std[-1]:.3f} (1 sigma)")
+print(f"k3 = {cal_g.params[-1]:.3f} +- {cal_g.std['k3']:.3f} (1 sigma)")
 cmp_real = dg.compare_models_heldout(
     board30, good, IMAGE_SIZE, models=("radial2", "brown4", "brown5")
 )

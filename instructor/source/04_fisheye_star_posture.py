@@ -293,10 +293,10 @@ rng = np.random.default_rng(2012)
 images, detections = {}, {}
 for name, t in truth.items():
     sky = render_sky(
+        t["cam"],
         t["dirs"],
         stars.vmag,
         t["R"],
-        t["cam"],
         (W, H),
         rng=rng,
         hr=stars.hr,
@@ -400,7 +400,8 @@ labkit.check("angular_error_deg")
 # true posture (known because the night is synthetic).
 
 # %%
-from labkit.calib.posture import depth_error, identify_and_calibrate
+from labkit.diagnostics.depth import depth_error
+from labkit.sky.identify import identify_and_calibrate
 
 tentative = Equisolid(
     f=W / 2 / np.sqrt(2), cx=(W - 1) / 2, cy=(H - 1) / 2
@@ -410,11 +411,11 @@ results = {}
 for name, t in truth.items():
     for setting, fit in (("rotation only", ("rotation",)), ("joint", ("rotation", "f", "center"))):
         res, matches = identify_and_calibrate(
-            detections[name],
             t["dirs"],
             stars.vmag,
-            R0,
-            tentative,
+            detections[name],
+            camera_initial=tentative,
+            R_initial=R0,
             image_size=(W, H),
             fit=fit,
             roll_search_deg=180,
@@ -426,8 +427,9 @@ for name, t in truth.items():
 
 # %% [markdown]
 # With tentative intrinsics no rotation can absorb a wrong focal length (a radial scale) or
-# a shifted centre, and the errors stay systematic: below, neighbouring arrows (measured →
-# predicted, magnified; colour = length, + = the model's centre) agree in length and direction.
+# a shifted centre, and the errors stay systematic: below, neighbouring arrows (observed −
+# predicted, drawn at each measured star, magnified; colour = length, + = the model's centre)
+# agree in length and direction.
 # The paper saw them grow with the distance from the centre ("the amount of deviation grows
 # according to the distance from the centre"). Here the effect is partly hidden because the
 # worst stars are not paired at all: the rotation-only fit of camera A keeps only the ~90 stars
@@ -620,13 +622,13 @@ print(
 for min_alt in (5.0, 10.0, 20.0):
     keep = dirs_a.alt_deg[cat_idx] >= min_alt
     for label, v in (("with refraction", dirs_a.enu), ("without refraction", flat)):
-        r = calibrate_star_posture(m.pixels[keep], v[cat_idx][keep], image_size=(W, H))
+        r = calibrate_star_posture(v[cat_idx][keep], m.pixels[keep], image_size=(W, H))
         print(
             f"{label:28s} {min_alt:7.0f} {keep.sum():5d} {r.rms:8.3f} "
             f"{r.f - truth['A']['cam'].f:12.3f}"
         )
 alts = dirs_a.alt_deg[cat_idx]
-r_flat = calibrate_star_posture(m.pixels, flat[cat_idx], image_size=(W, H))
+r_flat = calibrate_star_posture(flat[cat_idx], m.pixels, image_size=(W, H))
 ax[1].plot(alts, r_flat.pixel_errors, ".", ms=3, label="fit ignoring refraction")
 ax[1].plot(alts, res.pixel_errors, ".", ms=3, label="fit with refraction")
 ax[1].set_xlabel("star altitude (deg)")
@@ -652,7 +654,7 @@ plt.show()
 # %%
 import cv2
 
-from labkit.sky.projection import project_directions
+from labkit.models import project_directions
 
 R_rect_enu = R_rect_enu_from_baseline(baseline_enu(site_a, site_b))
 res, _ = results["A", "joint"]
@@ -662,7 +664,7 @@ yy, xx = np.mgrid[0:H, 0:W]
 rays = ideal.unproject(np.column_stack([xx.ravel(), yy.ravel()]).astype(float), invalid="nan")
 rays[~np.isfinite(rays).all(axis=1)] = [0.0, 0.0, -1.0]  # outside the ideal image circle
 rays_enu = rays @ R_rect_enu  # rectified -> ENU (rows: v @ R)
-src, vis = project_directions(rays_enu, res.R, res.model, image_size=(W, H), max_theta_deg=90.0)
+src, vis = project_directions(res.camera, rays_enu, res.R, image_size=(W, H), max_theta_deg=90.0)
 map_xy = np.where(vis[:, None], src, -1.0).reshape(H, W, 2).astype(np.float32)
 rectified = cv2.remap(
     images["A"].image,

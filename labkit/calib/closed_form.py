@@ -46,6 +46,7 @@ __all__ = [
     "zhang_v_matrix",
     "K_from_B",
     "min_views",
+    "pixel_conditioning",
     "intrinsics_from_homographies",
     "extrinsics_from_homography",
     "extrinsics_from_homographies",
@@ -179,11 +180,13 @@ def K_from_B(B: ArrayLike) -> NDArray[np.float64]:
            [  0., 480., 240.],
            [  0.,   0.,   1.]])
     """
-    B = check_matrix(B, (3, 3), name="B")
-    B = 0.5 * (B + B.T)
-    if B[0, 0] < 0:
-        B = -B
-    B11, B12, B22, B13, B23, B33 = B[0, 0], B[0, 1], B[1, 1], B[0, 2], B[1, 2], B[2, 2]
+    Bm = check_matrix(B, (3, 3), name="B")
+    Bm = 0.5 * (Bm + Bm.T)
+    if Bm[0, 0] < 0:
+        Bm = -Bm
+    B11, B12, B22, B13, B23, B33 = (
+        float(Bm[i, j]) for i, j in ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
+    )
     den = B11 * B22 - B12**2
     if not (B11 > 0 and den > 0):
         raise DegenerateConfigurationError(
@@ -206,10 +209,20 @@ def K_from_B(B: ArrayLike) -> NDArray[np.float64]:
     return np.array([[alpha, gamma, u0], [0.0, beta, v0], [0.0, 0.0, 1.0]])
 
 
-def _preconditioner(
+def pixel_conditioning(
     Hs: Sequence[NDArray[np.float64]], image_size: tuple[int, int] | None
 ) -> NDArray[np.float64]:
-    """Affine N (pixels -> ~unit coordinates) so V is well conditioned; K = N^-1 K'."""
+    """Affine ``N`` (pixels -> coordinates of order one) so ``V`` is well conditioned.
+
+    Centre of the image (or of the boards' origins) to 0, half its size to 1; a homography
+    ``H`` becomes ``N H`` and the intrinsics ``N K`` (Hartley's remedy), so
+    ``K = N^-1 K'`` exactly.
+
+    Examples
+    --------
+    >>> pixel_conditioning([np.eye(3)], (640, 480)) @ [319.5, 239.5, 1.0]
+    array([0., 0., 1.])
+    """
     if image_size is not None:
         w, h = image_size
         c = np.array([(w - 1) / 2.0, (h - 1) / 2.0])
@@ -284,7 +297,7 @@ def intrinsics_from_homographies(
             f"({'free skew: 5' if skew else 'zero skew: 4'} unknowns, 2 equations per view); "
             f"add views with the board at different tilts"
         )
-    N = _preconditioner(H_list, image_size)
+    N = pixel_conditioning(H_list, image_size)
     Hn = [N @ H for H in H_list]
     Hn = [H / np.linalg.norm(H) for H in Hn]
     V = zhang_v_matrix(Hn)
@@ -495,7 +508,7 @@ def check_not_parallel(
     ...
     labkit.errors.DegenerateConfigurationError: all 2 boards are (nearly) parallel ...
     """
-    N = _preconditioner(Hs, image_size)
+    N = pixel_conditioning(list(Hs), image_size)
     NH = np.asarray([N @ H for H in Hs])
     e3 = np.broadcast_to([0.0, 0.0, 1.0], (len(NH), 3))[:, :, None]
     lines = np.linalg.solve(NH.transpose(0, 2, 1), e3)[:, :, 0]

@@ -11,10 +11,9 @@ Conventions of this module
   observed points positive depth, ``P[2] @ [X, 1] > 0`` (points in front of the camera).
 - Rows of the design matrix come in pairs, the ``u`` row of point *i* at ``2 i`` and its
   ``v`` row at ``2 i + 1``; ``p = P.ravel()`` (row-major).
-- :attr:`DLTResult.residuals` are *observed minus predicted* pixels, labkit's one sign
-  (``docs/conventions.md``); :func:`reprojection_errors` keeps lab 01's exercise sign,
-  projected minus observed. The RMS is ``sqrt(sum_i ||e_i||^2 / N)`` (per point, not per
-  coordinate).
+- Residuals (:attr:`DLTResult.residuals`, :func:`reprojection_errors`) are *observed
+  minus predicted* pixels, labkit's one sign (``docs/conventions.md``). The RMS is
+  ``sqrt(sum_i ||e_i||^2 / N)`` (per point, not per coordinate).
 """
 
 from __future__ import annotations
@@ -286,16 +285,18 @@ def project_with_P(P: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64]:
 def reprojection_errors(
     P: ArrayLike, points_3d: ArrayLike, points_2d: ArrayLike
 ) -> NDArray[np.float64]:
-    """Per-point reprojection errors ``project(P, X) - q``, ``(N, 2)`` in pixels.
+    """Per-point reprojection errors ``q - project(P, X)``, ``(N, 2)`` in pixels.
+
+    Observed minus predicted, labkit's one residual sign (``docs/conventions.md``).
 
     Examples
     --------
     >>> P = np.hstack([np.eye(3), [[0.0], [0.0], [1.0]]])
     >>> reprojection_errors(P, [[1.0, 2.0, 1.0]], [[0.5, 0.0]])
-    array([[0., 1.]])
+    array([[ 0., -1.]])
     """
     q = _points(points_2d, 2, "points_2d")
-    return project_with_P(P, points_3d) - q
+    return q - project_with_P(P, points_3d)
 
 
 def rms_error(residuals: ArrayLike) -> float:
@@ -497,7 +498,7 @@ def calibrate_dlt(
         )
     else:
         A = dlt_design_matrix(X, q)
-    s = np.linalg.svd(A, compute_uv=False)
+    s = np.asarray(np.linalg.svd(A, compute_uv=False), dtype=np.float64)
     if s[10] <= 1e-12 * s[0]:
         raise DegenerateConfigurationError(
             "the DLT system has more than one solution (rank < 11): the points lie on a "
@@ -505,15 +506,15 @@ def calibrate_dlt(
             "points at other positions and heights"
         )
     p = solve_homogeneous(A)
-    P = p.reshape(3, 4)
+    P: NDArray[np.float64] = p.reshape(3, 4)
     if normalize:
-        P = np.linalg.solve(T, P @ U)
+        P = np.asarray(np.linalg.solve(T, P @ U), dtype=np.float64)
     P = P / np.linalg.norm(P)
     depth = np.hstack([X, np.ones((X.shape[0], 1))]) @ P[2]
     if np.sum(depth) < 0:
         P = -P
     K, R, t = decompose_projection(P)
-    residuals = q - project_with_P(P, X)
+    residuals = reprojection_errors(P, X, q)
     return DLTResult(
         camera=PinholeCamera.from_K(K),
         residuals=residuals,

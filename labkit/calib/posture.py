@@ -12,9 +12,9 @@ posture ``R = R_cam_ref`` maps one to the other through the lens, ``q ~= pi(R m)
 - :func:`equisolid_direction_from_pixel` and :func:`equisolid_star_residuals` are the lab's
   bricks, through :class:`labkit.models.Equisolid`.
 
-Star identification followed by calibration is :func:`labkit.sky.identify.identify_and_calibrate`;
-the range error of a two-station triangulation is
-:func:`labkit.diagnostics.depth.depth_error`.
+Star identification followed by calibration is
+:func:`labkit.sky.identify.identify_and_calibrate`; the range error of a two-station
+triangulation is :func:`labkit.diagnostics.depth.depth_error`.
 """
 
 from __future__ import annotations
@@ -60,6 +60,7 @@ __all__ = [
     "equisolid_star_residuals",
     "project_directions_clipped",
     "StarPostureResult",
+    "posture_problem",
     "calibrate_star_posture",
 ]
 
@@ -107,38 +108,35 @@ def equisolid_direction_from_pixel(
 
 
 def equisolid_star_residuals(
-    params: ArrayLike, pixels: ArrayLike, directions: ArrayLike
+    params: ArrayLike, directions: ArrayLike, pixels: ArrayLike
 ) -> NDArray[np.float64]:
     """Pixel residuals of the joint posture + intrinsics model (equisolid), flattened.
-
-    Lab 04's ``star_residuals``: *predicted minus measured* (the exercise's sign; the
-    library's results use observed minus predicted, see ``docs/conventions.md``).
 
     Parameters
     ----------
     params : (6,) array_like
         ``(rx, ry, rz, f, cx, cy)``: rotation vector of ``R = R_cam_ref`` (radians), focal
         length and image centre (pixels).
-    pixels : (N, 2) array_like
-        Measured star centroids.
     directions : (N, 3) array_like
         Star directions in the reference frame (unit vectors).
+    pixels : (N, 2) array_like
+        Measured star centroids.
 
     Returns
     -------
     (2N,) ndarray of float64
-        ``(u_1' - u_1, v_1' - v_1, u_2' - u_2, ...)`` with ``q' = project(R m)``
-        (:meth:`labkit.models.Equisolid.project`).
+        Observed minus predicted, ``(u_1 - u_1', v_1 - v_1', u_2 - u_2', ...)`` with
+        ``q' = project(R m)`` (:meth:`labkit.models.Equisolid.project`).
 
     Examples
     --------
     >>> m = np.array([[0.0, 0.0, 1.0]])
-    >>> equisolid_star_residuals([0, 0, 0, 300.0, 400.0, 300.0], [[401.0, 299.0]], m)
-    array([-1.,  1.])
+    >>> equisolid_star_residuals([0, 0, 0, 300.0, 400.0, 300.0], m, [[401.0, 299.0]])
+    array([ 1., -1.])
     """
     p = check_vector(params, 6, name="params")
-    q = check_points(pixels, 2, name="pixels")
     m = unit_rows(directions, "directions")
+    q = check_points(pixels, 2, name="pixels")
     if m.shape[0] != q.shape[0]:
         raise ValueError(
             f"`pixels` and `directions` must have the same length, got {q.shape[0]} "
@@ -146,7 +144,7 @@ def equisolid_star_residuals(
         )
     R = R_from_rvec(p[:3])
     cam = Equisolid(p[3], p[4], p[5])
-    return (cam.project(m @ R.T, invalid="nan") - q).reshape(-1)
+    return (q - cam.project(m @ R.T, invalid="nan")).reshape(-1)
 
 
 def project_directions_clipped(
@@ -575,13 +573,3 @@ def calibrate_star_posture(
     )
     sol = solve_bundle(problem, g0, max_iter=200)
     return _posture_result(sol, model, m, q, fit_t, R0, f0, c0)
-
-
-def __getattr__(name: str) -> Any:
-    # depth_error moved to labkit.diagnostics.depth (calib must not import diagnostics at
-    # import time); kept reachable here for lab 04 until its spec imports it from there.
-    if name == "depth_error":
-        import importlib
-
-        return importlib.import_module("labkit.diagnostics.depth").depth_error
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

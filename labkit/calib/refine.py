@@ -32,7 +32,7 @@ from labkit.calib.result import CalibrationResult
 from labkit.errors import DegenerateConfigurationError
 from labkit.geometry import R_from_rvec, RigidTransform, pose_jacobian
 from labkit.models import PinholeCamera
-from labkit.models.pinhole import project_pinhole
+from labkit.models.pinhole import pinhole_pixels
 
 __all__ = [
     "PARAM_NAMES",
@@ -148,7 +148,7 @@ def pixels_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64
     """
     x = _params(x)
     _, p = _camera_frame(x, _pts3(points_3d))
-    return project_pinhole(x[:10], p)[0]
+    return pinhole_pixels(x[:10], p)[0]
 
 
 def jacobian_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float64]:
@@ -174,7 +174,7 @@ def jacobian_from_params(x: ArrayLike, points_3d: ArrayLike) -> NDArray[np.float
     """
     x = _params(x)
     Rp, p = _camera_frame(x, _pts3(points_3d))
-    _, J_point, J_intr = project_pinhole(x[:10], p, jacobians=True)
+    _, J_point, J_intr = pinhole_pixels(x[:10], p, jacobians=True)
     J_pose = pose_jacobian(Rp, rvec=x[10:13], chain=J_point)
     return np.concatenate([J_intr, J_pose], axis=2).reshape(2 * p.shape[0], 16)
 

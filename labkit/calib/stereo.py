@@ -48,7 +48,7 @@ from labkit.geometry import (
     skew,
 )
 from labkit.models import PinholeCamera
-from labkit.models.pinhole import project_pinhole
+from labkit.models.pinhole import pinhole_pixels
 
 __all__ = ["StereoCalibration", "calibrate_stereo", "align_corner_order", "stereo_problem"]
 
@@ -267,8 +267,8 @@ def stereo_problem(
         RP = np.einsum("nij,nj->ni", Rs[view], P)
         p_l = RP + ts[view]
         p_r = p_l @ T_rl.R.T + T_rl.t
-        outL = project_pinhole(fl, p_l, invalid="nan", jacobians=jacobians)
-        outR = project_pinhole(fr, p_r, invalid="nan", jacobians=jacobians)
+        outL = pinhole_pixels(fl, p_l, invalid="nan", jacobians=jacobians)
+        outR = pinhole_pixels(fr, p_r, invalid="nan", jacobians=jacobians)
         r = np.concatenate([(QL - outL[0]).ravel(), (QR - outR[0]).ravel()])[order]
         if not jacobians:
             return r, None, None

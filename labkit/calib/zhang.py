@@ -50,6 +50,7 @@ from labkit.calib.closed_form import (
     intrinsic_names,
     intrinsics_from_homographies,
     min_views,
+    pixel_conditioning,
     v_ij,
     zhang_v_matrix,
 )
@@ -59,7 +60,7 @@ from labkit.calib.views import check_inside, check_views, stack_views
 from labkit.errors import ConvergenceError, DegenerateConfigurationError
 from labkit.geometry import RigidTransform, pose_jacobian
 from labkit.models import PinholeCamera
-from labkit.models.pinhole import project_pinhole
+from labkit.models.pinhole import pinhole_pixels
 
 __all__ = [
     "DISTORTION_MODELS",
@@ -77,6 +78,7 @@ __all__ = [
     "ZhangCalibration",
     "calibrate_zhang",
     "min_views",
+    "pixel_conditioning",
 ]
 
 _PARAM_NAMES = PinholeCamera.PARAM_NAMES
@@ -129,7 +131,7 @@ def project_points(
         d[: dv.size] = dv
     T = RigidTransform.from_rvec_tvec(as_float_array(rvec, "rvec").reshape(3), tvec)
     full = PinholeCamera.from_K(K, dist_coeffs=d).params
-    return project_pinhole(full, T.apply(P), invalid="raise")[0]
+    return pinhole_pixels(full, T.apply(P), invalid="raise")[0]
 
 
 def residuals_from_params(
@@ -236,15 +238,15 @@ def planar_problem(
     nf = free_idx.size
     P, Q = board_points, pixels
     full0 = np.asarray(full_params, dtype=np.float64)
-    if model is PinholeCamera:
-        kernel = project_pinhole  # the unvalidated fast path of PinholeCamera.project_params
-    else:
 
-        def kernel(
-            params: NDArray[np.float64], p: NDArray[np.float64], *, invalid: str, jacobians: bool
-        ) -> tuple[NDArray[np.float64], ...]:
-            out = model.project_params(params, p, jacobians=jacobians, invalid=invalid)  # type: ignore[attr-defined]
-            return tuple(out) if jacobians else (out,)
+    def generic_kernel(
+        params: NDArray[np.float64], p: NDArray[np.float64], *, invalid: str, jacobians: bool
+    ) -> tuple[NDArray[np.float64], ...]:
+        out = model.project_params(params, p, jacobians=jacobians, invalid=invalid)  # type: ignore[attr-defined]
+        return tuple(out) if jacobians else (out,)
+
+    # PinholeCamera's unvalidated fast path of its project_params, or the model's own
+    kernel = pinhole_pixels if model is PinholeCamera else generic_kernel
 
     def evaluate(
         g: NDArray[np.float64], L: NDArray[np.float64], jacobians: bool
@@ -408,7 +410,7 @@ def _closed_form(
     if DISTORTION_MODELS[distortion]:
         P, Q, view = stack_views(obj, img)
         Rp = np.einsum("nij,nj->ni", Rs[view], P)
-        q_ideal = project_pinhole(full, Rp + ts[view], invalid="nan")[0]
+        q_ideal = pinhole_pixels(full, Rp + ts[view], invalid="nan")[0]
         d0 = fit_distortion_linear(K0, q_ideal, Q, distortion=distortion)
         if np.all(np.abs(d0) < 10):
             full[5:] = d0
@@ -534,7 +536,3 @@ def calibrate_zhang(
     full = full0.copy()
     full[free_idx] = sol.x_global
     return _result(sol, full, obj, img, size, distortion, skew)
-
-
-# Kept until lab 02 (labkit/exercises) imports apply_homography; not part of the API.
-_apply_h = apply_homography

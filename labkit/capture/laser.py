@@ -80,7 +80,7 @@ class StripeScene:
     def T_cam_target(self, position: float) -> RigidTransform:
         """Target pose at a stage position."""
         T0 = self.T_cam_target0
-        return RigidTransform(T0.R, T0.t + position * self.stage_axis)
+        return RigidTransform(T0.R, T0.t + position * np.asarray(self.stage_axis, dtype=float))
 
     def stripe_truth(self, volts: float, position: float) -> dict[str, Any]:
         """Sample the true 3-D line where the laser plane meets the target."""
@@ -159,7 +159,9 @@ class VirtualScanner:
         if laser is None:
             # galvo 150 mm to the right of the camera, shaft vertical, plane facing the camera's x
             R = R_from_euler("y", [-20.0], degrees=True)
-            laser = LaserPlaneModel(RigidTransform(R, [150.0, 0.0, 0.0]), volts_per_deg=0.958)
+            laser = LaserPlaneModel(
+                RigidTransform(R, np.array([150.0, 0.0, 0.0])), volts_per_deg=0.958
+            )
         if T_cam_target0 is None:
             s = scene_options.get("square_size", 25.0)
             cols, rows = scene_options.get("pattern_size", (9, 6))
@@ -193,7 +195,7 @@ class VirtualScanner:
         return {
             "laser": self.laser.as_dict(),
             "T_cam_target0": self.scene.T_cam_target0.as_matrix().tolist(),
-            "stage_axis_cam": list(map(float, self.scene.stage_axis)),
+            "stage_axis_cam": np.asarray(self.scene.stage_axis, dtype=float).tolist(),
             "camera": camera_model_dict(self.camera_model),
         }
 

@@ -336,12 +336,12 @@ def cross_validate_subsets(
         raise ValueError(
             f"the subsets share views {sorted(set(a) & set(b))}; they must be disjoint"
         )
-    cals = tuple(
+    cals = [
         calibrate_zhang(
             [objs[i] for i in s], [views[i] for i in s], image_size, distortion=distortion
         )
         for s in (a, b)
-    )
+    ]
     u, v, diff = projection_difference_map(
         cals[0].camera, cals[1].camera, image_size=image_size, step=step
     )
@@ -350,7 +350,9 @@ def cross_validate_subsets(
     tr = np.zeros(q.shape[0])
     for c in cals:
         tr += np.trace(projection_covariance(c, q), axis1=1, axis2=2)
-    return CrossValidation(cals, (a, b), u, v, diff, np.sqrt(tr).reshape(len(v), len(u)))
+    return CrossValidation(
+        (cals[0], cals[1]), (a, b), u, v, diff, np.sqrt(tr).reshape(len(v), len(u))
+    )
 
 
 @dataclass(frozen=True, repr=False)

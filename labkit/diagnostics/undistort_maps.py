@@ -106,8 +106,8 @@ def undistort_maps(
 
 
 def undistort_image(
-    image: ArrayLike,
     camera: Any,
+    image: ArrayLike,
     *,
     new_K: ArrayLike | None = None,
     interpolation: str = "linear",
@@ -117,8 +117,8 @@ def undistort_image(
 
     Parameters
     ----------
-    image : (H, W) or (H, W, C) ndarray
     camera : PinholeCamera
+    image : (H, W) or (H, W, C) ndarray
     new_K : (3, 3) array_like, keyword-only
     interpolation : {"linear", "cubic", "nearest"}, keyword-only
     border_value : float, keyword-only
@@ -134,7 +134,7 @@ def undistort_image(
     >>> from labkit.models import PinholeCamera
     >>> img = np.arange(12, dtype=np.uint8).reshape(3, 4)
     >>> cam = PinholeCamera(100.0, 100.0, 1.5, 1.0)
-    >>> bool((undistort_image(img, cam) == img).all())
+    >>> bool((undistort_image(cam, img) == img).all())
     True
     """
     import cv2

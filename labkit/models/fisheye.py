@@ -2,24 +2,13 @@ r"""Fisheye projections: radial models :math:`r = f\,g(\theta)` and Kannala–Br
 
 A direction making angle :math:`\theta` with the optical axis (+z) and azimuth
 :math:`\varphi = \operatorname{atan2}(Y, X)` lands at radius :math:`r(\theta)` from the
-principal point, along the azimuth:
+principal point, along the azimuth. Each model's :math:`r(\theta)`, range and inverse are
+written once, in its class docstring: :class:`Equidistant`, :class:`Equisolid`,
+:class:`Stereographic`, :class:`Orthographic`, :class:`KannalaBrandt` (the pinhole,
+:class:`~labkit.models.PinholeCamera`, is :math:`r = f\tan\theta`). All share one kernel,
+:meth:`_Fisheye.project_params` (pixels with their derivatives by the point and by the
+parameters).
 
-.. math::
-
-    q = (c_x, c_y) + r(\theta)\,(\cos\varphi, \sin\varphi).
-
-=================  ================================  ==============================
-model              :math:`r(\theta)` (pixels)          :attr:`max_theta`
-=================  ================================  ==============================
-Equidistant        :math:`f\theta`                     :math:`\pi`
-Equisolid          :math:`2f\sin(\theta/2)`            :math:`\pi`
-Stereographic      :math:`2f\tan(\theta/2)`            :math:`\pi` (open)
-Orthographic       :math:`f\sin\theta`                 :math:`\pi/2`
-Kannala–Brandt     :math:`\theta_d = \theta(1 + k_1\theta^2 + k_2\theta^4 + k_3\theta^6
-                   + k_4\theta^8)`, then :math:`f_x, f_y` per axis   first fold, <= :math:`\pi`
-=================  ================================  ==============================
-
-(The pinhole :class:`~labkit.models.PinholeCamera` is :math:`r = f\tan\theta`.)
 References: K. Miyamoto, "Fish eye lens", JOSA 54, 1964; J. Kannala and S. S. Brandt,
 "A generic camera model and calibration method for conventional, wide-angle, and
 fish-eye lenses", IEEE TPAMI 28(8), 2006; OpenCV ``cv::fisheye``.

@@ -12,7 +12,7 @@ from labkit._validate import check_image_size, check_matrix, check_points, check
 from labkit.models._scalars import check_invalid_mode, positive, raise_or_nan, real
 from labkit.models.distortion import BrownConrady, distort_coeffs
 
-__all__ = ["PinholeCamera", "project_pinhole"]
+__all__ = ["PinholeCamera", "pinhole_pixels"]
 
 
 @dataclass(frozen=True)
@@ -196,7 +196,7 @@ class PinholeCamera:
 
     def _pixels(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         K_only = np.concatenate([self.params[:5], np.zeros(5)])
-        return project_pinhole(K_only, np.column_stack([x, np.ones(x.shape[0])]))[0]
+        return pinhole_pixels(K_only, np.column_stack([x, np.ones(x.shape[0])]))[0]
 
     def _normalized(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         out = np.empty_like(q)
@@ -240,7 +240,7 @@ class PinholeCamera:
         """
         invalid = check_invalid_mode(invalid)
         p = self._camera_points(p_cam, T_cam_world, "p_cam")
-        return project_pinhole(self._full_params(), p, invalid=invalid)[0]
+        return pinhole_pixels(self._full_params(), p, invalid=invalid)[0]
 
     def unproject(self, q: ArrayLike, *, invalid: str = "raise") -> NDArray[np.float64]:
         """Back-project pixels to unit ray directions in the camera frame.
@@ -280,7 +280,7 @@ class PinholeCamera:
                [  0., 250.,  -0.]])
         """
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        return project_pinhole(self._full_params(), p, invalid="raise", jacobians=True)[1]
+        return pinhole_pixels(self._full_params(), p, invalid="raise", jacobians=True)[1]
 
     def params_jacobian(self, p_cam: ArrayLike) -> NDArray[np.float64]:
         r"""``(N, 2, 10)`` Jacobian of :meth:`project` w.r.t. :attr:`PARAM_NAMES`.
@@ -296,7 +296,7 @@ class PinholeCamera:
         array([0.1, 0. , 1. , 0. , 0. ])
         """
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        return project_pinhole(self._full_params(), p, invalid="raise", jacobians=True)[2]
+        return pinhole_pixels(self._full_params(), p, invalid="raise", jacobians=True)[2]
 
     @classmethod
     def project_params(
@@ -343,14 +343,14 @@ class PinholeCamera:
         if v.size == 5:
             v = np.concatenate([v, np.zeros(5)])
         p = check_points(p_cam, 3, name="p_cam", min_n=0)
-        out = project_pinhole(v, p, invalid=check_invalid_mode(invalid), jacobians=jacobians)
+        out = pinhole_pixels(v, p, invalid=check_invalid_mode(invalid), jacobians=jacobians)
         return out if jacobians else out[0]
 
     def _full_params(self) -> NDArray[np.float64]:
         return self.params
 
 
-def project_pinhole(
+def pinhole_pixels(
     params: NDArray[np.float64],
     p: NDArray[np.float64],
     *,

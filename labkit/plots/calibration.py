@@ -148,7 +148,7 @@ def plot_residuals(
     s = scale if scale is not None else 0.05 * w / rmax
     if idx:  # one artist for all arrows: fast enough for a live widget
         qa = np.vstack([np.asarray(q[i], float) for i in idx])
-        ca = [cols[i] for i in idx for _ in range(len(q[i]))]
+        ca = [cols[i] for i in idx for _ in range(len(np.asarray(q[i])))]
         ax.quiver(
             qa[:, 0],
             qa[:, 1],

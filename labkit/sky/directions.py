@@ -363,7 +363,7 @@ def _as_site(location: Any) -> Site:
     try:
         from astropy.coordinates import EarthLocation
     except ImportError:  # pragma: no cover - astropy is a dependency
-        EarthLocation = ()  # type: ignore[assignment]
+        EarthLocation = ()
     if EarthLocation and isinstance(location, EarthLocation):
         g = location.to_geodetic("WGS84")
         return Site(float(g.lat.deg), float(g.lon.deg), float(g.height.to_value("m")))
@@ -375,7 +375,7 @@ def _as_site(location: Any) -> Site:
         )
     if isinstance(location, (tuple, list, np.ndarray)) and len(location) in (2, 3):
         vals = [float(v) for v in location]
-        return Site(*vals)
+        return Site(vals[0], vals[1], vals[2] if len(vals) == 3 else 0.0)
     raise TypeError(
         "expected `location` as labkit.sky.Site, (lat_deg, lon_deg[, height_m]) "
         f"or astropy EarthLocation, got {type(location).__name__}"
@@ -430,7 +430,7 @@ def R_rect_enu_from_baseline(baseline: ArrayLike) -> NDArray[np.float64]:
     x = as_float_array(baseline, "baseline").reshape(-1)
     if x.shape != (3,):
         raise ValueError(f"expected `baseline` with shape (3,), got {x.shape}")
-    if np.linalg.norm(x[:2]) < 1e-9 * max(np.linalg.norm(x), 1e-300):
+    if np.linalg.norm(x[:2]) < 1e-9 * max(float(np.linalg.norm(x)), 1e-300):
         raise DegenerateConfigurationError(
             "the baseline is vertical: the rectified frame's horizontal Y axis is undefined; "
             "use two stations separated horizontally"

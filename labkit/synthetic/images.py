@@ -374,14 +374,14 @@ class RayCache:
 
 
 def checker_albedo(
-    xy: NDArray[np.float64],
+    xy: NDArray[Any],
     pattern_size: tuple[int, int],
     square_size: float,
     *,
     white: float = 1.0,
     black: float = 0.1,
     background: float = 0.35,
-) -> NDArray[np.float64]:
+) -> NDArray[np.float32]:
     """Albedo of a chessboard whose inner corners are at ``(i s, j s)``, ``i < cols, j < rows``.
 
     The squares cover ``[-s, cols s] x [-s, rows s]`` with a white margin of one square.
@@ -428,7 +428,7 @@ def render_board_raycast(
     """
     xy, hit, _ = rays.hit_plane(T_cam_board)
     albedo = np.where(hit, checker_albedo(xy, pattern_size, square_size), 0.2)
-    img = rays.downsample(albedo) * 230.0 + 10.0
+    img: NDArray[Any] = rays.downsample(albedo) * 230.0 + 10.0
     if blur_px > 0:
         import cv2
 

@@ -53,7 +53,7 @@ def recalibrate(
     objs = (
         [object_points] * len(views)
         if isinstance(object_points, np.ndarray) and np.ndim(object_points) == 2
-        else list(object_points)
+        else list(object_points)  # type: ignore[arg-type]
     )
     mask = [True] * len(views) if use is None else [bool(u) for u in use]
     rng = np.random.default_rng(seed)

@@ -222,7 +222,11 @@ LAB = Lab(
             hidden_cases=_proj_hidden,
             rtol=1e-9,
             atol=1e-9,
-            banned=("labkit.models.pinhole.PinholeCamera", "cv2.projectPoints"),
+            banned=(
+                "labkit.models.pinhole.PinholeCamera",
+                "labkit.models.pinhole.pinhole_pixels",
+                "cv2.projectPoints",
+            ),
             hints=(
                 "Three steps: move the points into the camera frame (R X + t), multiply "
                 "by K, divide by the last coordinate. An (N, 3) result means the division "

@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from labkit.calib import refine as _refine
+from labkit.synthetic import look_at as synthetic_look_at
+from labkit.synthetic import make_rig_points
 
 __all__ = [
     "BOARD",
@@ -64,14 +66,6 @@ def rig_points(
     heights: Sequence[float] = BOARD["heights"],
 ) -> NDArray[np.float64]:
     """Return the rig's 3-D points (corners at each height), ``(len(heights) * N, 3)`` mm."""
-    try:
-        from labkit.synthetic import make_rig_points
-    except ImportError:  # pragma: no cover - synthetic ships with labkit
-        cols, rows = pattern_size
-        g = np.array(
-            [[c * square_size, r * square_size, 0.0] for r in range(rows) for c in range(cols)]
-        )
-        return np.vstack([g + [0.0, 0.0, h] for h in heights])
     return make_rig_points(pattern_size, square_size=square_size, heights=heights)
 
 
@@ -79,6 +73,8 @@ def look_at(
     center: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``R_cam_world, t_cam_world`` of a camera at ``center`` looking at ``target``.
+
+    :func:`labkit.synthetic.look_at` as a pair (the kit's one look-at).
 
     Camera z points at the target, x is horizontal (``z x up``), y completes a right-handed
     frame pointing "down" in the image.
@@ -89,14 +85,8 @@ def look_at(
     >>> np.round(R @ [0, 0, 0] + t, 9)
     array([ 0.,  0., 10.])
     """
-    c = np.asarray(center, dtype=float)
-    z = np.asarray(target, dtype=float) - c
-    z = z / np.linalg.norm(z)
-    x = np.cross(z, np.asarray(up, dtype=float))
-    x = x / np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.vstack([x, y, z])
-    return R, -R @ c
+    T = synthetic_look_at(center, target, up)
+    return np.array(T.R), np.array(T.t)
 
 
 def _board_center(X: NDArray[np.float64]) -> NDArray[np.float64]:

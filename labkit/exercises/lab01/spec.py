@@ -32,6 +32,9 @@ def reprojection_error_reference(
 ) -> tuple[NDArray[np.float64], float]:
     """Compute ``reprojection_error``'s reference: ``(residuals (N, 2), rms)``.
 
+    The exercise's residuals are *projected minus observed* (its 2026 sign), the opposite
+    of the library's :func:`labkit.calib.dlt.reprojection_errors`.
+
     Examples
     --------
     >>> P = np.hstack([np.eye(3), [[0.0], [0.0], [1.0]]])
@@ -39,7 +42,7 @@ def reprojection_error_reference(
     >>> e.tolist(), round(rms, 6)
     ([[0.0, 1.0], [0.0, 0.0]], 0.707107)
     """
-    e = _dlt.reprojection_errors(P, points_3d, points_2d)
+    e = -_dlt.reprojection_errors(P, points_3d, points_2d)
     return e, _dlt.rms_error(e)
 
 
@@ -615,6 +618,7 @@ LAB = Lab(
                 "labkit.calib.refine.refine_params",
                 "labkit.calib.refine.refine_camera",
                 "labkit.calib.glsdc.glsdc",
+                "labkit.calib.bundle.solve_bundle",
                 "scipy.optimize.least_squares",
                 "cv2.calibrateCamera",
             ),

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit.calib.zhang import (
     K_from_B,
-    _apply_h,
+    apply_homography,
     extrinsics_from_homography,
     fit_distortion_linear,
     fit_homography,
@@ -102,9 +102,11 @@ def _compare_homography(got, expected, case: Case) -> Outcome:
         return Outcome(False, "your H has NaN/inf or H[2, 2] = 0; scale H so that H[2, 2] = 1")
     src = np.asarray(case.args[0], dtype=float)[:, :2]
     dst = np.asarray(case.args[1], dtype=float)
-    err_got = float(np.sqrt(np.mean(np.sum((_apply_h(g / g[2, 2], src) - dst) ** 2, axis=1))))
+    err_got = float(
+        np.sqrt(np.mean(np.sum((apply_homography(g / g[2, 2], src) - dst) ** 2, axis=1)))
+    )
     err_ref = float(
-        np.sqrt(np.mean(np.sum((_apply_h(np.asarray(expected), src) - dst) ** 2, axis=1)))
+        np.sqrt(np.mean(np.sum((apply_homography(np.asarray(expected), src) - dst) ** 2, axis=1)))
     )
     tol = 1.05 * err_ref + 1e-6
     if err_got > tol:
@@ -288,7 +290,12 @@ LAB = Lab(
             public_cases=_h_public,
             hidden_cases=_h_hidden,
             compare=_compare_homography,
-            banned=_BANNED_CV + ("cv2.getPerspectiveTransform",),
+            banned=_BANNED_CV
+            + (
+                "cv2.getPerspectiveTransform",
+                "labkit.calib.homography.fit_homographies",
+                "labkit.calib.homography._normalised_dlt",
+            ),
             hints=(
                 "Each correspondence (X, Y) -> (u, v) gives two rows of A h = 0, with h the 9 "
                 "entries of H row by row.",
@@ -361,7 +368,12 @@ LAB = Lab(
             rtol=1e-7,
             atol=1e-9,
             banned=_BANNED_CV
-            + ("cv2.solvePnP", "cv2.decomposeHomographyMat", "labkit.geometry.nearest_rotation"),
+            + (
+                "cv2.solvePnP",
+                "cv2.decomposeHomographyMat",
+                "labkit.geometry.nearest_rotation",
+                "labkit.calib.closed_form.extrinsics_from_homographies",
+            ),
             hints=(
                 "M = inv(K) @ H is [r1 r2 t] up to scale: r1 = lam M[:, 0], r2 = lam M[:, 1], "
                 "t = lam M[:, 2] with lam = 1 / ||M[:, 0]|| (so that ||r1|| = 1).",
@@ -413,6 +425,7 @@ LAB = Lab(
                 "cv2.projectPoints",
                 "labkit.calib.zhang.residuals_from_params",
                 "labkit.calib.zhang.project_points",
+                "labkit.calib.zhang.planar_problem",
             ),
             hints=(
                 "Split params: fx, fy, cx, cy, k1, k2 = params[:6]; view j (from 0) has "

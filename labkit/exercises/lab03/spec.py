@@ -53,7 +53,11 @@ __all__ = [
 _NO_DISTORT = (
     "labkit.models.distortion.BrownConrady.distort",
     "labkit.models.distortion.BrownConrady._distort",
+    "labkit.models.distortion.BrownConrady.distort_params",
+    "labkit.models.distortion.distort_coeffs",
     "labkit.models.pinhole.PinholeCamera.project",
+    "labkit.models.pinhole.PinholeCamera.project_params",
+    "labkit.models.pinhole.pinhole_pixels",
     "cv2.projectPoints",
 )
 _NO_UNDISTORT = (
@@ -463,7 +467,7 @@ LAB = Lab(
             reference=flag_outlier_views_reference,
             public_cases=_flag_public,
             hidden_cases=_flag_hidden,
-            banned=("labkit.diagnostics.views.robust_outlier_flags",),
+            banned=("labkit.diagnostics.views.robust_outlier_flags", "labkit.robust.robust_z"),
             hints=(
                 "med = np.median(values); mad = np.median(np.abs(values - med)).",
                 "Robust z-score z = 0.6745 (values - med) / mad; flag z > threshold (one-sided: "

@@ -7,11 +7,17 @@
 from __future__ import annotations
 
 from labkit.exercises.lab04.scene import make_sky_directions, make_unit_vectors
-from labkit.exercises.lab04.spec import LAB, depth_error_linear_reference, wahba_svd_reference
+from labkit.exercises.lab04.spec import (
+    LAB,
+    depth_error_linear_reference,
+    star_residuals_reference,
+    wahba_svd_reference,
+)
 
 __all__ = [
     "LAB",
     "wahba_svd_reference",
+    "star_residuals_reference",
     "depth_error_linear_reference",
     "make_sky_directions",
     "make_unit_vectors",

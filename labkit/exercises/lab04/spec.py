@@ -16,17 +16,22 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit.calib.posture import (
     angular_errors_deg,
-    depth_error,
     equisolid_direction_from_pixel,
     equisolid_star_residuals,
     solve_wahba,
 )
+from labkit.diagnostics.depth import depth_error
 from labkit.exercises.lab04.scene import make_sky_directions, make_unit_vectors
 from labkit.geometry import R_from_rvec
 from labkit.labformat import Case, Exercise, Lab
 from labkit.sky.directions import enu_from_radec_simple
 
-__all__ = ["LAB", "wahba_svd_reference", "depth_error_linear_reference"]
+__all__ = [
+    "LAB",
+    "wahba_svd_reference",
+    "star_residuals_reference",
+    "depth_error_linear_reference",
+]
 
 
 def wahba_svd_reference(
@@ -40,6 +45,24 @@ def wahba_svd_reference(
     True
     """
     return solve_wahba(v_cam, v_ref, weights, method="svd")
+
+
+def star_residuals_reference(
+    params: ArrayLike, pixels: ArrayLike, directions: ArrayLike
+) -> NDArray[np.float64]:
+    """Compute ``star_residuals`` (reference): *predicted minus measured* pixels, flattened.
+
+    The exercise keeps its 2026 sign and argument order; the library's
+    :func:`~labkit.calib.posture.equisolid_star_residuals` takes the directions first and
+    returns observed minus predicted.
+
+    Examples
+    --------
+    >>> m = np.array([[0.0, 0.0, 1.0]])
+    >>> star_residuals_reference([0, 0, 0, 300.0, 400.0, 300.0], [[401.0, 299.0]], m)
+    array([-1.,  1.])
+    """
+    return -equisolid_star_residuals(params, directions, pixels)
 
 
 def depth_error_linear_reference(
@@ -344,7 +367,7 @@ LAB = Lab(
             name="star_residuals",
             title="The joint refinement residual",
             points=3.0,
-            reference=equisolid_star_residuals,
+            reference=star_residuals_reference,
             public_cases=_res_public,
             hidden_cases=_res_hidden,
             rtol=1e-8,
@@ -358,7 +381,11 @@ LAB = Lab(
                 "Predicted pixel (cx + r cos phi, cy + r sin phi); return (predicted - "
                 "pixels).ravel().",
             ),
-            banned=("labkit.calib.posture.calibrate_star_posture",),
+            banned=(
+                "labkit.calib.posture.calibrate_star_posture",
+                "labkit.calib.posture.equisolid_star_residuals",
+                "labkit.calib.posture.posture_problem",
+            ),
             why="Refining f and the centre together with R is what removes the paper's "
             "radially growing errors.",
         ),
