@@ -143,10 +143,10 @@ def _(quick: bool) -> dict[str, Any]:
 
 @benchmark("star_posture_identify_and_calibrate_600px")
 def _(quick: bool) -> dict[str, Any]:
-    from labkit.calib.posture import identify_and_calibrate
     from labkit.geometry import rotation_angle_deg
     from labkit.models import Equisolid
     from labkit.sky.detect import detect_stars
+    from labkit.sky.identify import identify_and_calibrate
 
     stars, d, R, cam, sky = _night()
     det = detect_stars(sky.image)
@@ -157,11 +157,11 @@ def _(quick: bool) -> dict[str, Any]:
         for _ in range(1 if quick else 3):
             t0 = time.perf_counter()
             res, m = identify_and_calibrate(
-                det,
                 d,
                 stars.vmag,
-                np.diag([-1.0, -1.0, 1.0]),
-                tentative,
+                det,
+                camera_initial=tentative,
+                R_initial=np.diag([-1.0, -1.0, 1.0]),
                 image_size=(600, 600),
                 fit=fit,
                 roll_search_deg=180,

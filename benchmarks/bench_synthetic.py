@@ -17,9 +17,9 @@ def _render_times(camera, image_size, repeats: int) -> dict:
     poses = make_board_poses(
         np.random.default_rng(0), repeats, board_points=BOARD, camera=camera, image_size=image_size
     )
-    from labkit import synthetic
+    from labkit.synthetic.images import clear_ray_cache
 
-    synthetic._RAY_CACHE.clear()
+    clear_ray_cache()
     t0 = time.perf_counter()
     render_board_image(camera, poses[0], (9, 6), 25.0, image_size=image_size)
     cold = time.perf_counter() - t0  # includes unprojecting every pixel corner once

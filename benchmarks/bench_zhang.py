@@ -1,8 +1,10 @@
 """Zhang calibration against cv2.calibrateCamera on the same corners, and the lab 02 widget.
 
 ``zhang_vs_opencv_synthetic_20``: 20 synthetic views (9x6 board, Brown-Conrady lens,
-0.3 px noise), model ``brown5`` (OpenCV's default flags). ``zhang_vs_opencv_real_left``:
-the 13 real left images of the OpenCV stereo set (corners by ``labkit.targets``).
+0.3 px noise), model ``brown5`` (OpenCV's default flags); ``zhang_vs_opencv_synthetic_5``:
+5 views of the same camera (few views: the closed form and the per-call overhead weigh
+more). ``zhang_vs_opencv_real_left``: the 13 real left images of the OpenCV stereo set
+(corners by ``labkit.targets``).
 Each reports the median wall time of both, their ratio (budget: labkit within 2x of OpenCV
 with its default stopping criteria), the ratio against OpenCV run to tight criteria (the
 same optimum), and the parameter differences from that tight OpenCV run.
@@ -30,7 +32,7 @@ def _median_time(fn, reps: int) -> float:
     return float(np.median(times))
 
 
-def _synthetic_views():
+def _synthetic_views(n_views: int = 20, seed: int = 11):
     from labkit.models import BrownConrady, PinholeCamera
     from labkit.synthetic import make_board_poses, make_chessboard, synthesize_views
 
@@ -43,8 +45,9 @@ def _synthetic_views():
         distortion=BrownConrady(k1=-0.28, k2=0.09, p1=0.0012, p2=-0.0007, k3=-0.01),
     )
     board = make_chessboard((9, 6), 25.0)
-    poses = make_board_poses(np.random.default_rng(11), 20, board_points=board, camera=cam)
-    return board, synthesize_views(cam, board, poses, noise_px=0.3, rng=np.random.default_rng(12))
+    poses = make_board_poses(np.random.default_rng(seed), n_views, board_points=board, camera=cam)
+    noise = np.random.default_rng(seed + 1)
+    return board, synthesize_views(cam, board, poses, noise_px=0.3, rng=noise)
 
 
 def _real_left():
@@ -83,6 +86,8 @@ def _compare(board, views, quick: bool) -> dict[str, Any]:
     t_tight = _median_time(cv_tight, reps)
     cal = ours()
     rms_cv, K_cv, d_cv, _, _ = cv_tight()
+    dist = getattr(cal, "dist_coeffs", None)  # the result contract (older labkit: .dist)
+    dist = cal.dist if dist is None else dist
     return {
         "views": len(views),
         "labkit_median_s": t_ours,
@@ -91,7 +96,7 @@ def _compare(board, views, quick: bool) -> dict[str, Any]:
         "ratio_vs_default": t_ours / t_def,
         "ratio_vs_tight": t_ours / t_tight,
         "max_rel_diff_K": float(np.abs(cal.K - K_cv).max() / K_cv[0, 0]),
-        "max_abs_diff_dist": float(np.abs(cal.dist - d_cv.ravel()[:5]).max()),
+        "max_abs_diff_dist": float(np.abs(dist - d_cv.ravel()[:5]).max()),
         "abs_diff_rms_px": abs(cal.rms - float(rms_cv)),
         "rms_px": cal.rms,
         "lm_iterations": cal.iterations,
@@ -101,6 +106,12 @@ def _compare(board, views, quick: bool) -> dict[str, Any]:
 @benchmark("zhang_vs_opencv_synthetic_20")
 def _(quick: bool) -> dict[str, Any]:
     board, views = _synthetic_views()
+    return _compare(board, views, quick)
+
+
+@benchmark("zhang_vs_opencv_synthetic_5")
+def _(quick: bool) -> dict[str, Any]:
+    board, views = _synthetic_views(5, seed=21)
     return _compare(board, views, quick)
 
 

@@ -322,7 +322,10 @@ def pose_jacobian(
            [-0.,  0.,  1.,  0.,  1.,  0.],
            [ 0., -1.,  0.,  0.,  0.,  1.]])
     """
-    P = check_points(p_rotated, 3, name="p_rotated", min_n=0)
+    if chain is not None and isinstance(p_rotated, np.ndarray):
+        P = p_rotated  # the estimators' inner loop: arrays straight from a kernel
+    else:
+        P = check_points(p_rotated, 3, name="p_rotated", min_n=0)
     n = P.shape[0]
     if chain is not None:
         # each row a of `chain` times -[p]x is the cross product p x a

@@ -306,7 +306,7 @@ def solve_bundle(
     x_local: ArrayLike | None = None,
     *,
     max_iter: int = 100,
-    ftol: float = 1e-14,
+    ftol: float = 1e-18,
     xtol: float = 1e-13,
     absolute_sigma: bool = False,
     mu0: float = 1e-3,
@@ -325,8 +325,9 @@ def solve_bundle(
         Linear solves (accepted and rejected steps together).
     ftol : float, keyword-only
         Converged when the decrease the linear model predicts for the next step is below
-        ``ftol * cost`` (the optimum is reached to the precision the data allow: ~1e-7
-        standard deviations), or the achieved decrease is.
+        ``ftol * cost``, or the achieved decrease is (the default runs to the optimum at
+        machine precision: the same numbers as ``cv2.calibrateCamera`` run to tight
+        criteria, to ~1e-10 relative).
     xtol : float, keyword-only
         Converged when a step changes no parameter by more than ``xtol`` relative to it
         (noise-free data reach this at machine precision).
@@ -352,7 +353,9 @@ def solve_bundle(
     -----
     Marquardt's scaling (``A + mu diag A``) and Nielsen's damping update: after a step
     with gain ratio ``rho = actual / predicted decrease > 0`` the step is accepted and
-    ``mu *= max(1/3, 1 - (2 rho - 1)^3)``; otherwise ``mu *= nu``, ``nu *= 2``
+    ``mu *= max(1/10, 1 - (2 rho - 1)^3)`` (a floor of 1/10 rather than Nielsen's 1/3
+    reaches Gauss-Newton's rate sooner on calibration problems, which start close to
+    their optimum); otherwise ``mu *= nu``, ``nu *= 2``
     (Madsen, Nielsen & Tingleff, *Methods for non-linear least squares problems*, 2004,
     sec. 3.2). A step that would make the residuals non-finite (a point behind a camera)
     is rejected like one that increases the cost. Each linear solve is the Schur-complement
@@ -501,14 +504,21 @@ def _iterate(
             g_new, L_new = problem.retract(state.g, state.L, dg, dl)
         r_new, Hg, Hl = problem.evaluate(g_new, L_new, True)
         n_eval += 1
-        cost_new = float(r_new @ r_new) if np.all(np.isfinite(r_new)) else np.inf
-        rho = (state.cost - cost_new) / pred
-        if rho > 0:  # accept; the trial's Jacobian is the next linearisation
-            drop = state.cost - cost_new
+        if np.all(np.isfinite(r_new)):
+            # the decrease as sum (r - r') (r + r'): no cancellation near the optimum
+            drop = float((state.r - r_new) @ (state.r + r_new))
+            cost_new = float(r_new @ r_new)
+        else:
+            drop, cost_new = -np.inf, np.inf
+        rho = drop / pred
+        # near the optimum the predicted decrease drops below what the cost can resolve
+        # (rounding): the linear model is then exact enough to be trusted on its own
+        polish = pred <= 1e-10 * state.cost and cost_new <= state.cost * (1.0 + 1e-13)
+        if rho > 0 or polish:  # accept; the trial's Jacobian is the next linearisation
             state.g, state.L, state.r, state.cost = g_new, L_new, r_new, cost_new
             state.normal = st.normal(r_new, Hg, Hl)
-            mu, nu = mu * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 2.0
-            if drop <= ftol * state.cost:
+            mu, nu = mu * max(0.1, 1.0 - (2.0 * min(max(rho, 0.0), 1.0) - 1.0) ** 3), 2.0
+            if 0 <= drop <= ftol * state.cost:
                 return it, n_eval, True, "the cost decrease is below ftol"
         else:
             mu, nu = mu * nu, 2.0 * nu

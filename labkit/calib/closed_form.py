@@ -89,18 +89,8 @@ def v_ij(H: ArrayLike, i: int, j: int) -> NDArray[np.float64]:
     >>> v_ij(np.eye(3), 0, 0)
     array([1., 0., 0., 0., 0., 0.])
     """
-    H = check_matrix(H, (3, 3), name="H")
-    a, b = H[:, i], H[:, j]
-    return np.array(
-        [
-            a[0] * b[0],
-            a[0] * b[1] + a[1] * b[0],
-            a[1] * b[1],
-            a[2] * b[0] + a[0] * b[2],
-            a[2] * b[1] + a[1] * b[2],
-            a[2] * b[2],
-        ]
-    )
+    Hm = check_matrix(H, (3, 3), name="H")
+    return _v_rows(Hm[None, :, i], Hm[None, :, j])[0]
 
 
 def _check_homographies(Hs: Any) -> list[NDArray[np.float64]]:
@@ -137,11 +127,27 @@ def zhang_v_matrix(Hs: ArrayLike) -> NDArray[np.float64]:
     >>> zhang_v_matrix([np.eye(3)]).shape
     (2, 6)
     """
-    rows = []
-    for H in _check_homographies(Hs):
-        rows.append(v_ij(H, 0, 1))
-        rows.append(v_ij(H, 0, 0) - v_ij(H, 1, 1))
-    return np.array(rows)
+    H = np.array(_check_homographies(Hs))
+    V = np.empty((2 * H.shape[0], 6))
+    h1, h2 = H[:, :, 0], H[:, :, 1]
+    V[0::2] = _v_rows(h1, h2)
+    V[1::2] = _v_rows(h1, h1) - _v_rows(h2, h2)
+    return V
+
+
+def _v_rows(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`v_ij` of columns ``a = h_i``, ``b = h_j`` of many homographies (rows)."""
+    return np.stack(
+        [
+            a[:, 0] * b[:, 0],
+            a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0],
+            a[:, 1] * b[:, 1],
+            a[:, 2] * b[:, 0] + a[:, 0] * b[:, 2],
+            a[:, 2] * b[:, 1] + a[:, 1] * b[:, 2],
+            a[:, 2] * b[:, 2],
+        ],
+        axis=1,
+    )
 
 
 def K_from_B(B: ArrayLike) -> NDArray[np.float64]:

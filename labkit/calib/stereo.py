@@ -35,7 +35,7 @@ from labkit.calib.bundle import (
 )
 from labkit.calib.closed_form import intrinsic_names
 from labkit.calib.result import CalibrationResult, format_array
-from labkit.calib.views import check_views, stack_views
+from labkit.calib.views import check_views, rotate_by_view, stack_views
 from labkit.calib.zhang import ZhangCalibration, calibrate_zhang
 from labkit.errors import ConvergenceError, DegenerateConfigurationError
 from labkit.geometry import (
@@ -264,7 +264,7 @@ def stereo_problem(
     ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, NDArray[np.float64] | None]:
         fl, fr, T_rl = unpack(g)
         Rs, ts = poses_from_local(L)
-        RP = np.einsum("nij,nj->ni", Rs[view], P)
+        RP = rotate_by_view(Rs, P, view)
         p_l = RP + ts[view]
         p_r = p_l @ T_rl.R.T + T_rl.t
         outL = pinhole_pixels(fl, p_l, invalid="nan", jacobians=jacobians)

@@ -16,7 +16,7 @@ from labkit._validate import check_points
 from labkit.calib.homography import plane_points
 from labkit.errors import DegenerateConfigurationError
 
-__all__ = ["check_views", "stack_views", "check_inside"]
+__all__ = ["check_views", "stack_views", "check_inside", "rotate_by_view"]
 
 
 def check_views(
@@ -132,3 +132,39 @@ def check_inside(image_views: Sequence[NDArray[np.float64]], image_size: tuple[i
                 f"{w}x{h} image ({int(bad.sum())} point(s) outside); check that image_size is "
                 f"(width, height), not (height, width), and that the points are in pixels"
             )
+
+
+def rotate_by_view(
+    Rs: NDArray[np.float64], points: NDArray[np.float64], view: NDArray[np.intp]
+) -> NDArray[np.float64]:
+    """Rotate each stacked point by its view's rotation: ``Rs[view[i]] @ points[i]``.
+
+    Parameters
+    ----------
+    Rs : (V, 3, 3) ndarray
+    points : (M, 3) ndarray
+        Stacked points (:func:`stack_views`), rows grouped by view.
+    view : (M,) ndarray of int
+        Non-decreasing view index of each point.
+
+    Returns
+    -------
+    (M, 3) ndarray of float64
+        One batched product when every view has the same number of points.
+
+    Examples
+    --------
+    >>> Rs = np.stack([np.eye(3), -np.eye(3)])
+    >>> rotate_by_view(Rs, np.ones((4, 3)), np.array([0, 0, 1, 1]))[:, 0]
+    array([ 1.,  1., -1., -1.])
+    """
+    nv = Rs.shape[0]
+    m = points.shape[0]
+    if nv and m % nv == 0 and _equal(view, nv, m):
+        return (points.reshape(nv, m // nv, 3) @ Rs.transpose(0, 2, 1)).reshape(m, 3)
+    return np.einsum("nij,nj->ni", Rs[view], points)
+
+
+def _equal(view: NDArray[np.intp], nv: int, m: int) -> bool:
+    """Every view has ``m / nv`` consecutive rows."""
+    return bool(np.array_equal(view, np.repeat(np.arange(nv), m // nv)))

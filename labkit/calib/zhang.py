@@ -56,7 +56,7 @@ from labkit.calib.closed_form import (
 )
 from labkit.calib.homography import apply_homography, fit_homographies, fit_homography, plane_points
 from labkit.calib.result import CalibrationResult, format_array
-from labkit.calib.views import check_inside, check_views, stack_views
+from labkit.calib.views import check_inside, check_views, rotate_by_view, stack_views
 from labkit.errors import ConvergenceError, DegenerateConfigurationError
 from labkit.geometry import RigidTransform, pose_jacobian
 from labkit.models import PinholeCamera
@@ -253,9 +253,8 @@ def planar_problem(
     ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, NDArray[np.float64] | None]:
         full = full0.copy()
         full[free_idx] = g
-        Rs, ts = poses_from_local(L)
-        Rp = np.einsum("nij,nj->ni", Rs[view], P)
-        out = kernel(full, Rp + ts[view], invalid="nan", jacobians=jacobians)
+        Rp = rotate_by_view(L[:, :9].reshape(-1, 3, 3), P, view)
+        out = kernel(full, Rp + L[view, 9:12], invalid="nan", jacobians=jacobians)
         r = (Q - out[0]).ravel()
         if not jacobians:
             return r, None, None
@@ -409,7 +408,7 @@ def _closed_form(
     full = np.array([K0[0, 0], K0[1, 1], K0[0, 2], K0[1, 2], K0[0, 1], 0, 0, 0, 0, 0])
     if DISTORTION_MODELS[distortion]:
         P, Q, view = stack_views(obj, img)
-        Rp = np.einsum("nij,nj->ni", Rs[view], P)
+        Rp = rotate_by_view(Rs, P, view)
         q_ideal = pinhole_pixels(full, Rp + ts[view], invalid="nan")[0]
         d0 = fit_distortion_linear(K0, q_ideal, Q, distortion=distortion)
         if np.all(np.abs(d0) < 10):

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from labkit._validate import check_points, check_positive, check_vector
 from labkit.models._scalars import check_invalid_mode, raise_or_nan, real
 
-__all__ = ["BrownConrady", "distort_coeffs"]
+__all__ = ["BrownConrady", "distort_coeffs", "distort_xy", "jacobian_xy", "coeff_columns"]
 
 _EPS = np.finfo(np.float64).eps
 
@@ -320,12 +320,12 @@ class BrownConrady:
     def _distort_xy(
         self, xx: NDArray[np.float64], yy: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        return _distort_xy(xx, yy, self.k1, self.k2, self.p1, self.p2, self.k3)
+        return distort_xy(xx, yy, self.k1, self.k2, self.p1, self.p2, self.k3)
 
     def _jacobian_xy(
         self, xx: NDArray[np.float64], yy: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], ...]:
-        return _jacobian_xy(xx, yy, self.k1, self.k2, self.p1, self.p2, self.k3)
+        return jacobian_xy(xx, yy, self.k1, self.k2, self.p1, self.p2, self.k3)
 
     def _radial_inverse(self, rd: NDArray[np.float64]) -> NDArray[np.float64]:
         """Solve ``r (1 + k1 r^2 + k2 r^4 + k3 r^6) = rd`` for ``r`` in ``[0, max_radius]``.
@@ -486,7 +486,7 @@ def _radial(
     return 1 + r2 * (k1 + r2 * (k2 + r2 * k3)), k1 + r2 * (2 * k2 + 3 * k3 * r2)
 
 
-def _distort_xy(
+def distort_xy(
     xx: NDArray[np.float64],
     yy: NDArray[np.float64],
     k1: float,
@@ -495,7 +495,17 @@ def _distort_xy(
     p2: float,
     k3: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Distorted normalised ``(x_d, y_d)`` of undistorted ``(x, y)`` (class Notes)."""
+    """Distorted normalised ``(x_d, y_d)`` of undistorted ``(x, y)`` (class Notes).
+
+    The unvalidated kernel behind :meth:`BrownConrady.distort` and
+    :meth:`labkit.models.PinholeCamera.project_params`: coordinate arrays of any (equal)
+    shape and plain float coefficients.
+
+    Examples
+    --------
+    >>> distort_xy(np.array([0.5]), np.array([0.25]), -0.3, 0.1, 0.0, 0.0, 0.0)[0].round(6)
+    array([0.458008])
+    """
     r2 = xx * xx + yy * yy
     radial, _ = _radial(r2, k1, k2, k3)
     xy2 = 2 * xx * yy
@@ -505,7 +515,7 @@ def _distort_xy(
     )
 
 
-def _jacobian_xy(
+def jacobian_xy(
     xx: NDArray[np.float64],
     yy: NDArray[np.float64],
     k1: float,
@@ -514,7 +524,13 @@ def _jacobian_xy(
     p2: float,
     k3: float,
 ) -> tuple[NDArray[np.float64], ...]:
-    """``d(x_d, y_d) / d(x, y)`` as its four entries ``(j00, j01, j10, j11)``."""
+    """``d(x_d, y_d) / d(x, y)`` as its four entries ``(j00, j01, j10, j11)`` (unvalidated).
+
+    Examples
+    --------
+    >>> jacobian_xy(np.zeros(1), np.zeros(1), -0.3, 0.1, 0.0, 0.0, 0.0)
+    (array([1.]), array([0.]), array([0.]), array([1.]))
+    """
     radial, dradial = _radial(xx * xx + yy * yy, k1, k2, k3)
     off = 2 * xx * yy * dradial + 2 * p1 * xx + 2 * p2 * yy
     return (
@@ -527,16 +543,41 @@ def _jacobian_xy(
 
 def _jacobian_coeffs(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """``(N, 2, 5)`` derivative of ``(x_d, y_d)`` by ``(k1, k2, p1, p2, k3)`` at ``(N, 2)`` x."""
-    xx, yy = x[:, 0], x[:, 1]
-    r2 = xx * xx + yy * yy
-    xy2 = 2 * xx * yy
     J = np.empty((x.shape[0], 2, 5))
-    J[:, 0, 0], J[:, 1, 0] = xx * r2, yy * r2
-    J[:, 0, 1], J[:, 1, 1] = xx * r2**2, yy * r2**2
-    J[:, 0, 2], J[:, 1, 2] = xy2, r2 + 2 * yy * yy
-    J[:, 0, 3], J[:, 1, 3] = r2 + 2 * xx * xx, xy2
-    J[:, 0, 4], J[:, 1, 4] = xx * r2**3, yy * r2**3
+    cols = coeff_columns(x[:, 0], x[:, 1])
+    for k in range(5):
+        J[:, 0, k], J[:, 1, k] = cols[2 * k], cols[2 * k + 1]
     return J
+
+
+def coeff_columns(
+    xx: NDArray[np.float64], yy: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], ...]:
+    """``d x_d / d c``, ``d y_d / d c`` for ``c = k1, k2, p1, p2, k3`` (10 columns, in turn).
+
+    The distorted point is linear in the coefficients; these are its columns (unvalidated).
+
+    Examples
+    --------
+    >>> [float(c[0]) for c in coeff_columns(np.array([1.0]), np.array([0.0]))]
+    [1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 3.0, 0.0, 1.0, 0.0]
+    """
+    r2 = xx * xx + yy * yy
+    r4 = r2 * r2
+    r6 = r4 * r2
+    xy2 = 2 * xx * yy
+    return (
+        xx * r2,
+        yy * r2,
+        xx * r4,
+        yy * r4,
+        xy2,
+        r2 + 2 * yy * yy,
+        r2 + 2 * xx * xx,
+        xy2,
+        xx * r6,
+        yy * r6,
+    )
 
 
 def distort_coeffs(
@@ -551,13 +592,11 @@ def distort_coeffs(
     k1, k2, p1, p2, k3 = (float(c) for c in coeffs)
     xx, yy = x[:, 0], x[:, 1]
     xd = np.empty_like(x)
-    xd[:, 0], xd[:, 1] = _distort_xy(xx, yy, k1, k2, p1, p2, k3)
+    xd[:, 0], xd[:, 1] = distort_xy(xx, yy, k1, k2, p1, p2, k3)
     if not jacobians:
         return (xd,)
     J_x = np.empty((x.shape[0], 2, 2))
-    J_x[:, 0, 0], J_x[:, 0, 1], J_x[:, 1, 0], J_x[:, 1, 1] = _jacobian_xy(
-        xx, yy, k1, k2, p1, p2, k3
-    )
+    J_x[:, 0, 0], J_x[:, 0, 1], J_x[:, 1, 0], J_x[:, 1, 1] = jacobian_xy(xx, yy, k1, k2, p1, p2, k3)
     return xd, J_x, _jacobian_coeffs(x)
 
 

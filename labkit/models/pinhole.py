@@ -10,7 +10,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import check_image_size, check_matrix, check_points, check_vector
 from labkit.models._scalars import check_invalid_mode, positive, raise_or_nan, real
-from labkit.models.distortion import BrownConrady, distort_coeffs
+from labkit.models.distortion import (
+    BrownConrady,
+    coeff_columns,
+    distort_xy,
+    jacobian_xy,
+)
 
 __all__ = ["PinholeCamera", "pinhole_pixels"]
 
@@ -378,41 +383,39 @@ def pinhole_pixels(
                 "invalid='nan' to mark them",
             )
         z = np.where(behind, 1.0, z)
-    x = p[:, :2] / z[:, None]
-    distorted = bool(np.any(coeffs))
-    if distorted or jacobians:
-        dist_out = distort_coeffs(coeffs, x, jacobians=jacobians)
-        xd = dist_out[0]
+    xx, yy = p[:, 0] / z, p[:, 1] / z
+    k1, k2, p1, p2, k3 = (float(c) for c in coeffs)
+    if jacobians or k1 or k2 or p1 or p2 or k3:
+        xd, yd = distort_xy(xx, yy, k1, k2, p1, p2, k3)
     else:
-        xd = x
-    q = np.empty_like(x)
-    q[:, 0] = fx * xd[:, 0] + s * xd[:, 1] + cx
-    q[:, 1] = fy * xd[:, 1] + cy
+        xd, yd = xx, yy
+    n = p.shape[0]
+    q = np.empty((n, 2))
+    q[:, 0] = fx * xd + s * yd + cx
+    q[:, 1] = fy * yd + cy
     if not jacobians:
         if np.any(behind):
             q[behind] = np.nan
         return (q,)
-    _, J_x, J_c = dist_out
-    n = p.shape[0]
+    j00, j01, j10, j11 = jacobian_xy(xx, yy, k1, k2, p1, p2, k3)
     iz = 1.0 / z
     # d q / d x_d = A = [[fx, s], [0, fy]];  d x / d p = [[1, 0, -x], [0, 1, -y]] / Z
-    Dq = np.empty((n, 2, 2))
-    Dq[:, 0, 0] = fx * J_x[:, 0, 0] + s * J_x[:, 1, 0]
-    Dq[:, 0, 1] = fx * J_x[:, 0, 1] + s * J_x[:, 1, 1]
-    Dq[:, 1, 0] = fy * J_x[:, 1, 0]
-    Dq[:, 1, 1] = fy * J_x[:, 1, 1]
+    a00, a01 = (fx * j00 + s * j10) * iz, (fx * j01 + s * j11) * iz
+    a10, a11 = fy * j10 * iz, fy * j11 * iz
     J_point = np.empty((n, 2, 3))
-    J_point[:, :, 0] = Dq[:, :, 0] * iz[:, None]
-    J_point[:, :, 1] = Dq[:, :, 1] * iz[:, None]
-    J_point[:, :, 2] = -(Dq[:, :, 0] * x[:, 0:1] + Dq[:, :, 1] * x[:, 1:2]) * iz[:, None]
+    J_point[:, 0, 0], J_point[:, 0, 1], J_point[:, 0, 2] = a00, a01, -(a00 * xx + a01 * yy)
+    J_point[:, 1, 0], J_point[:, 1, 1], J_point[:, 1, 2] = a10, a11, -(a10 * xx + a11 * yy)
     J_params = np.zeros((n, 2, 10))
-    J_params[:, 0, 0] = xd[:, 0]
-    J_params[:, 1, 1] = xd[:, 1]
+    J_params[:, 0, 0] = xd
+    J_params[:, 1, 1] = yd
     J_params[:, 0, 2] = 1.0
     J_params[:, 1, 3] = 1.0
-    J_params[:, 0, 4] = xd[:, 1]
-    J_params[:, 0, 5:] = fx * J_c[:, 0] + s * J_c[:, 1]
-    J_params[:, 1, 5:] = fy * J_c[:, 1]
+    J_params[:, 0, 4] = yd
+    cols = coeff_columns(xx, yy)
+    for k in range(5):
+        cu, cv = cols[2 * k], cols[2 * k + 1]
+        J_params[:, 0, 5 + k] = fx * cu + s * cv
+        J_params[:, 1, 5 + k] = fy * cv
     if np.any(behind):
         q[behind] = np.nan
         J_point[behind] = np.nan

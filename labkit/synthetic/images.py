@@ -29,6 +29,7 @@ __all__ = [
     "RayCache",
     "checker_albedo",
     "render_board_raycast",
+    "clear_ray_cache",
     "project_nan",
 ]
 
@@ -88,6 +89,16 @@ def _sample_offsets(n: int) -> list[tuple[float, float]]:
 
 _RAY_CACHE: dict[Any, NDArray[np.float64]] = {}
 _RAY_CACHE_SIZE = 4
+
+
+def clear_ray_cache() -> None:
+    """Forget the cached pixel-corner rays of :func:`render_board_image` (e.g. to time it cold).
+
+    Examples
+    --------
+    >>> clear_ray_cache()
+    """
+    _RAY_CACHE.clear()
 
 
 def _corner_rays(camera: Any, w: int, h: int) -> NDArray[np.float64]:

@@ -55,6 +55,7 @@ _NO_DISTORT = (
     "labkit.models.distortion.BrownConrady._distort",
     "labkit.models.distortion.BrownConrady.distort_params",
     "labkit.models.distortion.distort_coeffs",
+    "labkit.models.distortion.distort_xy",
     "labkit.models.pinhole.PinholeCamera.project",
     "labkit.models.pinhole.PinholeCamera.project_params",
     "labkit.models.pinhole.pinhole_pixels",
