@@ -2,24 +2,13 @@ r"""Fisheye projections: radial models :math:`r = f\,g(\theta)` and Kannala–Br
 
 A direction making angle :math:`\theta` with the optical axis (+z) and azimuth
 :math:`\varphi = \operatorname{atan2}(Y, X)` lands at radius :math:`r(\theta)` from the
-principal point, along the azimuth:
+principal point, along the azimuth. Each model's :math:`r(\theta)`, range and inverse are
+written once, in its class docstring: :class:`Equidistant`, :class:`Equisolid`,
+:class:`Stereographic`, :class:`Orthographic`, :class:`KannalaBrandt` (the pinhole,
+:class:`~labkit.models.PinholeCamera`, is :math:`r = f\tan\theta`). All share one kernel,
+:meth:`_Fisheye.project_params` (pixels with their derivatives by the point and by the
+parameters).
 
-.. math::
-
-    q = (c_x, c_y) + r(\theta)\,(\cos\varphi, \sin\varphi).
-
-=================  ================================  ==============================
-model              :math:`r(\theta)` (pixels)          :attr:`max_theta`
-=================  ================================  ==============================
-Equidistant        :math:`f\theta`                     :math:`\pi`
-Equisolid          :math:`2f\sin(\theta/2)`            :math:`\pi`
-Stereographic      :math:`2f\tan(\theta/2)`            :math:`\pi` (open)
-Orthographic       :math:`f\sin\theta`                 :math:`\pi/2`
-Kannala–Brandt     :math:`\theta_d = \theta(1 + k_1\theta^2 + k_2\theta^4 + k_3\theta^6
-                   + k_4\theta^8)`, then :math:`f_x, f_y` per axis   first fold, <= :math:`\pi`
-=================  ================================  ==============================
-
-(The pinhole :class:`~labkit.models.PinholeCamera` is :math:`r = f\tan\theta`.)
 References: K. Miyamoto, "Fish eye lens", JOSA 54, 1964; J. Kannala and S. S. Brandt,
 "A generic camera model and calibration method for conventional, wide-angle, and
 fish-eye lenses", IEEE TPAMI 28(8), 2006; OpenCV ``cv::fisheye``.
@@ -215,6 +204,43 @@ class _Fisheye:
             J[on_axis, 0, 0] = sx * k
             J[on_axis, 1, 1] = sy * k
         return J
+
+    @classmethod
+    def project_params(
+        cls,
+        params: ArrayLike,
+        p_cam: ArrayLike,
+        *,
+        jacobians: bool = False,
+        invalid: str = "raise",
+    ) -> Any:
+        r"""Project with a parameter vector instead of an instance: the estimators' kernel.
+
+        ``cls.project_params(m.params, p)`` is ``m.project(p)``; with ``jacobians=True`` it
+        also returns :meth:`project_jacobian` ``(N, 2, 3)`` and :meth:`params_jacobian`
+        ``(N, 2, n)`` (NaN rows where ``invalid="nan"`` marks a point).
+
+        Examples
+        --------
+        >>> q, J_p, J_t = Equisolid.project_params([300.0, 320.0, 240.0], [[0.0, 0.0, 1.0]],
+        ...                                        jacobians=True)
+        >>> q, J_t[0]
+        (array([[320., 240.]]), array([[0., 1., 0.],
+               [0., 0., 1.]]))
+        """
+        model = cls.from_params(params)  # type: ignore[attr-defined]
+        invalid = check_invalid_mode(invalid)
+        q = model.project(p_cam, invalid=invalid)
+        if not jacobians:
+            return q
+        p = check_points(p_cam, 3, name="p_cam", min_n=0)
+        ok = np.all(np.isfinite(q), axis=1)
+        J_p = np.full((p.shape[0], 2, 3), np.nan)
+        J_t = np.full((p.shape[0], 2, len(cls.PARAM_NAMES)), np.nan)  # type: ignore[attr-defined]
+        if np.any(ok):
+            J_p[ok] = model.project_jacobian(p[ok])
+            J_t[ok] = model.params_jacobian(p[ok])
+        return q, J_p, J_t
 
     def _theta_array(self, theta: ArrayLike) -> NDArray[np.float64]:
         t = as_float_array(theta, "theta")
