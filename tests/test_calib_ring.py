@@ -17,7 +17,7 @@ from labkit.calib.ring import (
 )
 from labkit.errors import DegenerateConfigurationError
 from labkit.imaging.cylinder import cylinder_from_pixels
-from labkit.synthetic_surround import (
+from labkit.synthetic.surround import (
     board_corners,
     make_ring_rig,
     make_surround_scene,

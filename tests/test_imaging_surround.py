@@ -1,4 +1,4 @@
-"""labkit.imaging.surround and labkit.synthetic_surround: the chain against its truth."""
+"""labkit.imaging.surround and labkit.synthetic.surround: the chain against its truth."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,7 @@ from labkit.imaging.surround import (
     overlap_deg,
     strip_geometry,
 )
-from labkit.synthetic_surround import (
+from labkit.synthetic.surround import (
     board_corners,
     make_car_rig,
     make_ring_rig,

@@ -1,12 +1,9 @@
 """Lab 07: its scenes, its specification and its mistake catalogue."""
 
-import inspect
-
 import numpy as np
 import pytest
 
 from labkit.exercises.lab07 import LAB
-from labkit.exercises.lab07.mistakes import MISTAKES
 from labkit.exercises.lab07.scene import (
     CAMERA_ORDER,
     cylinder_matches,
@@ -56,40 +53,13 @@ def test_lab_has_eight_exercises_with_the_issue_s_points():
     assert "cv2.warpPolar" in banned["polar_map"]
 
 
-@pytest.mark.parametrize(
-    ("ex_name", "mistake"),
-    [(n, m) for n, ms in MISTAKES.items() for m in ms],
-    ids=lambda x: x if isinstance(x, str) else x.name,
-)
-def test_every_catalogued_mistake_loses_points_and_is_named(ex_name, mistake):
-    ex = LAB.exercise(ex_name)
-    public = list(ex.public_cases())
-    hidden = list(ex.hidden_cases(np.random.default_rng(1)))
-    failed_public, messages = 0, []
-    for i, case in enumerate(public + hidden):
-        expected = ex.reference(*case.args, **dict(case.kwargs))
-        try:
-            got = mistake.implementation(*case.args, **dict(case.kwargs))
-        except Exception as exc:  # noqa: BLE001 - a crash also loses the case
-            messages.append(type(exc).__name__)
-            continue
-        out = ex.judge(got, expected, case)
-        if not out.passed:
-            failed_public += i < len(public)
-            messages.append(out.message)
-    assert messages, f"{mistake.name} passes every case"
-    if mistake.public:
-        assert failed_public, f"{mistake.name} passes every public case"
-    text = " ".join(messages).lower()
-    for word in mistake.names:
-        assert word.lower() in text, f"{mistake.name}: the feedback never says {word!r}"
-
-
-def test_mistake_implementations_are_self_contained():
-    for ms in MISTAKES.values():
-        for m in ms:
-            src = inspect.getsource(m.implementation)
-            assert "labkit" not in src and "MISTAKES" not in src
+def test_every_exercise_has_a_catalogue_of_at_least_four_mistakes():
+    # each mistake losing points and being named is tests/test_mistakes.py's job
+    assert all(len(ex.mistakes) >= 4 for ex in LAB.exercises)
+    assert sum(len(ex.mistakes) for ex in LAB.exercises) == 33
+    for ex in LAB.exercises:
+        for m in ex.mistakes:
+            assert m.implementation.__name__ == f"{ex.name}__{m.name}"
 
 
 def test_hidden_cases_change_with_the_seed():

@@ -32,6 +32,7 @@ ALLOWED: dict[str, set[str]] = {
         "labkit.data",
     },
     "labkit.diagnostics": {"labkit.geometry", "labkit.models", "labkit.calib"},
+    "labkit.imaging": {"labkit.geometry", "labkit.models", "labkit.calib"},
     "labkit.capture": {
         "labkit.geometry",
         "labkit.models",
@@ -50,6 +51,7 @@ _CORE = {
     "labkit.sky",
     "labkit.targets",
     "labkit.data",
+    "labkit.imaging",
 }
 ALLOWED["labkit.exercises"] = _CORE | {"labkit.labformat"}
 ALLOWED["labkit.plots"] = _CORE

@@ -22,10 +22,11 @@ into the parameters: after a full turn camera 0 must reappear shifted by exactly
 for the correspondences :math:`p_{k,m}` (camera ``k``) :math:`\leftrightarrow q_{k,m}`
 (camera ``k + 1``), and the unknowns :math:`A_1 \dots A_{n-1}` (six numbers each) and the
 period :math:`W` (one turn in strip pixels, :math:`2\pi f` for cameras that only turn) are
-fitted by minimising :math:`\sum \|e\|^2`. The residuals are linear in the unknowns, so the
-differential correction converges in one step; it runs on labkit's shared least-squares
-engine (:func:`labkit.calib.glsdc.glsdc`) with an analytic Jacobian and gives the
-parameters' covariance.
+fitted by minimising :math:`\sum \|e\|^2`. The residuals are linear in the unknowns, so
+Levenberg-Marquardt converges in a step or two; it runs on labkit's shared estimator engine
+(:func:`labkit.calib.bundle.solve_bundle`, a dense problem: every map is a global
+parameter, no per-view block) with an analytic Jacobian and gives the parameters'
+covariance.
 
 - :func:`ring_residuals` the residual vector (the lab's exercise), :func:`ring_jacobian`;
 - :func:`align_ring` the adjustment; :func:`chain_affines` the naive chain and
@@ -52,7 +53,7 @@ from labkit.calib.affine import (
     model_basis,
     model_params_from_affine,
 )
-from labkit.calib.glsdc import glsdc
+from labkit.calib.bundle import BundleProblem, solve_bundle
 from labkit.errors import DegenerateConfigurationError
 
 __all__ = [
@@ -384,7 +385,7 @@ def align_ring(
     *,
     model: str = "affine",
     initial: tuple[Sequence[ArrayLike], float] | None = None,
-    max_iter: int = 20,
+    max_iter: int = 100,
 ) -> RingAlignment:
     r"""Fit all the maps of a camera ring together, with zero vertical drift.
 
@@ -397,7 +398,7 @@ def align_ring(
     initial : (affines, period), keyword-only, optional
         Start; default the chain of pairwise least-squares fits (:func:`chain_affines`).
     max_iter : int, keyword-only
-        Iteration budget of the engine (one step suffices: the problem is linear).
+        Iteration budget of the engine (a step or two suffice: the problem is linear).
 
     Returns
     -------
@@ -439,15 +440,26 @@ def align_ring(
         A0 = [np.asarray(a, dtype=float).reshape(2, 3) for a in initial[0]]
         W0 = float(initial[1])
     x0 = ring_params(A0, W0, model)
-    sol = glsdc(
-        lambda x: ring_residuals(x, pairs, model=model).ravel(),
-        x0,
-        jacobian=lambda x: ring_jacobian(x, pairs, model=model),
-        max_iter=max_iter,
-        tol=1e-10,
+    n_rows = 2 * m
+
+    def evaluate(
+        g: NDArray[np.float64], _local: NDArray[np.float64], jacobians: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, None]:
+        # the engine's sign: r = observed - predicted and H = d(predicted)/dx; the ring's
+        # residual e is such an r (camera k + 1's position "observed", camera k's "predicted"
+        # after moving both), so H = -de/dx
+        e = ring_residuals(g, pairs, model=model).ravel()
+        return e, (-ring_jacobian(g, pairs, model=model) if jacobians else None), None
+
+    problem = BundleProblem(
+        evaluate,
+        np.zeros(n_rows, dtype=np.intp),
+        global_names=ring_param_names(n, model),
     )
-    affines, W = affines_from_ring_params(sol.x, n, model)
-    res = ring_residuals(sol.x, pairs, model=model)
+    sol = solve_bundle(problem, x0, max_iter=max_iter)
+    x = sol.x_global
+    affines, W = affines_from_ring_params(x, n, model)
+    res = ring_residuals(x, pairs, model=model)
     sizes = np.cumsum([p.shape[0] for p, _ in pairs])[:-1]
     per = tuple(np.split(res, sizes))
     for r in per:
@@ -461,7 +473,7 @@ def align_ring(
         per_pair_rms=np.array([np.sqrt((r**2).sum(axis=1).mean()) for r in per]),
         drift=ring_drift(closing),
         param_names=ring_param_names(n, model),
-        params=sol.x.copy(),
+        params=x.copy(),
         covariance=sol.covariance,
         iterations=sol.iterations,
         converged=sol.converged,

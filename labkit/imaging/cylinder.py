@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import check_image_size, check_matrix, check_points, check_positive
 from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import check_rotation
+from labkit.geometry import R_from_euler, check_rotation
 from labkit.imaging.lut import Lut
 from labkit.models import CameraModel
 
@@ -320,11 +320,9 @@ def levelling_rotation(pitch_deg: float = 0.0, roll_deg: float = 0.0) -> NDArray
     >>> (np.array([0.0, 0.0, 1.0]) @ R.T).round(6)
     array([ 0.      , -0.5     ,  0.866025])
     """
-    p = np.radians(_real(pitch_deg, "pitch_deg"))
-    r = np.radians(_real(roll_deg, "roll_deg"))
-    Rx = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(p), -np.sin(p)], [0.0, np.sin(p), np.cos(p)]])
-    Rz = np.array([[np.cos(r), -np.sin(r), 0.0], [np.sin(r), np.cos(r), 0.0], [0.0, 0.0, 1.0]])
-    return Rz @ Rx
+    p = _real(pitch_deg, "pitch_deg")
+    r = _real(roll_deg, "roll_deg")
+    return R_from_euler("xz", [p, r], degrees=True)  # extrinsic x then z: R_z(r) R_x(p)
 
 
 def levelling_rotation_from_down(down_cam: ArrayLike) -> NDArray[np.float64]:

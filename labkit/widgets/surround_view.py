@@ -29,7 +29,7 @@ from labkit.imaging.surround import (
     strip_from_pixels,
     strip_geometry,
 )
-from labkit.synthetic_surround import (
+from labkit.synthetic.surround import (
     board_corners,
     make_ring_rig,
     make_surround_scene,
@@ -202,7 +202,7 @@ def simulate_surround(
         rig, board_distance=board_distance, wall_distance=max(wall_distance, radius + 0.5)
     )
     gains = 1.0 + gain_mismatch / 2 * np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-    images = render_surround(rig, scene, gains=gains, supersample=1)
+    images = render_surround(rig, scene, gains=gains.tolist(), supersample=1)
     f = float(f_strip)
     R = rig.level_rotations(pitch_error_deg=pitch_error_deg)
     rng = np.random.default_rng(seed)

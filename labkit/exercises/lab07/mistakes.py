@@ -1,44 +1,21 @@
 """Lab 07's mistake catalogue: the wrong implementations students really write.
 
-Every exercise of :mod:`labkit.exercises.lab07.spec` lists its typical mistakes here, as
-code with the exercise's signature. Each must lose points on the exercise's cases and be
-named by the feedback: ``names`` are the words the message must contain, ``explain`` is the
-sentence the comparison adds when an answer matches the mistake's output (value-free, so it
-is safe to show for hidden cases too). ``tests/test_lab07.py`` checks both for every entry.
-
-The implementations are self-contained (NumPy as ``np``, imports in their bodies), so their
-source can be pasted into a notebook to test the grader end to end.
+One function per mistake, named ``<exercise>__<mistake>``, with the exercise's signature.
+Each is self-contained (NumPy as ``np`` and imports in its body, no other exercise):
+``tests/test_mistakes.py`` pastes its source into the master notebook, renamed to the
+exercise, to check that the grader takes points off and that its feedback names the mistake.
+The catalogue itself (what the message must name, the sentence that recognises each
+mistake) is in :mod:`.spec`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
-
-__all__ = ["CataloguedMistake", "MISTAKES"]
-
-
-@dataclass(frozen=True)
-class CataloguedMistake:
-    """A wrong implementation, what the feedback must name, and the sentence that names it.
-
-    Mirrors the fields of the lab format's mistake entries (name, implementation, names,
-    explain, public, note); ``public=False`` marks a mistake only the hidden cases catch.
-    """
-
-    name: str
-    implementation: Callable[..., Any]
-    names: tuple[str, ...]
-    explain: str
-    public: bool = True
-    note: str = ""
 
 
 # --------------------------------------------------------------- 1 cylinder_to_fisheye
-def _c2f_atan(q_cyl, f, cx, cy):
+def cylinder_to_fisheye__atan_quotient(q_cyl, f, cx, cy):
+    """Eq. 3 as printed: ``arctan(rho / cos)`` loses the quadrant beyond 90 degrees."""
     q = np.asarray(q_cyl, dtype=float)
     a = q[:, 0] / f
     rho = np.sqrt((q[:, 1] / f) ** 2 + np.sin(a) ** 2)
@@ -48,7 +25,8 @@ def _c2f_atan(q_cyl, f, cx, cy):
     return np.column_stack([cx + f * lam * np.sin(a), cy + lam * q[:, 1]])
 
 
-def _c2f_no_centre(q_cyl, f, cx, cy):
+def cylinder_to_fisheye__no_principal_point(q_cyl, f, cx, cy):
+    """Forget to add the principal point."""
     q = np.asarray(q_cyl, dtype=float)
     a = q[:, 0] / f
     rho = np.sqrt((q[:, 1] / f) ** 2 + np.sin(a) ** 2)
@@ -57,7 +35,8 @@ def _c2f_no_centre(q_cyl, f, cx, cy):
     return np.column_stack([f * lam * np.sin(a), lam * q[:, 1]])
 
 
-def _c2f_nan_axis(q_cyl, f, cx, cy):
+def cylinder_to_fisheye__nan_on_the_axis(q_cyl, f, cx, cy):
+    """Divide by rho without its limit: NaN on the optical axis."""
     q = np.asarray(q_cyl, dtype=float)
     a = q[:, 0] / f
     rho = np.sqrt((q[:, 1] / f) ** 2 + np.sin(a) ** 2)
@@ -66,7 +45,8 @@ def _c2f_nan_axis(q_cyl, f, cx, cy):
     return np.column_stack([cx + f * lam * np.sin(a), cy + lam * q[:, 1]])
 
 
-def _c2f_pinhole(q_cyl, f, cx, cy):
+def cylinder_to_fisheye__pinhole_instead_of_fisheye(q_cyl, f, cx, cy):
+    """Project the ray with a pinhole, ``r = f tan(theta)``."""
     q = np.asarray(q_cyl, dtype=float)
     a = q[:, 0] / f
     X, Y, Z = np.sin(a), q[:, 1] / f, np.cos(a)
@@ -75,7 +55,8 @@ def _c2f_pinhole(q_cyl, f, cx, cy):
 
 
 # --------------------------------------------------------------- 2 equidistant_cylinder_map
-def _ecm_transposed_R(width, height, f, cx, cy, R_cam_level):
+def equidistant_cylinder_map__rotation_transposed(width, height, f, cx, cy, R_cam_level):
+    """Apply ``R_cam_level.T`` instead of ``R_cam_level``."""
     import numpy as np
 
     R = np.asarray(R_cam_level, dtype=float).T  # level <- camera instead of camera <- level
@@ -88,7 +69,8 @@ def _ecm_transposed_R(width, height, f, cx, cy, R_cam_level):
     return cx + f * theta * np.cos(phi), cy + f * theta * np.sin(phi)
 
 
-def _ecm_half_pixel(width, height, f, cx, cy, R_cam_level):
+def equidistant_cylinder_map__half_pixel_centre(width, height, f, cx, cy, R_cam_level):
+    """Centre the grid at ``W / 2`` instead of ``(W - 1) / 2``."""
     import numpy as np
 
     R = np.asarray(R_cam_level, dtype=float)
@@ -101,7 +83,8 @@ def _ecm_half_pixel(width, height, f, cx, cy, R_cam_level):
     return cx + f * theta * np.cos(phi), cy + f * theta * np.sin(phi)
 
 
-def _ecm_no_rotation(width, height, f, cx, cy, R_cam_level):
+def equidistant_cylinder_map__rotation_ignored(width, height, f, cx, cy, R_cam_level):
+    """Forget the levelling rotation."""
     import numpy as np
 
     jj, ii = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
@@ -112,7 +95,8 @@ def _ecm_no_rotation(width, height, f, cx, cy, R_cam_level):
     return cx + f * theta * np.cos(phi), cy + f * theta * np.sin(phi)
 
 
-def _ecm_swapped_axes(width, height, f, cx, cy, R_cam_level):
+def equidistant_cylinder_map__meshgrid_swapped(width, height, f, cx, cy, R_cam_level):
+    """Swap meshgrid's outputs (columns for rows)."""
     import numpy as np
 
     R = np.asarray(R_cam_level, dtype=float)
@@ -126,7 +110,8 @@ def _ecm_swapped_axes(width, height, f, cx, cy, R_cam_level):
 
 
 # --------------------------------------------------------------- 3 fit_affine_lstsq
-def _fa_inverse(src, dst):
+def fit_affine_lstsq__inverse_direction(src, dst):
+    """Fit the map from dst to src."""
     import numpy as np
 
     s, d = np.asarray(dst, dtype=float), np.asarray(src, dtype=float)  # the wrong way round
@@ -135,7 +120,8 @@ def _fa_inverse(src, dst):
     return sol.T
 
 
-def _fa_three_points(src, dst):
+def fit_affine_lstsq__three_points_only(src, dst):
+    """Solve exactly through the first three correspondences."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float)[:3], np.asarray(dst, dtype=float)[:3]
@@ -143,7 +129,8 @@ def _fa_three_points(src, dst):
     return np.linalg.solve(X, d).T  # exact through three points, the rest ignored
 
 
-def _fa_transposed(src, dst):
+def fit_affine_lstsq__lstsq_layout(src, dst):
+    """Return lstsq's (3, 2) solution instead of its transpose."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
@@ -152,7 +139,8 @@ def _fa_transposed(src, dst):
     return sol  # (3, 2): lstsq's layout, not A
 
 
-def _fa_no_offset(src, dst):
+def fit_affine_lstsq__no_translation(src, dst):
+    """Leave out the column of ones: no translation."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
@@ -161,7 +149,8 @@ def _fa_no_offset(src, dst):
 
 
 # --------------------------------------------------------------- 4 ransac_affine_samples
-def _rs_no_refit(src, dst, samples, threshold):
+def ransac_affine_samples__no_refit(src, dst, samples, threshold):
+    """Return the winning sample's exact map, not refitted."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
@@ -177,7 +166,8 @@ def _rs_no_refit(src, dst, samples, threshold):
     return best_A, best_mask  # the winning sample's exact map, never refitted
 
 
-def _rs_squared(src, dst, samples, threshold):
+def ransac_affine_samples__squared_distance(src, dst, samples, threshold):
+    """Compare the squared distance with the threshold."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
@@ -196,7 +186,8 @@ def _rs_squared(src, dst, samples, threshold):
     return sol.T, best_mask
 
 
-def _rs_last_tie(src, dst, samples, threshold):
+def ransac_affine_samples__last_of_equals(src, dst, samples, threshold):
+    """Keep the last of equally good samples (``>=``)."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
@@ -214,7 +205,8 @@ def _rs_last_tie(src, dst, samples, threshold):
     return sol.T, best_mask
 
 
-def _rs_refit_mask(src, dst, samples, threshold):
+def ransac_affine_samples__mask_after_refit(src, dst, samples, threshold):
+    """Recompute the inlier mask with the refitted map."""
     import numpy as np
 
     s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
@@ -235,7 +227,8 @@ def _rs_refit_mask(src, dst, samples, threshold):
 
 
 # --------------------------------------------------------------- 5 ring_residuals
-def _rr_no_turn(params, matches):
+def ring_residuals__no_full_turn(params, matches):
+    """Close the ring on ``A_0`` without the full turn ``W``."""
     import numpy as np
 
     x = np.asarray(params, dtype=float)
@@ -249,7 +242,8 @@ def _rr_no_turn(params, matches):
     return np.vstack(out)
 
 
-def _rr_sign(params, matches):
+def ring_residuals__sign_flipped(params, matches):
+    """Camera k minus camera k + 1."""
     import numpy as np
 
     x = np.asarray(params, dtype=float)
@@ -263,7 +257,8 @@ def _rr_sign(params, matches):
     return np.vstack(out)
 
 
-def _rr_column_major(params, matches):
+def ring_residuals__column_major(params, matches):
+    """Unpack each map's six numbers column by column."""
     import numpy as np
 
     x = np.asarray(params, dtype=float)
@@ -277,7 +272,8 @@ def _rr_column_major(params, matches):
     return np.vstack(out)
 
 
-def _rr_drift_free(params, matches):
+def ring_residuals__closing_pair_dropped(params, matches):
+    """Leave the closing pair out."""
     import numpy as np
 
     x = np.asarray(params, dtype=float)
@@ -291,7 +287,8 @@ def _rr_drift_free(params, matches):
 
 
 # --------------------------------------------------------------- 6 feather_blend
-def _fb_wrong_order(left, right, left_valid, right_valid):
+def feather_blend__image_order(left, right, left_valid, right_valid):
+    """Ramp the weights the wrong way (Eq. 6's images swapped)."""
     import numpy as np
 
     L, R = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
@@ -306,7 +303,8 @@ def _fb_wrong_order(left, right, left_valid, right_valid):
     return out
 
 
-def _fb_no_half_pixel(left, right, left_valid, right_valid):
+def feather_blend__no_half_pixel(left, right, left_valid, right_valid):
+    """Measure d from the first pixel's centre (weights not symmetric)."""
     import numpy as np
 
     L, R = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
@@ -321,7 +319,8 @@ def _fb_no_half_pixel(left, right, left_valid, right_valid):
     return out
 
 
-def _fb_whole_overlap(left, right, left_valid, right_valid):
+def feather_blend__one_run_for_all_rows(left, right, left_valid, right_valid):
+    """One overlap for the whole image instead of one per row."""
     import numpy as np
 
     L, R = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
@@ -336,7 +335,8 @@ def _fb_whole_overlap(left, right, left_valid, right_valid):
     return out
 
 
-def _fb_mean(left, right, left_valid, right_valid):
+def feather_blend__plain_average(left, right, left_valid, right_valid):
+    """Average the two images in the overlap."""
     import numpy as np
 
     L, R = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
@@ -347,7 +347,8 @@ def _fb_mean(left, right, left_valid, right_valid):
 
 
 # --------------------------------------------------------------- 7 polar_map
-def _pm_atan(strip_width, strip_height, size, r_inner, r_outer):
+def polar_map__atan_quotient(strip_width, strip_height, size, r_inner, r_outer):
+    """Eq. 8 as printed: ``arctan(y / x)``."""
     import numpy as np
 
     y, x = np.mgrid[0:size, 0:size].astype(float) - (size - 1) / 2
@@ -360,7 +361,8 @@ def _pm_atan(strip_width, strip_height, size, r_inner, r_outer):
     return np.where(inside, np.nan_to_num(u), -1.0), np.where(inside, v, -1.0)
 
 
-def _pm_no_wrap(strip_width, strip_height, size, r_inner, r_outer):
+def polar_map__negative_angles(strip_width, strip_height, size, r_inner, r_outer):
+    """Keep arctan2's negative angles."""
     import numpy as np
 
     y, x = np.mgrid[0:size, 0:size].astype(float) - (size - 1) / 2
@@ -372,7 +374,8 @@ def _pm_no_wrap(strip_width, strip_height, size, r_inner, r_outer):
     return np.where(inside, u, -1.0), np.where(inside, v, -1.0)
 
 
-def _pm_no_flip(strip_width, strip_height, size, r_inner, r_outer):
+def polar_map__radius_not_flipped(strip_width, strip_height, size, r_inner, r_outer):
+    """Put the strip's top row on the inner circle."""
     import numpy as np
 
     y, x = np.mgrid[0:size, 0:size].astype(float) - (size - 1) / 2
@@ -384,7 +387,8 @@ def _pm_no_flip(strip_width, strip_height, size, r_inner, r_outer):
     return np.where(inside, u, -1.0), np.where(inside, v, -1.0)
 
 
-def _pm_full_width(strip_width, strip_height, size, r_inner, r_outer):
+def polar_map__full_width(strip_width, strip_height, size, r_inner, r_outer):
+    """Scale the angle by W instead of W - 1."""
     import numpy as np
 
     y, x = np.mgrid[0:size, 0:size].astype(float) - (size - 1) / 2
@@ -396,7 +400,8 @@ def _pm_full_width(strip_width, strip_height, size, r_inner, r_outer):
     return np.where(inside, u, -1.0), np.where(inside, v, -1.0)
 
 
-def _pm_half_pixel(strip_width, strip_height, size, r_inner, r_outer):
+def polar_map__half_pixel_centre(strip_width, strip_height, size, r_inner, r_outer):
+    """Centre the view at ``S / 2``."""
     import numpy as np
 
     y, x = np.mgrid[0:size, 0:size].astype(float) - size / 2  # centre at size / 2
@@ -409,7 +414,8 @@ def _pm_half_pixel(strip_width, strip_height, size, r_inner, r_outer):
 
 
 # --------------------------------------------------------------- 8 compose_maps
-def _cm_nearest(outer_x, outer_y, inner_x, inner_y):
+def compose_maps__nearest_neighbour(outer_x, outer_y, inner_x, inner_y):
+    """Round to the nearest pixel instead of bilinear interpolation."""
     import numpy as np
 
     ox, oy = np.asarray(outer_x, dtype=float), np.asarray(outer_y, dtype=float)
@@ -421,7 +427,8 @@ def _cm_nearest(outer_x, outer_y, inner_x, inner_y):
     return np.where(ok, ix[r, c], -1.0), np.where(ok, iy[r, c], -1.0)
 
 
-def _cm_swapped_index(outer_x, outer_y, inner_x, inner_y):
+def compose_maps__rows_and_columns(outer_x, outer_y, inner_x, inner_y):
+    """Index the inner maps ``[x, y]`` instead of ``[y, x]``."""
     import numpy as np
 
     ox, oy = np.asarray(outer_x, dtype=float), np.asarray(outer_y, dtype=float)
@@ -446,7 +453,8 @@ def _cm_swapped_index(outer_x, outer_y, inner_x, inner_y):
     return np.where(ok, sample(ix), -1.0), np.where(ok, sample(iy), -1.0)
 
 
-def _cm_no_invalid(outer_x, outer_y, inner_x, inner_y):
+def compose_maps__no_outside(outer_x, outer_y, inner_x, inner_y):
+    """Clamp positions outside the inner maps instead of marking -1."""
     import numpy as np
 
     ox, oy = np.asarray(outer_x, dtype=float), np.asarray(outer_y, dtype=float)
@@ -469,7 +477,8 @@ def _cm_no_invalid(outer_x, outer_y, inner_x, inner_y):
     return sample(ix), sample(iy)
 
 
-def _cm_wrong_order(outer_x, outer_y, inner_x, inner_y):
+def compose_maps__wrong_order(outer_x, outer_y, inner_x, inner_y):
+    """Sample the outer maps at the inner maps' positions."""
     import numpy as np
 
     ox, oy = np.asarray(outer_x, dtype=float), np.asarray(outer_y, dtype=float)
@@ -492,262 +501,3 @@ def _cm_wrong_order(outer_x, outer_y, inner_x, inner_y):
         )
 
     return np.where(ok, sample(ox), -1.0), np.where(ok, sample(oy), -1.0)
-
-
-M = CataloguedMistake
-#: ``{exercise name: mistakes}``
-MISTAKES: dict[str, tuple[CataloguedMistake, ...]] = {
-    "cylinder_to_fisheye": (
-        M(
-            "atan_quotient",
-            _c2f_atan,
-            ("arctan2", "90"),
-            "Right up to 90 degrees from the optical axis, wrong beyond: "
-            "tan^-1(rho / cos(x_q / f)) (Eq. 3 as printed) loses the quadrant when cos < 0; "
-            "use np.arctan2(rho, np.cos(x_q / f)).",
-        ),
-        M(
-            "no_principal_point",
-            _c2f_no_centre,
-            ("principal point",),
-            "The shape of the answer is right but it is centred on (0, 0): add the principal "
-            "point (cx, cy) to (x_f, y_f).",
-        ),
-        M(
-            "nan_on_the_axis",
-            _c2f_nan_axis,
-            ("optical axis",),
-            "On the optical axis rho = 0 and lambda = theta / rho is 0 / 0; its limit is 1 "
-            "(theta ~ rho there): np.where(rho > 0, theta / rho, 1.0).",
-        ),
-        M(
-            "pinhole_instead_of_fisheye",
-            _c2f_pinhole,
-            ("pinhole",),
-            "This is a pinhole projection, r = f tan(theta); the fisheye of Eqs. 1-4 is "
-            "equidistant, r = f theta (x_f = f lambda sin(x_q / f) with lambda = theta / rho).",
-        ),
-    ),
-    "equidistant_cylinder_map": (
-        M(
-            "rotation_transposed",
-            _ecm_transposed_R,
-            ("R_cam_level",),
-            "The map is right for R = I and wrong when the camera is pitched: R_cam_level "
-            "takes level-frame rays into the camera, v_cam = R_cam_level @ d (row-stacked: "
-            "d @ R_cam_level.T); you applied its transpose.",
-        ),
-        M(
-            "half_pixel_centre",
-            _ecm_half_pixel,
-            ("(W - 1) / 2",),
-            "Off by half a pixel: the middle of a W-pixel row is (W - 1) / 2 (pixel 0's "
-            "centre is at 0), not W / 2.",
-        ),
-        M(
-            "rotation_ignored",
-            _ecm_no_rotation,
-            ("R_cam_level",),
-            "Right only for a level camera: rotate each cylinder ray into the camera, "
-            "v_cam = R_cam_level @ d, before projecting it.",
-        ),
-        M(
-            "meshgrid_swapped",
-            _ecm_swapped_axes,
-            ("meshgrid",),
-            "Columns and rows swapped: np.meshgrid(np.arange(width), np.arange(height)) gives "
-            "(column, row) grids of shape (height, width); x_q comes from the columns.",
-        ),
-    ),
-    "fit_affine_lstsq": (
-        M(
-            "inverse_direction",
-            _fa_inverse,
-            ("src", "dst"),
-            "This maps dst onto src: fit dst ~ A [src, 1] (the design matrix is built from "
-            "src, the right-hand side is dst).",
-        ),
-        M(
-            "three_points_only",
-            _fa_three_points,
-            ("least squares",),
-            "Exact through the first three correspondences and blind to the rest: solve the "
-            "least squares problem over all of them (np.linalg.lstsq).",
-        ),
-        M(
-            "lstsq_layout",
-            _fa_transposed,
-            ("transposed",),
-            "lstsq returns a (3, 2) solution, one column per output coordinate: A is its "
-            "transpose, (2, 3).",
-        ),
-        M(
-            "no_translation",
-            _fa_no_offset,
-            ("column of ones",),
-            "No translation: the design matrix needs a column of ones, [u, v, 1], for a13 and a23.",
-        ),
-    ),
-    "ransac_affine_samples": (
-        M(
-            "no_refit",
-            _rs_no_refit,
-            ("least squares", "inliers"),
-            "The inlier set is right but the map is the winning sample's exact fit: refit by "
-            "least squares on all its inliers.",
-        ),
-        M(
-            "squared_distance",
-            _rs_squared,
-            ("threshold", "distance"),
-            "The inliers differ: compare the distance ||dst - A src|| (pixels) with the "
-            "threshold, not its square.",
-        ),
-        M(
-            "last_of_equals",
-            _rs_last_tie,
-            ("first",),
-            "Among samples with equally many inliers keep the first one (count > best, "
-            "not >=): the grader's samples have ties.",
-            public=False,
-            note="only hidden cases hold ties whose consensus sets differ",
-        ),
-        M(
-            "mask_after_refit",
-            _rs_refit_mask,
-            ("consensus",),
-            "Return the winning sample's consensus set (the inliers the refit used), not a "
-            "mask recomputed with the refitted map.",
-            public=False,
-            note="differs only where a point crosses the threshold after the refit",
-        ),
-    ),
-    "ring_residuals": (
-        M(
-            "no_full_turn",
-            _rr_no_turn,
-            ("W", "turn"),
-            "Every pair but the last is right: the last pair closes the ring on camera 0 one "
-            "full turn further on, A_n = [[1, 0, W], [0, 1, 0]], not on A_0 = I.",
-        ),
-        M(
-            "sign_flipped",
-            _rr_sign,
-            ("camera k + 1",),
-            "The sign is flipped: the residual is camera k + 1's position minus camera k's, "
-            "A_{k+1}(q) - A_k(p).",
-        ),
-        M(
-            "column_major",
-            _rr_column_major,
-            ("row by row",),
-            "The six numbers of each map are a11 a12 a13 a21 a22 a23, row by row: "
-            "params[6k:6k+6].reshape(2, 3).",
-        ),
-        M(
-            "closing_pair_dropped",
-            _rr_drift_free,
-            ("last pair",),
-            "The last pair (camera n - 1 back to camera 0) is missing: without it nothing "
-            "ties the ring together and the drift is free.",
-        ),
-    ),
-    "feather_blend": (
-        M(
-            "image_order",
-            _fb_wrong_order,
-            ("order",),
-            "The weights ramp the wrong way: at the start of the overlap (d = 0) the output "
-            "must still be the LEFT image (Eq. 6's I_2), so the right image's weight is d / l; "
-            "with the order swapped the blend jumps at both ends of the overlap.",
-        ),
-        M(
-            "no_half_pixel",
-            _fb_no_half_pixel,
-            ("half",),
-            "Off by half a pixel: measure d from the overlap's border to the pixel's centre, "
-            "d = x - s + 1/2, so the n weights are symmetric, (x - s + 1/2) / n.",
-        ),
-        M(
-            "one_run_for_all_rows",
-            _fb_whole_overlap,
-            ("each row",),
-            "The overlap's start and length change from row to row: find them in each row "
-            "(Eq. 6 loops over the rows).",
-        ),
-        M(
-            "plain_average",
-            _fb_mean,
-            ("ramp",),
-            "A plain average in the overlap leaves a step at both of its ends: the weights "
-            "must ramp linearly across it.",
-        ),
-    ),
-    "polar_map": (
-        M(
-            "atan_quotient",
-            _pm_atan,
-            ("arctan2",),
-            "Half of the view is mirrored: atan(y / x) (Eq. 8 as printed) cannot tell (x, y) "
-            "from (-x, -y); use np.arctan2(y, x).",
-        ),
-        M(
-            "negative_angles",
-            _pm_no_wrap,
-            ("2 pi",),
-            "Columns are negative for the upper half: np.arctan2 returns angles in (-pi, pi]; "
-            "wrap them into [0, 2 pi) with np.mod(theta, 2 * np.pi).",
-        ),
-        M(
-            "radius_not_flipped",
-            _pm_no_flip,
-            ("outer circle",),
-            "The sky is in the middle: the strip's top row (row 0) lies on the outer circle, "
-            "row = (r_outer - r) / (r_outer - r_inner) (H - 1).",
-        ),
-        M(
-            "full_width",
-            _pm_full_width,
-            ("W - 1",),
-            "One column too many per turn: the strip's last column repeats its first, so a "
-            "full turn is W - 1 column steps, column = theta / (2 pi) (W - 1).",
-        ),
-        M(
-            "half_pixel_centre",
-            _pm_half_pixel,
-            ("(S - 1) / 2",),
-            "The centre is off by half a pixel: the middle of an S-pixel image is (S - 1) / 2.",
-        ),
-    ),
-    "compose_maps": (
-        M(
-            "nearest_neighbour",
-            _cm_nearest,
-            ("bilinear",),
-            "Rounded to the nearest pixel: interpolate the inner maps bilinearly between the "
-            "four neighbours of each outer position.",
-        ),
-        M(
-            "rows_and_columns",
-            _cm_swapped_index,
-            ("map_y",),
-            "Indexed [x, y]: numpy arrays are [row, column], and the row is the y position "
-            "(outer map_y).",
-        ),
-        M(
-            "no_outside",
-            _cm_no_invalid,
-            ("-1",),
-            "Positions outside the inner maps were clamped to the edge: they have no source; "
-            "write -1 in both maps there.",
-        ),
-        M(
-            "wrong_order",
-            _cm_wrong_order,
-            ("outer",),
-            "Composed the wrong way round: the result is inner(outer(p)), the inner maps "
-            "sampled at the outer maps' positions.",
-        ),
-    ),
-}
-del M

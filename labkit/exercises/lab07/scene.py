@@ -3,7 +3,7 @@
 - :func:`make_lab_rig` / :func:`make_lab_scene` the synthetic rig the notebook starts from
   (4 equidistant 190 degree cameras on a common centre, boards at 3 m, walls at 6 m);
 - :func:`cylinder_matches` exact or noisy correspondences of every overlap in cylinder
-  coordinates, with injected outliers (from :mod:`labkit.synthetic_surround`);
+  coordinates, with injected outliers (from :mod:`labkit.synthetic.surround`);
 - :func:`load_surround_frames` the real data set ``surround_view_4fisheye``: four
   :class:`RealCamera` (lens model, image, ground homography, levelling rotation);
 - :func:`bird_view` a camera's view of the ground plane through its homography, and
@@ -25,7 +25,7 @@ from labkit.calib.zhang import extrinsics_from_homography
 from labkit.data import dataset_path
 from labkit.imaging.cylinder import cylinder_from_pixels, levelling_rotation_from_down
 from labkit.models import KannalaBrandt
-from labkit.synthetic_surround import (
+from labkit.synthetic.surround import (
     SurroundRig,
     SurroundScene,
     board_corners,
@@ -61,7 +61,7 @@ FLOOR_MATCHES_FILE = "labkit_floor_matches.csv"
 def make_lab_rig(n: int = 4, **kw: Any) -> SurroundRig:
     """Make the lab's virtual rig: ``n`` equidistant 190 degree cameras, 480x320, common centre.
 
-    Keywords go to :func:`~labkit.synthetic_surround.make_ring_rig`.
+    Keywords go to :func:`~labkit.synthetic.surround.make_ring_rig`.
 
     Examples
     --------
@@ -128,7 +128,7 @@ def cylinder_matches(
 ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """Board-corner correspondences of every overlap, in cylinder coordinates.
 
-    The pixels come from the rig's truth (:func:`~labkit.synthetic_surround.overlap_matches`,
+    The pixels come from the rig's truth (:func:`~labkit.synthetic.surround.overlap_matches`,
     with noise and wrong matches if asked); the cylinder coordinates use the levelling a
     calibration would give, wrong by ``pitch_error_deg``.
 

@@ -17,8 +17,7 @@ matches a catalogued mistake's output on the case is told which mistake it is.
 
 from __future__ import annotations
 
-import copy
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -26,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit.calib.affine import apply_affine, fit_affine, ransac_affine
 from labkit.calib.ring import ring_residuals as _ring_residuals_lib
-from labkit.exercises.lab07.mistakes import MISTAKES
+from labkit.exercises.lab07 import mistakes as _m
 from labkit.imaging.blend import feather_blend as _feather_blend_lib
 from labkit.imaging.cylinder import (
     cylinder_map,
@@ -36,7 +35,7 @@ from labkit.imaging.cylinder import (
 )
 from labkit.imaging.lut import Lut, compose_luts
 from labkit.imaging.polar import polar_map as _polar_map_lib
-from labkit.labformat import Case, Exercise, Lab, Outcome, compare_outputs
+from labkit.labformat import Case, Exercise, Lab, Mistake, Outcome, compare_outputs
 from labkit.models import Equidistant
 
 __all__ = [
@@ -182,51 +181,360 @@ def compose_maps_reference(
     return np.where(lut.valid, lut.map_x, -1.0), np.where(lut.valid, lut.map_y, -1.0)
 
 
-# ------------------------------------------------------------------------ judging
-def _same(a: Any, b: Any, rtol: float, atol: float) -> bool:
-    """Tell whether an answer matches a mistake: same structure and values (NaN = NaN)."""
-    if isinstance(b, (tuple, list)):
-        return (
-            isinstance(a, (tuple, list))
-            and len(a) == len(b)
-            and all(_same(x, y, rtol, atol) for x, y in zip(a, b, strict=True))
-        )
+# ------------------------------------------------------------------------ catalogue
+_CATALOGUE: dict[str, tuple[Mistake, ...]] = {
+    "cylinder_to_fisheye": (
+        Mistake(
+            "atan_quotient",
+            _m.cylinder_to_fisheye__atan_quotient,
+            names=("arctan2", "90"),
+            explain=(
+                "Right up to 90 degrees from the optical axis, wrong beyond: tan^-1(rho / cos(x_q /"
+                " f)) (Eq. 3 as printed) loses the quadrant when cos < 0; use np.arctan2(rho, "
+                "np.cos(x_q / f))."
+            ),
+        ),
+        Mistake(
+            "no_principal_point",
+            _m.cylinder_to_fisheye__no_principal_point,
+            names=("principal point",),
+            explain=(
+                "The shape of the answer is right but it is centred on (0, 0): add the principal "
+                "point (cx, cy) to (x_f, y_f)."
+            ),
+        ),
+        Mistake(
+            "nan_on_the_axis",
+            _m.cylinder_to_fisheye__nan_on_the_axis,
+            names=("optical axis",),
+            explain=(
+                "On the optical axis rho = 0 and lambda = theta / rho is 0 / 0; its limit is 1 "
+                "(theta ~ rho there): np.where(rho > 0, theta / rho, 1.0)."
+            ),
+        ),
+        Mistake(
+            "pinhole_instead_of_fisheye",
+            _m.cylinder_to_fisheye__pinhole_instead_of_fisheye,
+            names=("pinhole",),
+            explain=(
+                "This is a pinhole projection, r = f tan(theta); the fisheye of Eqs. 1-4 is "
+                "equidistant, r = f theta (x_f = f lambda sin(x_q / f) with lambda = theta / rho)."
+            ),
+        ),
+    ),
+    "equidistant_cylinder_map": (
+        Mistake(
+            "rotation_transposed",
+            _m.equidistant_cylinder_map__rotation_transposed,
+            names=("R_cam_level",),
+            explain=(
+                "The map is right for R = I and wrong when the camera is pitched: R_cam_level takes"
+                " level-frame rays into the camera, v_cam = R_cam_level @ d (row-stacked: d @ "
+                "R_cam_level.T); you applied its transpose."
+            ),
+        ),
+        Mistake(
+            "half_pixel_centre",
+            _m.equidistant_cylinder_map__half_pixel_centre,
+            names=("(W - 1) / 2",),
+            explain=(
+                "Off by half a pixel: the middle of a W-pixel row is (W - 1) / 2 (pixel 0's centre "
+                "is at 0), not W / 2."
+            ),
+        ),
+        Mistake(
+            "rotation_ignored",
+            _m.equidistant_cylinder_map__rotation_ignored,
+            names=("R_cam_level",),
+            explain=(
+                "Right only for a level camera: rotate each cylinder ray into the camera, v_cam = "
+                "R_cam_level @ d, before projecting it."
+            ),
+        ),
+        Mistake(
+            "meshgrid_swapped",
+            _m.equidistant_cylinder_map__meshgrid_swapped,
+            names=("meshgrid",),
+            explain=(
+                "Columns and rows swapped: np.meshgrid(np.arange(width), np.arange(height)) gives "
+                "(column, row) grids of shape (height, width); x_q comes from the columns."
+            ),
+        ),
+    ),
+    "fit_affine_lstsq": (
+        Mistake(
+            "inverse_direction",
+            _m.fit_affine_lstsq__inverse_direction,
+            names=("src", "dst"),
+            explain=(
+                "This maps dst onto src: fit dst ~ A [src, 1] (the design matrix is built from src,"
+                " the right-hand side is dst)."
+            ),
+        ),
+        Mistake(
+            "three_points_only",
+            _m.fit_affine_lstsq__three_points_only,
+            names=("least squares",),
+            explain=(
+                "Exact through the first three correspondences and blind to the rest: solve the "
+                "least squares problem over all of them (np.linalg.lstsq)."
+            ),
+        ),
+        Mistake(
+            "lstsq_layout",
+            _m.fit_affine_lstsq__lstsq_layout,
+            names=("transpose",),
+            explain=(
+                "lstsq returns a (3, 2) solution, one column per output coordinate: A is its "
+                "transpose, (2, 3)."
+            ),
+        ),
+        Mistake(
+            "no_translation",
+            _m.fit_affine_lstsq__no_translation,
+            names=("column of ones",),
+            explain=(
+                "No translation: the design matrix needs a column of ones, [u, v, 1], for a13 and "
+                "a23."
+            ),
+        ),
+    ),
+    "ransac_affine_samples": (
+        Mistake(
+            "no_refit",
+            _m.ransac_affine_samples__no_refit,
+            names=("least squares", "inliers"),
+            explain=(
+                "The inlier set is right but the map is the winning sample's exact fit: refit by "
+                "least squares on all its inliers."
+            ),
+        ),
+        Mistake(
+            "squared_distance",
+            _m.ransac_affine_samples__squared_distance,
+            names=("threshold", "distance"),
+            explain=(
+                "The inliers differ: compare the distance ||dst - A src|| (pixels) with the "
+                "threshold, not its square."
+            ),
+        ),
+        Mistake(
+            "last_of_equals",
+            _m.ransac_affine_samples__last_of_equals,
+            names=("first",),
+            explain=(
+                "Among samples with equally many inliers keep the first one (count > best, not >=):"
+                " the grader's samples have ties."
+            ),
+            public=False,
+            note="only hidden cases hold ties whose consensus sets differ",
+        ),
+        Mistake(
+            "mask_after_refit",
+            _m.ransac_affine_samples__mask_after_refit,
+            names=("consensus",),
+            explain=(
+                "Return the winning sample's consensus set (the inliers the refit used), not a mask"
+                " recomputed with the refitted map."
+            ),
+            public=False,
+            note="differs only where a point crosses the threshold after the refit",
+        ),
+    ),
+    "ring_residuals": (
+        Mistake(
+            "no_full_turn",
+            _m.ring_residuals__no_full_turn,
+            names=("W", "turn"),
+            explain=(
+                "Every pair but the last is right: the last pair closes the ring on camera 0 one "
+                "full turn further on, A_n = [[1, 0, W], [0, 1, 0]], not on A_0 = I."
+            ),
+        ),
+        Mistake(
+            "sign_flipped",
+            _m.ring_residuals__sign_flipped,
+            names=("camera k + 1",),
+            explain=(
+                "The sign is flipped: the residual is camera k + 1's position minus camera k's, "
+                "A_{k+1}(q) - A_k(p)."
+            ),
+        ),
+        Mistake(
+            "column_major",
+            _m.ring_residuals__column_major,
+            names=("row by row",),
+            explain=(
+                "The six numbers of each map are a11 a12 a13 a21 a22 a23, row by row: "
+                "params[6k:6k+6].reshape(2, 3)."
+            ),
+        ),
+        Mistake(
+            "closing_pair_dropped",
+            _m.ring_residuals__closing_pair_dropped,
+            names=("last pair",),
+            explain=(
+                "The last pair (camera n - 1 back to camera 0) is missing: without it nothing ties "
+                "the ring together and the drift is free."
+            ),
+        ),
+    ),
+    "feather_blend": (
+        Mistake(
+            "image_order",
+            _m.feather_blend__image_order,
+            names=("order",),
+            explain=(
+                "The weights ramp the wrong way: at the start of the overlap (d = 0) the output "
+                "must still be the LEFT image (Eq. 6's I_2), so the right image's weight is d / l; "
+                "with the order swapped the blend jumps at both ends of the overlap."
+            ),
+        ),
+        Mistake(
+            "no_half_pixel",
+            _m.feather_blend__no_half_pixel,
+            names=("half",),
+            explain=(
+                "Off by half a pixel: measure d from the overlap's border to the pixel's centre, d "
+                "= x - s + 1/2, so the n weights are symmetric, (x - s + 1/2) / n."
+            ),
+        ),
+        Mistake(
+            "one_run_for_all_rows",
+            _m.feather_blend__one_run_for_all_rows,
+            names=("each row",),
+            explain=(
+                "The overlap's start and length change from row to row: find them in each row (Eq. "
+                "6 loops over the rows)."
+            ),
+        ),
+        Mistake(
+            "plain_average",
+            _m.feather_blend__plain_average,
+            names=("ramp",),
+            explain=(
+                "A plain average in the overlap leaves a step at both of its ends: the weights must"
+                " ramp linearly across it."
+            ),
+        ),
+    ),
+    "polar_map": (
+        Mistake(
+            "atan_quotient",
+            _m.polar_map__atan_quotient,
+            names=("arctan2",),
+            explain=(
+                "Half of the view is mirrored: atan(y / x) (Eq. 8 as printed) cannot tell (x, y) "
+                "from (-x, -y); use np.arctan2(y, x)."
+            ),
+        ),
+        Mistake(
+            "negative_angles",
+            _m.polar_map__negative_angles,
+            names=("2 pi",),
+            explain=(
+                "Columns are negative for the upper half: np.arctan2 returns angles in (-pi, pi]; "
+                "wrap them into [0, 2 pi) with np.mod(theta, 2 * np.pi)."
+            ),
+        ),
+        Mistake(
+            "radius_not_flipped",
+            _m.polar_map__radius_not_flipped,
+            names=("outer circle",),
+            explain=(
+                "The sky is in the middle: the strip's top row (row 0) lies on the outer circle, "
+                "row = (r_outer - r) / (r_outer - r_inner) (H - 1)."
+            ),
+        ),
+        Mistake(
+            "full_width",
+            _m.polar_map__full_width,
+            names=("W - 1",),
+            explain=(
+                "One column too many per turn: the strip's last column repeats its first, so a full"
+                " turn is W - 1 column steps, column = theta / (2 pi) (W - 1)."
+            ),
+        ),
+        Mistake(
+            "half_pixel_centre",
+            _m.polar_map__half_pixel_centre,
+            names=("(S - 1) / 2",),
+            explain=(
+                "The centre is off by half a pixel: the middle of an S-pixel image is (S - 1) / 2."
+            ),
+        ),
+    ),
+    "compose_maps": (
+        Mistake(
+            "nearest_neighbour",
+            _m.compose_maps__nearest_neighbour,
+            names=("bilinear",),
+            explain=(
+                "Rounded to the nearest pixel: interpolate the inner maps bilinearly between the "
+                "four neighbours of each outer position."
+            ),
+        ),
+        Mistake(
+            "rows_and_columns",
+            _m.compose_maps__rows_and_columns,
+            names=("map_y",),
+            explain=(
+                "Indexed [x, y]: numpy arrays are [row, column], and the row is the y position "
+                "(outer map_y)."
+            ),
+        ),
+        Mistake(
+            "no_outside",
+            _m.compose_maps__no_outside,
+            names=("-1",),
+            explain=(
+                "Positions outside the inner maps were clamped to the edge: they have no source; "
+                "write -1 in both maps there."
+            ),
+        ),
+        Mistake(
+            "wrong_order",
+            _m.compose_maps__wrong_order,
+            names=("outer",),
+            explain=(
+                "Composed the wrong way round: the result is inner(outer(p)), the inner maps "
+                "sampled at the outer maps' positions."
+            ),
+        ),
+    ),
+}
+
+
+def _on_axis_sentence(got: Any, case: Case) -> str:
+    """Name NaN rows that are exactly the optical-axis rows of the case (rho = 0)."""
     try:
-        A, B = np.asarray(a), np.asarray(b)
-        if A.shape != B.shape:
-            return False
-        if B.dtype == bool or A.dtype == bool:
-            return bool(np.array_equal(A, B))
-        return bool(
-            np.allclose(A.astype(float), B.astype(float), rtol=rtol, atol=atol, equal_nan=True)
+        g = np.asarray(got, dtype=float)
+        q = np.asarray(case.args[0], dtype=float)
+        nan = ~np.all(np.isfinite(g), axis=1)
+    except (TypeError, ValueError, IndexError):
+        return ""
+    f = float(case.args[1])
+    axis = (q[:, 1] == 0) & (np.sin(q[:, 0] / f) == 0)
+    if nan.any() and np.array_equal(nan, axis):
+        return (
+            "NaN exactly on the optical axis (rho = 0): lambda = theta / rho is 0 / 0 there; "
+            "its limit is 1, np.where(rho > 0, theta / rho, 1.0)."
         )
-    except (TypeError, ValueError):
-        return False
+    return ""
 
 
-def _recognising(name: str, rtol: float, atol: float) -> Callable[[Any, Any, Case], Outcome]:
-    """Compare as usual, then name the catalogued mistake a failing answer matches."""
-
-    def compare(got: Any, expected: Any, case: Case) -> Outcome:
-        out = compare_outputs(got, expected, rtol=rtol, atol=atol)
-        if out.passed:
-            return out
-        said = []
-        tol = (max(rtol, 1e-6), max(atol, 1e-7))
-        for m in MISTAKES[name]:
-            try:
-                wrong = m.implementation(
-                    *copy.deepcopy(case.args), **copy.deepcopy(dict(case.kwargs))
-                )
-            except Exception:  # noqa: BLE001 - a mistake may crash on some case
-                continue
-            if _same(wrong, expected, *tol):
-                continue  # this case cannot tell the mistake from the right answer
-            if _same(got, wrong, *tol):
-                said.append(m.explain)
-        return Outcome(False, " ".join([out.message, *said]))
-
-    return compare
+def _compare_c2f(got: Any, expected: Any, case: Case) -> Outcome:
+    """Compare as usual; name NaN on the optical axis."""
+    out = compare_outputs(got, expected, rtol=1e-9, atol=1e-7)
+    extra = "" if out.passed else _on_axis_sentence(got, case)
+    if not extra:
+        return out
+    return Outcome(
+        False,
+        f"{out.message} {extra}".strip(),
+        diagnosis=f"{extra} {out.diagnosis}".strip(),
+        kind=out.kind or "nan",
+    )
 
 
 # ------------------------------------------------------------------------ 1 cylinder
@@ -265,13 +573,18 @@ def _c2f_public() -> Sequence[Case]:
 
 def _c2f_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
+    kinds = {
+        0.5: "rays up to 80 deg from the optical axis",
+        92.0: "rays 92 to 175 deg from the optical axis",
+        0.0: "the optical axis itself and rays up to 175 deg",
+    }
     for lo, hi in ((0.5, 80.0), (92.0, 175.0), (0.0, 175.0)):
         f = float(rng.uniform(150, 600))
         cx, cy = (float(v) for v in rng.uniform(200, 800, 2))
         q = _rays_within(rng, int(rng.integers(5, 40)), f, lo, hi)
         if lo == 0.0:
             q = np.vstack([[0.0, 0.0], q])
-        cases.append(Case(args=(q, f, cx, cy)))
+        cases.append(Case(args=(q, f, cx, cy), category=kinds[lo]))
     return cases
 
 
@@ -296,9 +609,8 @@ def _ecm_hidden(rng: np.random.Generator) -> Sequence[Case]:
         w, h = (int(v) for v in rng.integers(4, 24, 2))
         f = float((w - 1) / 2 / np.radians(rng.uniform(40, 120)))
         R = levelling_rotation(float(rng.uniform(-20, 60)), float(rng.uniform(-10, 10)))
-        cases.append(
-            Case(args=(w, h, f, float(rng.uniform(0, 900)), float(rng.uniform(0, 600)), R))
-        )
+        args = (w, h, f, float(rng.uniform(0, 900)), float(rng.uniform(0, 600)), R)
+        cases.append(Case(args=args, category="a random size, width, pitch and roll"))
     return cases
 
 
@@ -323,8 +635,9 @@ def _fa_public() -> Sequence[Case]:
 
 
 def _fa_hidden(rng: np.random.Generator) -> Sequence[Case]:
+    kinds = {0.0: "no noise", 0.3: "0.3 px noise", 2.0: "2 px noise, 30 or more points"}
     return [
-        Case(args=_affine_pair(rng, int(rng.integers(n0, n0 + 30)), noise))
+        Case(args=_affine_pair(rng, int(rng.integers(n0, n0 + 30)), noise), category=kinds[noise])
         for n0, noise in ((4, 0.0), (8, 0.3), (30, 2.0))
     ]
 
@@ -378,10 +691,14 @@ def _rs_hidden(rng: np.random.Generator) -> Sequence[Case]:
         Case(
             args=_ransac_case(
                 rng, int(rng.integers(20, 70)), int(rng.integers(3, 15)), 0.4, 60, 2.0
-            )
+            ),
+            category="a random number of matches and of wrong ones",
         ),
-        Case(args=_ransac_case(rng, 40, 10, 0.7, 80, 1.2)),
-        Case(args=_ties_case(rng)),
+        Case(
+            args=_ransac_case(rng, 40, 10, 0.7, 80, 1.2),
+            category="noise close to the threshold",
+        ),
+        Case(args=_ties_case(rng), category="two samples with equally many inliers"),
     ]
 
 
@@ -414,7 +731,10 @@ def _rr_public() -> Sequence[Case]:
 
 
 def _rr_hidden(rng: np.random.Generator) -> Sequence[Case]:
-    return [Case(args=_ring_case(rng, n, 0.3)) for n in (3, int(rng.integers(4, 7)), 2)]
+    return [
+        Case(args=_ring_case(rng, n, 0.3), category=f"{n} cameras")
+        for n in (3, int(rng.integers(4, 7)), 2)
+    ]
 
 
 # ------------------------------------------------------------------------ 6 feathering
@@ -444,7 +764,10 @@ def _fb_public() -> Sequence[Case]:
 
 def _fb_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=_blend_case(rng, int(rng.integers(3, 20)), int(rng.integers(12, 60)), colour=c))
+        Case(
+            args=_blend_case(rng, int(rng.integers(3, 20)), int(rng.integers(12, 60)), colour=c),
+            category="a colour image" if c else "a grey image, the overlap moving row by row",
+        )
         for c in (False, True, False)
     ]
 
@@ -465,9 +788,8 @@ def _pm_hidden(rng: np.random.Generator) -> Sequence[Case]:
         size = int(rng.integers(10, 60))
         ro = float(rng.uniform(0.3, 0.5) * size) + 0.013
         ri = float(rng.uniform(0.0, 0.5) * ro) + 0.017
-        cases.append(
-            Case(args=(int(rng.integers(20, 400)), int(rng.integers(5, 80)), size, ri, ro))
-        )
+        args = (int(rng.integers(20, 400)), int(rng.integers(5, 80)), size, ri, ro)
+        cases.append(Case(args=args, category="a random strip, view size and ring"))
     return cases
 
 
@@ -501,7 +823,14 @@ def _cm_public() -> Sequence[Case]:
 
 def _cm_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=_compose_case(rng, h, w, int(rng.integers(3, 12))))
+        Case(
+            args=_compose_case(rng, h, w, int(rng.integers(3, 12))),
+            category="square inner maps"
+            if h == w
+            else "inner maps wider than tall"
+            if w > h
+            else "inner maps taller than wide",
+        )
         for h, w in ((6, 6), (5, 9), (11, 7))
     ]
 
@@ -530,7 +859,8 @@ LAB = Lab(
             hidden_cases=_c2f_hidden,
             rtol=1e-9,
             atol=1e-7,
-            compare=_recognising("cylinder_to_fisheye", 1e-9, 1e-7),
+            compare=_compare_c2f,
+            mistakes=_CATALOGUE["cylinder_to_fisheye"],
             hints=(
                 "Work with alpha = x_q / f (the azimuth) and rho = sqrt((y_q / f)^2 + "
                 "sin(alpha)^2) (Eq. 4): rho is the ray's distance from the optical axis for "
@@ -554,7 +884,7 @@ LAB = Lab(
             hidden_cases=_ecm_hidden,
             rtol=1e-9,
             atol=1e-7,
-            compare=_recognising("equidistant_cylinder_map", 1e-9, 1e-7),
+            mistakes=_CATALOGUE["equidistant_cylinder_map"],
             hints=(
                 "Build the pixel grid with jj, ii = np.meshgrid(np.arange(width), "
                 "np.arange(height)) (shape (height, width)); x_q = jj - (width - 1) / 2, "
@@ -578,7 +908,7 @@ LAB = Lab(
             hidden_cases=_fa_hidden,
             rtol=1e-7,
             atol=1e-7,
-            compare=_recognising("fit_affine_lstsq", 1e-7, 1e-7),
+            mistakes=_CATALOGUE["fit_affine_lstsq"],
             hints=(
                 "Each row of A is an independent least-squares problem with the same design "
                 "matrix X = [u, v, 1] (one row per correspondence, built from src).",
@@ -605,7 +935,7 @@ LAB = Lab(
             hidden_cases=_rs_hidden,
             rtol=1e-7,
             atol=1e-7,
-            compare=_recognising("ransac_affine_samples", 1e-7, 1e-7),
+            mistakes=_CATALOGUE["ransac_affine_samples"],
             hints=(
                 "For each row idx of samples: skip it if the three src points are collinear "
                 "(the determinant of [src[idx], 1] is ~0), else solve A exactly from the three "
@@ -633,7 +963,7 @@ LAB = Lab(
             hidden_cases=_rr_hidden,
             rtol=1e-9,
             atol=1e-8,
-            compare=_recognising("ring_residuals", 1e-9, 1e-8),
+            mistakes=_CATALOGUE["ring_residuals"],
             hints=(
                 "n = len(matches). A_0 is the identity; A_k (k = 1 .. n - 1) is "
                 "params[6(k - 1):6k].reshape(2, 3); W = params[-1].",
@@ -655,7 +985,7 @@ LAB = Lab(
             hidden_cases=_fb_hidden,
             rtol=1e-9,
             atol=1e-8,
-            compare=_recognising("feather_blend", 1e-9, 1e-8),
+            mistakes=_CATALOGUE["feather_blend"],
             hints=(
                 "Start from the images where only one has content: np.where(left_valid, "
                 "left, 0) + np.where(right_valid & ~left_valid, right, 0).",
@@ -681,7 +1011,7 @@ LAB = Lab(
             hidden_cases=_pm_hidden,
             rtol=1e-9,
             atol=1e-8,
-            compare=_recognising("polar_map", 1e-9, 1e-8),
+            mistakes=_CATALOGUE["polar_map"],
             hints=(
                 "Pixel (row i, column j) of the S x S view is at x = j - (S - 1) / 2, "
                 "y = i - (S - 1) / 2 from the centre: np.mgrid[0:S, 0:S].",
@@ -706,7 +1036,7 @@ LAB = Lab(
             hidden_cases=_cm_hidden,
             rtol=1e-9,
             atol=1e-8,
-            compare=_recognising("compose_maps", 1e-9, 1e-8),
+            mistakes=_CATALOGUE["compose_maps"],
             hints=(
                 "Valid outer positions: 0 <= x <= w - 1 and 0 <= y <= h - 1 of the inner maps "
                 "(h, w = inner_x.shape); everything else (and -1) gives -1.",

@@ -35,8 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import check_image_size, check_positive, check_rng
-from labkit.geometry import RigidTransform
-from labkit.imaging.cylinder import levelling_rotation, transform_rows
+from labkit.geometry import R_from_euler, RigidTransform
 from labkit.models import Equidistant, KannalaBrandt
 
 __all__ = [
@@ -50,12 +49,32 @@ __all__ = [
     "overlap_matches",
     "shade_rays",
     "R_y",
+    "level_from_pitch_roll",
     "KB_WIDE",
 ]
 
 #: Kannala-Brandt coefficients of a typical 190 degree automotive fisheye (close to the
 #: real cameras of lab 07's data set).
 KB_WIDE: tuple[float, float, float, float] = (-0.04, 0.01, -0.006, 0.001)
+
+
+def level_from_pitch_roll(pitch_deg: float, roll_deg: float = 0.0) -> NDArray[np.float64]:
+    """``R_cam_level`` of a camera pitched down and rolled: ``R_z(roll) R_x(pitch)``.
+
+    The same rotation as :func:`labkit.imaging.cylinder.levelling_rotation` (which the
+    stitching uses); here it builds the rig's truth.
+
+    Examples
+    --------
+    >>> (level_from_pitch_roll(30.0) @ [0.0, 0.0, 1.0]).round(6)   # the horizon, in the camera
+    array([ 0.      , -0.5     ,  0.866025])
+    """
+    return R_from_euler("xz", [float(pitch_deg), float(roll_deg)], degrees=True)
+
+
+def _times_T(v: NDArray[np.float64], M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``v @ M.T`` by columns (no BLAS, whose threads stall on tall products under load)."""
+    return v[:, :1] * M[:, 0] + v[:, 1:2] * M[:, 1] + v[:, 2:3] * M[:, 2]
 
 
 def R_y(yaw_deg: float) -> NDArray[np.float64]:
@@ -66,9 +85,7 @@ def R_y(yaw_deg: float) -> NDArray[np.float64]:
     >>> (R_y(90.0) @ [0.0, 0.0, 1.0]).round(12) + 0.0
     array([1., 0., 0.])
     """
-    a = np.radians(float(yaw_deg))
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return R_from_euler("y", [float(yaw_deg)], degrees=True)
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +141,9 @@ class SurroundRig:
 
     def R_cam_rig(self, k: int) -> NDArray[np.float64]:
         """``(3, 3)`` rotation of camera ``k`` from the rig frame."""
-        return levelling_rotation(self.pitches_deg[k], self.rolls_deg[k]) @ R_y(self.yaws_deg[k]).T
+        return (
+            level_from_pitch_roll(self.pitches_deg[k], self.rolls_deg[k]) @ R_y(self.yaws_deg[k]).T
+        )
 
     def T_cam_rig(self, k: int) -> RigidTransform:
         """Pose of camera ``k``: ``p_cam = T_cam_rig.apply(p_rig)``."""
@@ -144,11 +163,11 @@ class SurroundRig:
         Examples
         --------
         >>> rig = make_ring_rig(4, pitch_deg=10.0)
-        >>> np.allclose(rig.level_rotations()[1], levelling_rotation(10.0))
+        >>> np.allclose(rig.level_rotations()[1], level_from_pitch_roll(10.0))
         True
         """
         return [
-            levelling_rotation(
+            level_from_pitch_roll(
                 self.pitches_deg[k] + pitch_error_deg, self.rolls_deg[k] + roll_error_deg
             )
             for k in range(self.n)
@@ -584,7 +603,7 @@ def render_surround(
                 v = rig.cameras[k].unproject(q, invalid="nan")
                 theta = np.degrees(np.arccos(np.clip(v[:, 2], -1.0, 1.0)))
                 v[~(theta <= rig.max_theta_deg)] = np.nan
-                acc += shade_rays(scene, rig.positions[k], transform_rows(v, R_rig_cam))
+                acc += shade_rays(scene, rig.positions[k], _times_T(v, R_rig_cam))
         img = acc.reshape(h, w, 3) / np.float32(supersample**2) * np.float32(255.0 * g[k])
         if gen is not None:
             img = img + gen.normal(0.0, noise, img.shape).astype(np.float32)
