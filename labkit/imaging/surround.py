@@ -57,6 +57,7 @@ __all__ = [
     "overlap_deg",
     "coverage",
     "overlap_at_distance",
+    "OpenCVChain",
 ]
 
 
@@ -315,22 +316,29 @@ def camera_sources(
     shape = Xa.shape
     Ainv = invert_affine(A)
     R = check_rotation(R_cam_level, name="R_cam_level")
-    known = np.isfinite(Xa.ravel()) & np.isfinite(Ya.ravel())
-    flat = np.column_stack([np.where(known, Xa.ravel(), 0.0), np.where(known, Ya.ravel(), 0.0)])
-    L, t = Ainv[:, :2], Ainv[:, 2]
-    best = transform_rows(flat, L) + t
-    for m in (-1, 1):  # the turn that puts the position in front of the camera
-        xy = best + m * period * L[:, 0]
-        best = np.where(np.abs(xy[:, :1]) < np.abs(best[:, :1]), xy, best)
-    idx = np.flatnonzero(known & (np.abs(best[:, 0]) <= np.pi * f))  # within half a turn
-    a = best[idx, 0] / f
-    d = np.column_stack([np.sin(a), best[idx, 1] / f, np.cos(a)])
-    d /= np.sqrt((d * d).sum(axis=1))[:, None]
+    Xf, Yf = Xa.ravel(), Ya.ravel()
+    idx = np.flatnonzero(np.isfinite(Xf) & np.isfinite(Yf))
+    Xf, Yf = Xf[idx], Yf[idx]
+    (l00, l01, t0), (l10, l11, t1) = Ainv
+    x = l00 * Xf + l01 * Yf + t0
+    y = l10 * Xf + l11 * Yf + t1
+    # the turn m that puts the position in front of the camera: X + m W, |x| smallest
+    step = period * l00
+    if step != 0:
+        m = -np.rint(x / step)
+        x = x + m * step
+        y = y + m * (period * l10)
+    front = np.abs(x) <= np.pi * f  # within half a turn of the camera's forward
+    idx, x, y = idx[front], x[front], y[front]
+    a = x / f
+    sa, ca, h = np.sin(a), np.cos(a), y / f
+    norm = 1.0 / np.sqrt(1.0 + h * h)
+    d = np.column_stack([sa * norm, h * norm, ca * norm])
     v_cam = transform_rows(d, R)
     if max_theta_deg is not None:
         keep = v_cam[:, 2] >= np.cos(np.radians(max_theta_deg))  # unit rays: cos(theta) = z
         idx, v_cam = idx[keep], v_cam[keep]
-    q = np.full((flat.shape[0], 2), np.nan)
+    q = np.full((Xa.size, 2), np.nan)
     qs = camera.project(v_cam, invalid="nan")
     if image_size is None:
         image_size = getattr(camera, "image_size", None)
@@ -609,3 +617,158 @@ def build_circular_view(
     with np.errstate(invalid="ignore", divide="ignore"):
         Wc_arr = np.where(total > 0, Wc_arr / np.where(total > 0, total, 1.0), 0.0)
     return SurroundView(tuple(luts), Wc_arr.astype(np.float32))
+
+
+class OpenCVChain:
+    """The same surround view as a chain of OpenCV calls, frame by frame (for comparison).
+
+    Per frame and camera: ``cv2.remap`` onto the camera's cylinder image, ``cv2.warpAffine``
+    into the strip (twice for the camera that straddles the strip's ends), the feathering
+    weights by ``cv2.multiply`` and ``cv2.add``; then ``cv2.warpPolar`` (inverse map) wraps the
+    strip into the circular view. It is how the chain reads before its lookup tables are
+    composed; :class:`SurroundView` does the same work in one remap per camera.
+
+    Parameters
+    ----------
+    cameras, R_cam_level, affines, geometry
+        As for :func:`build_strip_view`; ``affines`` are the cameras' cylinder -> strip maps.
+    size : (width, height)
+        The circular view (square).
+    r_inner : float
+        Radius of the strip's bottom row (the top row lies on the inscribed circle). Unlike
+        :func:`build_circular_view`, ``warpPolar`` has no inner radius: the strip is padded
+        with black rows down to the centre.
+    image_sizes, max_theta_deg, feather
+        As for :func:`build_strip_view`.
+    strip_weights : (K, H, W) array_like, keyword-only, optional
+        The strip's blending weights (:attr:`SurroundView.weights` of the same chain's
+        :func:`build_strip_view`), to reuse them.
+    half_width_deg : float, keyword-only
+        Each camera's cylinder image covers this many degrees of azimuth either side of its
+        forward direction.
+    """
+
+    def __init__(
+        self,
+        cameras: Sequence[Any],
+        R_cam_level: Sequence[ArrayLike],
+        affines: Sequence[ArrayLike],
+        geometry: StripGeometry,
+        *,
+        size: tuple[int, int] = (800, 800),
+        r_inner: float = 80.0,
+        image_sizes: Sequence[tuple[int, int] | None] | None = None,
+        max_theta_deg: float | None = None,
+        feather: bool = True,
+        strip_weights: NDArray[np.floating[Any]] | None = None,
+        half_width_deg: float = 180.0,
+    ) -> None:
+        from labkit.imaging.cylinder import cylinder_map
+
+        n = _check_chain(cameras, R_cam_level, affines)
+        self.geometry = geometry
+        self.size = check_image_size(size, name="size")
+        W, H = geometry.size
+        sizes = list(image_sizes) if image_sizes is not None else [None] * n
+        if strip_weights is None:
+            strip_weights = build_strip_view(
+                cameras,
+                R_cam_level,
+                affines,
+                geometry,
+                image_sizes=image_sizes,
+                max_theta_deg=max_theta_deg,
+                feather=feather,
+            ).weights
+        self.weights = [np.asarray(w, dtype=np.float32) for w in strip_weights]
+        self.weights3 = [np.repeat(w[..., None], 3, axis=2) for w in self.weights]
+        # each camera's own cylinder image: +-half_width_deg of azimuth, the strip's rows
+        half_rad = np.radians(check_positive(half_width_deg, name="half_width_deg"))
+        half = int(np.ceil(half_rad * geometry.f))
+        self._cyl = []
+        self._warps = []
+        dy = (geometry.y_bottom - geometry.y_top) / (H - 1)
+        for k in range(n):
+            cw = 2 * half + 1
+            centre = (half, -geometry.y_top / dy)
+            lut = cylinder_map(
+                cameras[k],
+                (cw, H),
+                geometry.f,
+                R_cam_level=R_cam_level[k],
+                centre=centre,
+                image_size=sizes[k],
+                max_theta_deg=max_theta_deg,
+            )
+            if dy != 1.0:  # rows of the strip are dy cylinder pixels apart
+                from labkit.imaging.cylinder import directions_from_cylinder, pixel_grid
+
+                q = pixel_grid((cw, H), centre) * [1.0, dy]
+                v = directions_from_cylinder(q, geometry.f)
+                v = transform_rows(v, np.asarray(R_cam_level[k], dtype=float))
+                p = cameras[k].project(v, invalid="nan")
+                lut = Lut(p[:, 0].reshape(H, cw), p[:, 1].reshape(H, cw), source_size=sizes[k])
+            self._cyl.append(lut.to_opencv())
+            # cylinder pixel (j, i) -> cylinder (x, y) -> strip (X, Y) -> strip pixel (u, v)
+            C = np.array([[1.0, 0.0, -half], [0.0, dy, geometry.y_top], [0.0, 0.0, 1.0]])
+            A = np.vstack([np.asarray(affines[k], dtype=float).reshape(2, 3), [0, 0, 1]])
+            sx = (W - 1) / geometry.period
+            S = np.array(
+                [
+                    [sx, 0.0, geometry.period / 2 * sx],
+                    [0.0, 1.0 / dy, -geometry.y_top / dy],
+                    [0, 0, 1],
+                ]
+            )
+            M = S @ A @ C
+            shifts = [0.0]
+            cols = M[0, 0] * np.array([0, cw - 1]) + M[0, 2]
+            if cols.min() < 0:
+                shifts.append(W - 1.0)
+            if cols.max() > W - 1:
+                shifts.append(-(W - 1.0))
+            self._warps.append(
+                [(M[:2] + [[0, 0, s], [0, 0, 0]]).astype(np.float64) for s in shifts]
+            )
+        # warpPolar's layout: rows = angle (one turn), columns = radius (0 at the centre)
+        self.r_outer = min(self.size) / 2 - 0.5
+        self.r_inner = float(r_inner)
+        self._pad = int(round(self.r_inner / (self.r_outer - self.r_inner) * (H - 1)))
+        self._n = n
+        self._W, self._H = W, H
+
+    def render(self, images: Sequence[ArrayLike]) -> NDArray[np.uint8]:
+        """One circular-view frame from the cameras' frames (8-bit RGB)."""
+        import cv2
+
+        W, H = self._W, self._H
+        acc = np.zeros((H, W, 3), dtype=np.float32)
+        for img, (m1, m2), warps, w3 in zip(
+            images, self._cyl, self._warps, self.weights3, strict=True
+        ):
+            cyl = cv2.remap(
+                np.asarray(img), m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
+            )
+            layer = np.zeros((H, W, 3), dtype=np.float32)
+            for M in warps:
+                part = cv2.warpAffine(
+                    cyl, M, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
+                )
+                layer = cv2.max(layer, part.astype(np.float32))
+            acc = cv2.add(acc, cv2.multiply(layer, w3))
+        strip = np.clip(acc + 0.5, 0, 255).astype(np.uint8)
+        # strip (rows: outer -> inner radius, columns: angle) -> polar layout
+        polar = np.ascontiguousarray(strip[::-1].transpose(1, 0, 2)[: W - 1])
+        if self._pad:
+            polar = cv2.copyMakeBorder(polar, 0, 0, self._pad, 0, cv2.BORDER_CONSTANT, value=0)
+        c = ((self.size[0] - 1) / 2, (self.size[1] - 1) / 2)
+        r_max = self.r_outer * polar.shape[1] / (polar.shape[1] - 1)
+        # theta0 = 90 deg: the strip's first column straight down
+        polar = np.roll(polar, int(round(polar.shape[0] / 4)), axis=0)
+        return cv2.warpPolar(
+            polar,
+            self.size,
+            c,
+            r_max,
+            cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP | cv2.WARP_FILL_OUTLIERS,
+        )

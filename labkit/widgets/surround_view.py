@@ -38,7 +38,15 @@ from labkit.synthetic.surround import (
 )
 from labkit.widgets import MAIN_WIDGET_CLASS
 
-__all__ = ["SurroundSimulation", "simulate_surround", "draw_surround", "surround_view_explorer"]
+__all__ = [
+    "SeamErrors",
+    "seam_errors",
+    "SurroundSimulation",
+    "simulate_surround",
+    "draw_surround",
+    "figure_png",
+    "surround_view_explorer",
+]
 
 #: The explorer's starting point (also what its reset button restores).
 DEFAULTS: dict[str, Any] = {
@@ -131,6 +139,109 @@ def _seam_rms(
     return float(np.sqrt(np.concatenate(d2).mean())) if d2 else float("nan")
 
 
+@dataclass(frozen=True)
+class SeamErrors:
+    """Geometric seam errors of one registration of the virtual ring (no rendering).
+
+    Attributes
+    ----------
+    boards_px, walls_px : float
+        RMS strip distance between neighbours' positions of the same board corner (the
+        calibration plane) and of the same wall point (the object distance).
+    drift_px : float
+        Vertical drift of the chained pairwise maps after a full turn (NaN if unregistered).
+    registered : bool
+        Every overlap holds at least 3 board corners seen by both cameras.
+    affines : list of (2, 3) ndarray
+        The cameras' cylinder -> strip maps used (ring-adjusted or chained).
+    period : float
+        One turn in strip pixels.
+    R_cam_level : list of (3, 3) ndarray
+        The levelling used (with the pitch error).
+    rig, scene
+        The virtual rig and scene.
+    """
+
+    boards_px: float
+    walls_px: float
+    drift_px: float
+    registered: bool
+    affines: list[NDArray[np.float64]]
+    period: float
+    R_cam_level: list[NDArray[np.float64]]
+    rig: Any
+    scene: Any
+
+
+def seam_errors(
+    *,
+    fov_deg: float = 190.0,
+    n_cameras: int = 4,
+    radius: float = 0.4,
+    board_distance: float = 3.0,
+    wall_distance: float = 6.0,
+    pitch_error_deg: float = 0.0,
+    global_adjustment: bool = True,
+    image_size: tuple[int, int] = (240, 160),
+    f_strip: float = 48.0,
+    noise_px: float = 0.1,
+    seed: int = 0,
+) -> SeamErrors:
+    """Register the virtual ring on its boards and measure the seams, without rendering.
+
+    Keywords as for :func:`simulate_surround`.
+
+    Examples
+    --------
+    >>> e = seam_errors(radius=0.0, wall_distance=12.0, noise_px=0.0)
+    >>> e.registered, e.walls_px < 1e-6, abs(e.drift_px) < 1e-6
+    (True, True, True)
+    """
+    n = int(n_cameras)
+    rig = make_ring_rig(n, fov_deg=fov_deg, image_size=image_size, radius=radius)
+    scene = make_surround_scene(
+        rig, board_distance=board_distance, wall_distance=max(wall_distance, radius + 0.5)
+    )
+    f = float(f_strip)
+    R = rig.level_rotations(pitch_error_deg=pitch_error_deg)
+    rng = np.random.default_rng(seed)
+    px = overlap_matches(rig, board_corners(scene), noise_px=noise_px, rng=rng)
+    cyl = []
+    for k, (p, q) in enumerate(px):
+        nxt = (k + 1) % n
+        cyl.append(
+            (
+                cylinder_from_pixels(rig.cameras[k], p, f, R_cam_level=R[k]),
+                cylinder_from_pixels(rig.cameras[nxt], q, f, R_cam_level=R[nxt]),
+            )
+        )
+    registered = all(len(p) >= 3 for p, _ in cyl)
+    step = 2 * np.pi * f / n
+    if registered:
+        G = [fit_affine(q, p).A for p, q in cyl]
+        A_chain, closing = chain_affines(G)
+        W_chain, drift = ring_drift(closing, at=cyl[-1][1].mean(axis=0))
+        if global_adjustment:
+            ring = align_ring(cyl)
+            affines, period = list(ring.affines), ring.period
+        else:
+            affines, period = A_chain, W_chain
+    else:
+        affines = [np.array([[1.0, 0.0, k * step], [0.0, 1.0, 0.0]]) for k in range(n)]
+        period, drift = 2 * np.pi * f, float("nan")
+    return SeamErrors(
+        boards_px=_seam_rms(rig, board_corners(scene), R, affines, period, f),
+        walls_px=_seam_rms(rig, _wall_points(scene, n), R, affines, period, f),
+        drift_px=float(drift),
+        registered=registered,
+        affines=affines,
+        period=float(period),
+        R_cam_level=R,
+        rig=rig,
+        scene=scene,
+    )
+
+
 def simulate_surround(
     *,
     fov_deg: float = 190.0,
@@ -197,40 +308,23 @@ def simulate_surround(
         "global_adjustment": bool(global_adjustment),
     }
     n = int(n_cameras)
-    rig = make_ring_rig(n, fov_deg=fov_deg, image_size=image_size, radius=radius)
-    scene = make_surround_scene(
-        rig, board_distance=board_distance, wall_distance=max(wall_distance, radius + 0.5)
+    seams = seam_errors(
+        fov_deg=fov_deg,
+        n_cameras=n,
+        radius=radius,
+        board_distance=board_distance,
+        wall_distance=wall_distance,
+        pitch_error_deg=pitch_error_deg,
+        global_adjustment=global_adjustment,
+        image_size=image_size,
+        f_strip=f_strip,
+        noise_px=noise_px,
+        seed=seed,
     )
+    rig, scene, R = seams.rig, seams.scene, seams.R_cam_level
+    affines, period, f = seams.affines, seams.period, float(f_strip)
     gains = 1.0 + gain_mismatch / 2 * np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
     images = render_surround(rig, scene, gains=gains.tolist(), supersample=1)
-    f = float(f_strip)
-    R = rig.level_rotations(pitch_error_deg=pitch_error_deg)
-    rng = np.random.default_rng(seed)
-    px = overlap_matches(rig, board_corners(scene), noise_px=noise_px, rng=rng)
-    cyl = []
-    for k, (p, q) in enumerate(px):
-        nxt = (k + 1) % n
-        cyl.append(
-            (
-                cylinder_from_pixels(rig.cameras[k], p, f, R_cam_level=R[k]),
-                cylinder_from_pixels(rig.cameras[nxt], q, f, R_cam_level=R[nxt]),
-            )
-        )
-    registered = all(len(p) >= 3 for p, _ in cyl)
-    step = 2 * np.pi * f / n
-    if registered:
-        G = [fit_affine(q, p).A for p, q in cyl]
-        A_chain, closing = chain_affines(G)
-        at = cyl[-1][1].mean(axis=0)
-        W_chain, drift = ring_drift(closing, at=at)
-        if global_adjustment:
-            ring = align_ring(cyl)
-            affines, period = list(ring.affines), ring.period
-        else:
-            affines, period = A_chain, W_chain
-    else:
-        affines = [np.array([[1.0, 0.0, k * step], [0.0, 1.0, 0.0]]) for k in range(n)]
-        period, drift = 2 * np.pi * f, float("nan")
     geom = strip_geometry(f, period, elevation_deg=(35.0, -50.0))
     sizes = [rig.image_size] * n
     strip_view = build_strip_view(
@@ -271,11 +365,11 @@ def simulate_surround(
         overlap_far_deg=float(overlap_deg(fov_deg, yaws)[0]),
         overlap_walls_deg=float(ov_walls.min()),
         blind_walls_deg=blind,
-        seam_boards_px=_seam_rms(rig, board_corners(scene), R, affines, period, f),
-        seam_walls_px=_seam_rms(rig, _wall_points(scene, n), R, affines, period, f),
+        seam_boards_px=seams.boards_px,
+        seam_walls_px=seams.walls_px,
         seam_photometric=photometric,
-        drift_px=float(drift),
-        registered=registered,
+        drift_px=seams.drift_px,
+        registered=seams.registered,
         settings=settings,
     )
 
@@ -291,31 +385,32 @@ def draw_surround(sim: SurroundSimulation) -> Any:
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10.0, 4.6), dpi=72)
-    ax1 = fig.add_axes((0.03, 0.1, 0.6, 0.72))
-    ax2 = fig.add_axes((0.66, 0.06, 0.32, 0.8))
+    from labkit.plots.style import WIDGET_DPI, label_image_axes
+
+    fig = Figure(figsize=(10.0, 4.6), dpi=WIDGET_DPI)
+    ax1 = fig.add_axes((0.07, 0.13, 0.56, 0.66))
+    ax2 = fig.add_axes((0.66, 0.05, 0.32, 0.76))
     h, w = sim.strip.shape[:2]
     ax1.imshow(sim.strip, extent=(-180, 180, h, 0), aspect="auto")
-    ax1.set_xlabel("azimuth from camera 0 (deg)", fontsize=10)
-    ax1.set_ylabel("strip row (px)", fontsize=10)
-    ax1.set_title("360 degree strip", fontsize=11)
-    ax1.tick_params(labelsize=9)
+    label_image_axes(
+        ax1, "360 degree strip", xlabel="azimuth from camera 0 (deg)", ylabel="strip row (px)"
+    )
     ax2.imshow(sim.circular)
-    ax2.set_axis_off()
-    ax2.set_title("circular view (camera 0 up)", fontsize=11)
+    label_image_axes(ax2, "circular view (camera 0 up)", ticks=False)
     blind = f", blind {sim.blind_walls_deg:.0f} deg" if sim.blind_walls_deg > 0 else ""
     drift = "n/a" if not np.isfinite(sim.drift_px) else f"{sim.drift_px:+.1f} px"
     fig.suptitle(
         f"overlap {sim.overlap_far_deg:.0f} deg far, {sim.overlap_walls_deg:.0f} deg at the "
-        f"walls{blind}   |   seam error: boards {sim.seam_boards_px:.2f} px, walls "
-        f"{sim.seam_walls_px:.2f} px, {sim.seam_photometric:.1f} grey levels   |   chained "
-        f"drift {drift}",
-        fontsize=10,
+        f"walls{blind}; chained drift {drift}\nseam error: {sim.seam_boards_px:.2f} px on the "
+        f"boards, {sim.seam_walls_px:.2f} px on the walls, {sim.seam_photometric:.1f} grey "
+        "levels in the overlaps",
+        fontsize=11,
     )
     return fig
 
 
-def _png(fig: Any) -> bytes:
+def figure_png(fig: Any) -> bytes:
+    """Return a figure as PNG bytes (fast compression: the explorer redraws live)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
     return buf.getvalue()
@@ -404,7 +499,7 @@ def surround_view_explorer(**overrides: Any) -> Any:
             f"{vals['n_cameras']} cameras, overlap {sim.overlap_far_deg:.0f} deg; seam error "
             f"on the walls {sim.seam_walls_px:.2f} px; drift {sim.drift_px:+.2f} px{note}"
         )
-        figure.value = _png(draw_surround(sim))
+        figure.value = figure_png(draw_surround(sim))
 
     def do_reset(_button: Any) -> None:
         busy["on"] = True

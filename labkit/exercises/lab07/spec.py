@@ -849,6 +849,22 @@ LAB = Lab(
     number="07",
     name="surround_view",
     title="Surround view from wide-angle cameras",
+    summary="Stitch wide-angle cameras into a 360 degree strip and a circular view: cylinder "
+    "projection, robust registration, ring closure, feathering, lookup tables.",
+    minutes=150,
+    prerequisites=(
+        "Lab 04 (fisheye lens models)",
+        "Lab 01 (least squares)",
+        "Lab 02 (homographies)",
+    ),
+    objectives=(
+        "unroll a fisheye image onto a cylinder (Eqs. 1-4, atan2) for a levelled camera",
+        "register neighbouring cameras with an affine map, robustly (RANSAC)",
+        "close a camera ring without drift by adjusting all maps together",
+        "blend overlaps by feathering and wrap the strip into a circular view",
+        "fold the whole chain into one lookup table per camera and time it",
+        "say where the affine model breaks: parallax and pitch",
+    ),
     exercises=(
         Exercise(
             name="cylinder_to_fisheye",
