@@ -85,7 +85,7 @@ plt.rcParams.update(LABKIT_RC)  # every text at 10 pt or more
 # %%
 cams = scene.load_surround_frames()
 front = cams[0]
-fig, axes = plt.subplots(1, 3, figsize=(14, 3.4))
+fig, axes = plt.subplots(1, 3, figsize=(10, 2.6))
 axes[0].imshow(front.image)
 label_image_axes(axes[0], "front camera, as captured (about 190 deg)")
 for ax, fov in zip(axes[1:], (100, 160), strict=True):
@@ -246,7 +246,7 @@ if labkit.ready("equidistant_cylinder_map"):
     cam0 = rig.cameras[0]
     mx, my = equidistant_cylinder_map(941, 330, f, cam0.cx, cam0.cy, np.eye(3))
     unrolled = cv2.remap(images[0], mx.astype(np.float32), my.astype(np.float32), cv2.INTER_LINEAR)
-    fig, axes = plt.subplots(1, 2, figsize=(14, 3.6), width_ratios=[1.5, 3])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 2.8), width_ratios=[1.5, 3])
     axes[0].imshow(images[0])
     label_image_axes(axes[0], "virtual camera 0 (fisheye)")
     axes[1].imshow(unrolled)
@@ -264,7 +264,7 @@ if labkit.ready("equidistant_cylinder_map"):
 print(f"{'camera':>7} {'pitch (deg)':>11} {'roll (deg)':>10} {'height (bird px)':>17}")
 for c in cams:
     print(f"{c.name:>7} {c.pitch_deg:11.1f} {c.roll_deg:10.1f} {c.height:17.0f}")
-fig, axes = plt.subplots(1, 2, figsize=(14, 3.3))
+fig, axes = plt.subplots(1, 2, figsize=(10, 2.4))
 right = cams[1]
 for ax, R, what in ((axes[0], np.eye(3), "not levelled"), (axes[1], right.R_cam_level, "levelled")):
     m = cylinder.cylinder_map(
@@ -515,7 +515,7 @@ hard_w = blend.feather_weights(
     np.stack([m.valid for m in strip_view.luts]), wrap=True, feather=False
 )
 hard_view = surround.SurroundView(strip_view.luts, hard_w)
-fig, axes = plt.subplots(2, 1, figsize=(14, 5.6))
+fig, axes = plt.subplots(2, 1, figsize=(10, 4.2))
 for ax, view, what in ((axes[0], hard_view, "hard seams"), (axes[1], strip_view, "feathered")):
     ax.imshow(view.render(images_gain), extent=(-180, 180, geom.height, 0), aspect="auto")
     label_image_axes(
@@ -578,7 +578,7 @@ v0, v1 = valid[0][:, cols], valid[1][:, cols]
 if labkit.ready("feather_blend"):
     mine = feather_blend(L0, L1, v0, v1)
     swapped = blend.feather_blend(L1, L0, v1, v0)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 3.0))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 2.5))
     for ax, img, what in ((axes[0], mine, "your blend"), (axes[1], swapped, "images swapped")):
         ax.imshow(np.clip(img, 0, 255).astype(np.uint8))
         label_image_axes(ax, f"cameras 0 and 1, azimuth -20 to 110 deg: {what}")
@@ -851,7 +851,7 @@ R_real = [c.R_cam_level for c in cams]
 sizes = [c.image_size for c in cams]
 frames = [c.image for c in cams]
 floor_px = scene.load_floor_matches()
-fig, axes = plt.subplots(1, 2, figsize=(12, 4))
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
 for ax, c, pts in ((axes[0], cams[0], floor_px[0][0]), (axes[1], cams[1], floor_px[0][1])):
     ax.imshow(c.image)
     ax.scatter(pts[:, 0], pts[:, 1], c=np.arange(len(pts)), cmap="turbo", s=25, edgecolors="w")
@@ -883,7 +883,7 @@ geom_aff = surround.strip_geometry(
 strip_aff = surround.build_strip_view(
     models, R_real, ring_affine.affines, geom_aff, image_sizes=sizes
 )
-fig, ax = plt.subplots(figsize=(14, 3.2))
+fig, ax = plt.subplots(figsize=(10, 2.5))
 ax.imshow(strip_aff.render(frames), extent=(-180, 180, geom_aff.height, 0), aspect="auto")
 label_image_axes(
     ax, "real strip with the full affine maps (ring-aligned)", xlabel="azimuth (deg)", ylabel="row"
@@ -967,7 +967,7 @@ for k in range(4):
         f"{names[k]:>12} {photo['chained'][k]:21.1f} {photo['ring'][k]:6.1f} "
         f"{step_hard:10.1f} {step_soft:10.1f}"
     )
-fig, axes = plt.subplots(2, 1, figsize=(14, 6.4))
+fig, axes = plt.subplots(2, 1, figsize=(10, 4.8))
 for ax, view, what in (
     (axes[0], surround.SurroundView(ring_view.luts, hard_real), "hard seams"),
     (axes[1], ring_view, "feathered"),

@@ -391,11 +391,11 @@ def draw_surround(sim: SurroundSimulation) -> Any:
     ax1 = fig.add_axes((0.07, 0.13, 0.56, 0.66))
     ax2 = fig.add_axes((0.66, 0.05, 0.32, 0.76))
     h, w = sim.strip.shape[:2]
-    ax1.imshow(sim.strip, extent=(-180, 180, h, 0), aspect="auto")
+    ax1.imshow(sim.strip, extent=(-180, 180, h, 0), aspect="auto", interpolation="nearest")
     label_image_axes(
         ax1, "360 degree strip", xlabel="azimuth from camera 0 (deg)", ylabel="strip row (px)"
     )
-    ax2.imshow(sim.circular)
+    ax2.imshow(sim.circular, interpolation="nearest")
     label_image_axes(ax2, "circular view (camera 0 up)", ticks=False)
     blind = f", blind {sim.blind_walls_deg:.0f} deg" if sim.blind_walls_deg > 0 else ""
     drift = "n/a" if not np.isfinite(sim.drift_px) else f"{sim.drift_px:+.1f} px"
