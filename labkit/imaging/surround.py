@@ -367,17 +367,26 @@ def strip_from_pixels(
     return apply_affine(A, c)
 
 
-def _prepare(lut: Lut, weight: NDArray[np.float64]) -> tuple[Any, ...] | None:
-    """Crop a camera's table and weight to where the weight is positive; OpenCV maps."""
-    rows = np.flatnonzero(weight.max(axis=1) > 0)
-    cols = np.flatnonzero(weight.max(axis=0) > 0)
-    if rows.size == 0:
-        return None
-    r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
-    sub = Lut(lut.map_x[r0:r1, c0:c1], lut.map_y[r0:r1, c0:c1])
-    m1, m2 = sub.to_opencv(fixed_point=True)
-    w = weight[r0:r1, c0:c1].astype(np.float32)
-    return (slice(r0, r1), slice(c0, c1), m1, m2, w, w[..., None])
+#: Rows per tile of :class:`SurroundView`'s prepared maps: each band of rows is cropped to
+#: the columns where the camera's weight is positive, so a wedge-shaped region costs about
+#: its own area, not its bounding box's.
+_BAND = 24
+
+
+def _prepare(lut: Lut, weight: NDArray[np.float64]) -> list[tuple[Any, ...]]:
+    """Tiles of a camera's table where its weight is positive, with OpenCV maps."""
+    tiles = []
+    for r0 in range(0, weight.shape[0], _BAND):
+        band = weight[r0 : r0 + _BAND]
+        cols = np.flatnonzero(band.max(axis=0) > 0)
+        if cols.size == 0:
+            continue
+        r1, c0, c1 = r0 + band.shape[0], cols[0], cols[-1] + 1
+        sub = Lut(lut.map_x[r0:r1, c0:c1], lut.map_y[r0:r1, c0:c1])
+        m1, m2 = sub.to_opencv(fixed_point=True)
+        w = np.ascontiguousarray(weight[r0:r1, c0:c1], dtype=np.float32)
+        tiles.append((slice(r0, r1), slice(c0, c1), m1, m2, w, w[..., None]))
+    return tiles
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -454,15 +463,12 @@ class SurroundView:
             raise ValueError(f"expected {len(self.luts)} images, got {len(imgs)}")
         colour = imgs[0].ndim == 3
         acc = np.zeros(self.shape + ((imgs[0].shape[2],) if colour else ()), dtype=np.float32)
-        for img, prep in zip(imgs, self._prepared, strict=True):  # type: ignore[attr-defined]
-            if prep is None:
-                continue
-            rs, cs, m1, m2, w2, w3 = prep
-            patch = cv2.remap(img, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-            region = acc[rs, cs]
-            region += patch * (w3 if colour else w2)
-        np.add(acc, 0.5, out=acc)
-        return acc.astype(np.uint8)
+        for img, tiles in zip(imgs, self._prepared, strict=True):  # type: ignore[attr-defined]
+            for rs, cs, m1, m2, w2, w3 in tiles:
+                patch = cv2.remap(img, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+                region = acc[rs, cs]
+                region += patch * (w3 if colour else w2)
+        return np.asarray(cv2.convertScaleAbs(acc), dtype=np.uint8)  # rounds, saturates
 
     def __repr__(self) -> str:
         return f"SurroundView(cameras={len(self.luts)}, size={self.shape[::-1]})"

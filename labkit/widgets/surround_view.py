@@ -21,8 +21,9 @@ from numpy.typing import NDArray
 from labkit.calib.affine import fit_affine
 from labkit.calib.ring import align_ring, chain_affines, ring_drift
 from labkit.imaging.cylinder import cylinder_from_pixels
+from labkit.imaging.lut import remap
+from labkit.imaging.polar import polar_map
 from labkit.imaging.surround import (
-    build_circular_view,
     build_strip_view,
     overlap_at_distance,
     overlap_deg,
@@ -336,16 +337,15 @@ def simulate_surround(
         max_theta_deg=rig.max_theta_deg,
         feather=feather,
     )
-    circ_view = build_circular_view(
-        rig.cameras,
-        R,
-        affines,
-        geom,
-        size=(circular_size, circular_size),
+    strip = strip_view.render(images)
+    # one frame only: wrap the rendered strip (the composed per-camera tables of
+    # build_circular_view pay off for video, not for a single redraw)
+    polar = polar_map(
+        geom.size,
+        (circular_size, circular_size),
         r_inner=0.12 * circular_size,
-        image_sizes=sizes,
-        max_theta_deg=rig.max_theta_deg,
-        strip_weights=strip_view.weights,
+        r_outer=circular_size / 2 - 0.5,
+        theta0_deg=90.0,
     )
     layers = strip_view.layers(images)
     valid = [lut.valid for lut in strip_view.luts]
@@ -360,8 +360,8 @@ def simulate_surround(
         rig.positions, yaws, fov_deg, distance=scene.wall_distance, step_deg=0.25
     )
     return SurroundSimulation(
-        strip=strip_view.render(images),
-        circular=circ_view.render(images),
+        strip=strip,
+        circular=remap(strip, polar),
         overlap_far_deg=float(overlap_deg(fov_deg, yaws)[0]),
         overlap_walls_deg=float(ov_walls.min()),
         blind_walls_deg=blind,
