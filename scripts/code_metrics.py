@@ -63,6 +63,7 @@ _BC_PATTERNS = [
     r"k1\s*\+\s*(2\s*\*\s*k2\s*\*\s*r2|r2\s*\*\s*\(\s*2\s*\*\s*k2)",
     r"\b\w+\s*\*\s*r2\s*\*\*\s*[23]\b",
     r"\b\w+\s*\*\s*r4\s*\*\s*r2\b",
+    r"\b(x|y|xx|yy|xn|yn)\s*\*\s*r[46]\b",
 ]
 # The pinhole projection with skew, u = fx x_d + s y_d + cx, however its operands are named.
 _PROJ_PATTERN = re.compile(

@@ -320,3 +320,66 @@ def test_render_bad_pose_and_size():
         render_board_image(make_camera(), np.eye(4), (9, 6), 25.0)
     with pytest.raises(ValueError, match="image_size"):
         render_board_image(Equisolid(f=200, cx=320, cy=240), RigidTransform(), (9, 6), 25.0)
+
+
+# ----------------------------------------------------------------- poses, sky, laser
+def test_look_at_points_the_camera_at_the_target(rng):
+    from labkit.errors import DegenerateConfigurationError
+    from labkit.synthetic import look_at
+
+    c, target = rng.normal(size=3) * 100, rng.normal(size=3)
+    T = look_at(c, target)
+    p = T.apply([target])[0]
+    assert abs(p[0]) < 1e-9 and abs(p[1]) < 1e-9 and p[2] > 0
+    np.testing.assert_allclose(T.inverse.t, c, atol=1e-9)  # the camera centre
+    # x is horizontal (z x up), y points "down" in the image
+    assert abs(T.R[0] @ [0, 0, 1.0]) < 1e-12 and T.R[1] @ [0, 0, 1.0] <= 0
+    with pytest.raises(DegenerateConfigurationError, match="parallel to `up`"):
+        look_at([0, 0, 10.0], [0, 0, 0], up=[0, 0, 1.0])
+
+
+def test_coverage_poses_fit_the_image_with_the_border():
+    from labkit.synthetic import make_coverage_poses
+
+    cam = make_camera()
+    poses = make_coverage_poses(cam, (9, 6), 25.0, repeat=2)
+    assert len(poses) == 18 and poses[0] == poses[1]
+    board = make_chessboard((9, 6), 25.0)
+    for T in poses[::2]:
+        q = cam.project(board, T_cam_world=T)
+        assert q.min() > 0 and q[:, 0].max() < 639 and q[:, 1].max() < 479
+
+
+def test_sky_render_sampled_and_integrated_psf_carry_the_same_flux():
+    from labkit.models import Equisolid
+    from labkit.synthetic.sky import render_sky
+
+    cam = Equisolid(60.0, 99.5, 99.5)
+    v = [[0.0, 0.0, 1.0], [0.3, 0.1, 0.95]]
+    kw = dict(noise=False, background=0.0, horizon_mask=False, psf_sigma_px=1.3)
+    a = render_sky(cam, v, [1.0, 2.0], np.eye(3), (200, 200), psf="integrated", **kw)
+    b = render_sky(cam, v, [1.0, 2.0], np.eye(3), (200, 200), psf="sampled", **kw)
+    np.testing.assert_array_equal(a.pixels, b.pixels)
+    # both put the star's flux into the image (rounding to integer DN aside)
+    assert abs(a.image.sum() - a.flux.sum()) < 0.01 * a.flux.sum()
+    assert abs(b.image.sum() - b.flux.sum()) < 0.01 * b.flux.sum()
+    with pytest.raises(ValueError, match="psf"):
+        render_sky(cam, v, [1.0, 2.0], np.eye(3), (200, 200), psf="box", **kw)
+
+
+def test_stripe_truth_lies_on_the_laser_plane_and_the_target(rng):
+    from labkit.geometry import R_from_euler, RigidTransform
+    from labkit.models.laser import LaserPlaneModel
+    from labkit.synthetic.laser import stripe_truth
+
+    laser = LaserPlaneModel(
+        RigidTransform(R_from_euler("y", [-20.0], degrees=True), [150.0, 0, 0]), 0.958
+    )
+    T = RigidTransform(R_from_euler("x", [10.0], degrees=True), [-100.0, -60.0, 450.0])
+    for volts in (-3.0, 0.0, 2.0):
+        truth = stripe_truth(laser, T, volts, (9, 6), 25.0, n=20)
+        pts = truth["stripe_points_cam"]
+        n, d = laser.plane_cam(volts)
+        np.testing.assert_allclose(pts @ n, d, atol=1e-9)
+        np.testing.assert_allclose(T.inverse.apply(pts)[:, 2], 0.0, atol=1e-9)
+        assert truth["angle_deg"] == pytest.approx(volts / 0.958)
