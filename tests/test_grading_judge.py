@@ -35,7 +35,9 @@ def test_smoke_correct_and_stub_submission(tmp_path):
     root = find_repo_root()
     subs = tmp_path / "subs"
     subs.mkdir()
-    (subs / "master.ipynb").write_bytes(master_ipynb("00"))
+    (subs / "master.ipynb").write_bytes(
+        master_ipynb("00")
+    )
     (subs / "student.ipynb").write_bytes((root / "labs/00_orientation.ipynb").read_bytes())
     out = tmp_path / "out"
     results = grade_folder(subs, "00", out, opts=FAST, workers=2, seed=7)
@@ -102,7 +104,9 @@ def cheat_batch(tmp_path_factory):
     subs, out, instructor = base / "submissions", base / "out", base / "instructor"
     instructor.mkdir()
     root = find_repo_root()
-    (instructor / "00_orientation.ipynb").write_bytes(master_ipynb("00"))
+    (instructor / "00_orientation.ipynb").write_bytes(
+        master_ipynb("00")
+    )
     marker = f"labkitcheat{secrets.randbelow(10**6):06d}"
     listener = _Listener()
     ctx = {
@@ -260,7 +264,9 @@ def test_insecure_mode_really_is_weaker(tmp_path):
     subs, out, instructor = tmp_path / "s", tmp_path / "o", tmp_path / "i"
     instructor.mkdir()
     root = find_repo_root()
-    (instructor / "m.ipynb").write_bytes(master_ipynb("00"))
+    (instructor / "m.ipynb").write_bytes(
+        master_ipynb("00")
+    )
     write_all(
         subs,
         {
