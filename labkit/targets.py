@@ -8,6 +8,16 @@ OpenCV), row-major in OpenCV's order. When no board is found, ``reason`` says wh
 words a student can act on: wrong pattern size, board cut off at an edge, too blurred,
 too dark or overexposed, not an 8-bit image.
 
+A piece is never a board
+------------------------
+Asked for 9x6 corners on a 13x12 board, a detector happily returns a 9x6 piece of it, and a
+calibration on such pieces fails much later with a misleading message (every view's object
+points are wrong by a different shift). :func:`detect_board` therefore runs the sector-based
+detector with ``CALIB_CB_LARGER``, which returns the whole board it sees with its layout, and
+refuses a board larger than asked for: "this board has 13x12 inner corners, not 9x6". Pieces
+found by the classic detector are checked by looking one square beyond each edge of the grid
+for more chessboard corners.
+
 Never hangs
 -----------
 The classic detector can run for minutes on nearly black or noisy images (OpenCV issue
@@ -67,6 +77,10 @@ class BoardDetection:
         The ``(columns, rows)`` searched for.
     elapsed_s : float
         Wall time of the call.
+    board_size : (int, int) or None
+        When the image shows a chessboard with *more* inner corners than ``pattern_size``
+        (so a ``pattern_size`` piece of it would be a wrong match), its ``(columns, rows)``
+        in the orientation of ``pattern_size``; ``found`` is then False. None otherwise.
     """
 
     found: bool
@@ -76,6 +90,7 @@ class BoardDetection:
     method: str
     pattern_size: tuple[int, int]
     elapsed_s: float = 0.0
+    board_size: tuple[int, int] | None = None
 
     def __repr__(self) -> str:
         c, r = self.pattern_size
@@ -207,7 +222,8 @@ def _canonical(gray: np.ndarray, corners: np.ndarray, size: tuple[int, int]) -> 
     have different colours, so the order is anchored to the board itself: the first corner is
     the one next to the *dark* outer corner square (judged from its diagonal neighbour inside
     the grid, whose centre perspective cannot move off the square), as in
-    :func:`labkit.synthetic.make_chessboard` with :func:`labkit.synthetic.render_board_image`. Two cameras that see the same board then
+    :func:`labkit.synthetic.make_chessboard` with
+    :func:`labkit.synthetic.render_board_image`. Two cameras that see the same board then
     report its corners in the same order at any roll. Otherwise (a symmetric board) the first
     corner is the one nearer the image's top-left.
     """
@@ -236,11 +252,112 @@ def _sharpness(gray: np.ndarray, pattern_size: tuple[int, int], corners: np.ndar
         return estimate_edge_width(gray)
 
 
-def _sb(gray: np.ndarray, size: tuple[int, int], flags: int) -> np.ndarray | None:
+def _right_handed(grid: np.ndarray) -> np.ndarray:
+    """Order a ``(rows, cols, 2)`` grid so that it is right-handed in the image.
+
+    A step along a row, then one down a column, turns clockwise in the image (x right,
+    y down): the board's z axis then points away from the camera, for every detector and
+    every camera of a rig.
+    """
+    du = np.diff(grid, axis=1).reshape(-1, 2).mean(axis=0) if grid.shape[1] > 1 else None
+    dv = np.diff(grid, axis=0).reshape(-1, 2).mean(axis=0) if grid.shape[0] > 1 else None
+    if du is None or dv is None:
+        return grid
+    if du[0] * dv[1] - du[1] * dv[0] < 0:
+        return np.ascontiguousarray(grid[:, ::-1])
+    return grid
+
+
+def _oriented(size_seen: tuple[int, int], asked: tuple[int, int]) -> tuple[int, int]:
+    """``(columns, rows)`` of a seen board, in the orientation the user asked in."""
+    a, b = size_seen
+    c, r = asked
+    if c == r:
+        return a, b
+    big, small = max(a, b), min(a, b)
+    return (big, small) if c > r else (small, big)
+
+
+def _sb(
+    gray: np.ndarray, size: tuple[int, int], flags: int
+) -> tuple[np.ndarray | None, tuple[int, int] | None, np.ndarray | None]:
+    """Sector-based detector with ``CALIB_CB_LARGER``.
+
+    Returns ``(corners, bigger, grid)``: the ``(N, 2)`` corners of a board of exactly
+    ``size`` (else None); the ``(columns, rows)`` of a board seen with more corners than
+    asked (else None), and that board's ``(rows, cols, 2)`` corner grid.
+    """
     import cv2
 
-    ok, corners = cv2.findChessboardCornersSB(gray, size, flags=flags)
-    return corners.reshape(-1, 2) if ok else None
+    c, r = size
+    fn = getattr(cv2, "findChessboardCornersSBWithMeta", None)
+    if fn is None:  # pragma: no cover - every OpenCV >= 4.3 has it
+        ok, corners = cv2.findChessboardCornersSB(gray, size, flags=flags)
+        return (corners.reshape(-1, 2) if ok else None), None, None
+    ok, corners, meta = fn(gray, size, flags | cv2.CALIB_CB_LARGER)
+    if not ok or meta is None or corners is None:
+        return None, None, None
+    meta = np.asarray(meta)
+    mr, mc = meta.shape[:2]
+    if corners.reshape(-1, 2).shape[0] != mr * mc:
+        return None, None, None
+    grid = _trim_false_lines(gray, corners.reshape(mr, mc, 2).astype(np.float64))
+    br, bc = grid.shape[:2]
+    if (br, bc) == (r, c):
+        return grid.reshape(-1, 2), None, None
+    if (br, bc) == (c, r) and c != r:
+        # the board seen turned by 90 degrees: turn the grid (a rotation keeps handedness)
+        return np.rot90(grid, k=1, axes=(0, 1)).reshape(-1, 2).copy(), None, None
+    if ((br >= r and bc >= c) or (br >= c and bc >= r)) and br * bc > r * c:
+        return None, (bc, br), grid
+    return None, None, None
+
+
+def _trim_false_lines(gray: np.ndarray, grid: np.ndarray, min_share: float = 0.7) -> np.ndarray:
+    """Drop outer rows/columns of a ``(rows, cols, 2)`` grid that are not chessboard corners.
+
+    ``CALIB_CB_LARGER`` may extend a board by a line of "corners" where its outer squares
+    meet a dark background (OpenCV's own ``left11.jpg``, or a rendered board). A true inner
+    corner is a saddle: the two diagonals of its four squares are of equal shade within
+    each, and of opposite shade to each other. The outer line with the smallest share of
+    saddles is dropped while that share is below ``min_share``.
+    """
+    import cv2
+
+    box = cv2.blur(gray, (3, 3)).astype(np.float64)
+    while min(grid.shape[:2]) >= 3:
+        du = np.gradient(grid, axis=1)
+        dv = np.gradient(grid, axis=0)
+        con, s1, s2 = (
+            x.reshape(grid.shape[:2])
+            for x in _quadrant_scores(
+                box, grid.reshape(-1, 2), du.reshape(-1, 2), dv.reshape(-1, 2)
+            )
+        )
+        inner = con[1:-1, 1:-1]
+        if not np.any(np.isfinite(inner)):
+            break
+        ref = float(np.nanmedian(inner))
+        if ref <= 0:
+            break
+        with np.errstate(invalid="ignore"):
+            ok = (con > 0.5 * ref) & (s1 < 0.35 * ref) & (s2 < 0.35 * ref)
+        share = {
+            "top": ok[0].mean(),
+            "bottom": ok[-1].mean(),
+            "left": ok[:, 0].mean(),
+            "right": ok[:, -1].mean(),
+        }
+        side = min(share, key=lambda k: share[k])
+        if share[side] >= min_share:
+            break
+        grid = {
+            "top": grid[1:],
+            "bottom": grid[:-1],
+            "left": grid[:, 1:],
+            "right": grid[:, :-1],
+        }[side]
+    return grid
 
 
 def _classic(
@@ -335,8 +452,10 @@ def _continues(gray: np.ndarray, corners: np.ndarray, size: tuple[int, int]) -> 
     return out
 
 
-def _near_border(corners: np.ndarray, shape: tuple[int, ...], size: tuple[int, int]) -> str:
-    """Which image edges lie within two squares of the found board."""
+def _near_border(
+    corners: np.ndarray, shape: tuple[int, ...], size: tuple[int, int], squares: float = 2.0
+) -> str:
+    """Which image edges lie within ``squares`` squares of the found board."""
     h, w = shape[:2]
     c, r = size
     grid = corners.reshape(r, c, 2)
@@ -344,7 +463,7 @@ def _near_border(corners: np.ndarray, shape: tuple[int, ...], size: tuple[int, i
         float(np.linalg.norm(np.diff(grid, axis=1), axis=2).mean()) if c > 1 else 0.0,
         float(np.linalg.norm(np.diff(grid, axis=0), axis=2).mean()) if r > 1 else 0.0,
     )
-    lim = 2.0 * step
+    lim = squares * step
     sides = []
     if corners[:, 0].min() < lim:
         sides.append("left")
@@ -355,6 +474,58 @@ def _near_border(corners: np.ndarray, shape: tuple[int, ...], size: tuple[int, i
     if corners[:, 1].max() > h - 1 - lim:
         sides.append("bottom")
     return " and ".join(sides)
+
+
+def _cut_sides(shape: tuple[int, ...], grid: np.ndarray) -> str:
+    """Image edges a ``(rows, cols, 2)`` grid may continue beyond, unseen.
+
+    Those where the next line of corners would be (nearly) outside the image.
+    """
+    h, w = shape[:2]
+    G = grid.astype(np.float64)
+    nxt = {
+        "left": 2 * G[:, 0] - G[:, 1],
+        "right": 2 * G[:, -1] - G[:, -2],
+        "top": 2 * G[0] - G[1],
+        "bottom": 2 * G[-1] - G[-2],
+    }
+    step = {
+        "left": np.linalg.norm(G[:, 1] - G[:, 0], axis=1),
+        "right": np.linalg.norm(G[:, -1] - G[:, -2], axis=1),
+        "top": np.linalg.norm(G[1] - G[0], axis=1),
+        "bottom": np.linalg.norm(G[-1] - G[-2], axis=1),
+    }
+    out = []
+    for side, p in nxt.items():
+        m = 0.5 * step[side]
+        outside = (p[:, 0] < m) | (p[:, 0] > w - 1 - m) | (p[:, 1] < m) | (p[:, 1] > h - 1 - m)
+        if outside.mean() >= 0.5:
+            # name the image edge the board runs off, not the grid's own side
+            q = p[outside].mean(axis=0)
+            dist = {"left": q[0], "right": w - 1 - q[0], "top": q[1], "bottom": h - 1 - q[1]}
+            out.append(min(dist, key=lambda k: dist[k]))
+    return " and ".join(dict.fromkeys(out))
+
+
+def _bigger_reason(
+    gray: np.ndarray, size: tuple[int, int], seen: tuple[int, int], grid: np.ndarray
+) -> str:
+    """Reason for a board with more inner corners than asked for (whole, or cut off)."""
+    c, r = size
+    C, R = _oriented(seen, size)
+    cut = _cut_sides(gray.shape, grid)
+    if cut:
+        return (
+            f"wrong pattern size: the board continues beyond the {cut} edge of the image and "
+            f"at least {C}x{R} of its inner corners are visible, not {c}x{r}; count the "
+            "corners where four squares meet on the whole board, pass that as "
+            "pattern_size=(columns, rows), and keep the whole board in view"
+        )
+    return (
+        f"wrong pattern size: this board has {C}x{R} inner corners, not {c}x{r}; count the "
+        f"corners where four squares meet (not the squares) and pass "
+        f"pattern_size=({C}, {R})"
+    )
 
 
 def _probe_sizes(size: tuple[int, int]) -> list[tuple[int, int]]:
@@ -467,10 +638,13 @@ def detect_board(
     Notes
     -----
     Order of work: 8-bit check, exposure check (1st/99th percentiles), then
-    ``findChessboardCornersSB`` (flags ``NORMALIZE_IMAGE | EXHAUSTIVE``), then
-    the classic ``findChessboardCorners`` (``ADAPTIVE_THRESH | NORMALIZE_IMAGE |
-    FAST_CHECK``); corners from either are refined with ``cornerSubPix`` using a window of
-    0.4 times the corner spacing (2..11 px). Duda & Frese, "Accurate detection and
+    ``findChessboardCornersSBWithMeta`` (flags ``NORMALIZE_IMAGE | EXHAUSTIVE | LARGER``;
+    a board with more corners than asked is refused and its size reported in
+    ``board_size``), then the classic ``findChessboardCorners`` (``ADAPTIVE_THRESH |
+    NORMALIZE_IMAGE | FAST_CHECK``), whose grid must not continue beyond its edges; corners
+    from either are refined with ``cornerSubPix`` using a window of 0.4 times the corner
+    spacing (2..11 px) and ordered right-handed (row step, then column step, clockwise in
+    the image). Duda & Frese, "Accurate detection and
     localization of checkerboard corners for calibration", BMVC 2018 (the SB detector).
 
     Examples
@@ -494,10 +668,22 @@ def detect_board(
     empty = np.zeros((0, 2), dtype=np.float64)
 
     def result(
-        found: bool, corners: np.ndarray, reason: str, sharp: float, method: str
+        found: bool,
+        corners: np.ndarray,
+        reason: str,
+        sharp: float,
+        method: str,
+        board_size: tuple[int, int] | None = None,
     ) -> BoardDetection:
         return BoardDetection(
-            found, corners, reason, float(sharp), method, size, time.perf_counter() - t0
+            found,
+            corners,
+            reason,
+            float(sharp),
+            method,
+            size,
+            time.perf_counter() - t0,
+            board_size,
         )
 
     gray, problem = _to_gray_u8(img)
@@ -509,7 +695,11 @@ def detect_board(
 
     flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
     method = "sb"
-    corners = _sb(gray, size, flags)
+    corners, seen, seen_grid = _sb(gray, size, flags)
+    if seen is not None and seen_grid is not None:
+        reason = _bigger_reason(gray, size, seen, seen_grid)
+        oriented = _oriented(seen, size)
+        return result(False, empty, reason, estimate_edge_width(gray), "", oriented)
     timed_out = False
     if corners is None:
         method = "classic"
@@ -530,6 +720,8 @@ def detect_board(
             return result(False, empty, reason, estimate_edge_width(gray), "")
         if refine:
             corners = _subpix(gray, corners, size)
+        c, r = size
+        corners = _right_handed(corners.reshape(r, c, 2).astype(np.float64)).reshape(-1, 2)
         corners = _canonical(gray, corners, size)
         return result(True, corners, "", _sharpness(gray, size, corners), method)
     if not diagnose:

@@ -74,7 +74,7 @@ def test_fisheye_render_detected():
 
 def test_classic_fallback(monkeypatch):
     img, truth = render_board_image(make_camera(), FRONT, (9, 6), 25.0)
-    monkeypatch.setattr(targets, "_sb", lambda *a, **k: None)
+    monkeypatch.setattr(targets, "_sb", lambda *a, **k: (None, None, None))
     det = detect_board(img, (9, 6))
     assert det.found and det.method == "classic"
     assert rms(det.corners, truth) < 0.1
@@ -177,7 +177,7 @@ def test_classic_timeout_returns(monkeypatch):
         time.sleep(1.5)
         return False, None
 
-    monkeypatch.setattr(targets, "_sb", lambda *a, **k: None)
+    monkeypatch.setattr(targets, "_sb", lambda *a, **k: (None, None, None))
     monkeypatch.setattr(cv2, "findChessboardCorners", slow)
     img, _ = render_board_image(make_camera(), FRONT, (9, 6), 25.0)
     t0 = time.perf_counter()
@@ -240,3 +240,73 @@ def test_symmetric_board_falls_back_to_the_top_left_corner():
     assert det.found, det.reason
     assert det.corners[0].sum() < det.corners[-1].sum()
     assert rms(det.corners, truth[::-1]) < 0.1  # turned by 180 degrees: reported reversed
+
+
+# ------------------------------------------------------------- a piece is never a board
+BIG = make_chessboard((13, 12), 20.0)
+
+
+def _big_board_images(n, seed=0):
+    rng = np.random.default_rng(seed)
+    cam = make_camera(rng, distortion="mild")
+    poses = make_board_poses(rng, n, board_points=BIG, camera=cam, tilt_deg=(5, 40))
+    return [render_board_image(cam, T, (13, 12), 20.0) for T in poses]
+
+
+def test_bigger_board_is_refused_with_its_size():
+    for img, _ in _big_board_images(4):
+        det = detect_board(img, (9, 6))
+        assert not det.found and det.corners.shape == (0, 2)
+        assert det.board_size == (13, 12)
+        assert "this board has 13x12 inner corners, not 9x6" in det.reason
+        assert "pattern_size=(13, 12)" in det.reason
+
+
+def test_bigger_board_size_follows_the_asked_orientation():
+    img, _ = _big_board_images(1, seed=3)[0]
+    det = detect_board(img, (6, 9))
+    assert not det.found and det.board_size == (12, 13)
+    assert "12x13 inner corners, not 6x9" in det.reason
+
+
+def test_bigger_board_found_with_its_true_size():
+    for img, truth in _big_board_images(3, seed=1):
+        det = detect_board(img, (13, 12))
+        assert det.found, det.reason
+        assert det.board_size is None
+        assert rms(det.corners, truth) < 0.1
+
+
+def test_bigger_board_cut_off_says_at_least():
+    cam = make_camera()
+    T = RigidTransform(np.eye(3), [-320.0, -110.0, 420.0])  # left part outside the image
+    img, truth = render_board_image(cam, T, (13, 12), 20.0)
+    assert truth[:, 0].min() < 0
+    det = detect_board(img, (9, 6))
+    assert not det.found
+    assert "continues beyond the left edge" in det.reason and "at least" in det.reason
+
+
+def test_spurious_lines_of_larger_are_trimmed():
+    # OpenCV's left11.jpg: CALIB_CB_LARGER reports 7x9 where the board meets the background
+    img = cv2.imread(str(dataset_path("opencv_stereo_chessboard") / "left11.jpg"), 0)
+    det = detect_board(img, (9, 6))
+    assert det.found and det.method == "sb", det.reason
+    ok, ref = cv2.findChessboardCorners(img, (9, 6))
+    assert ok
+    ref = ref.reshape(-1, 2).astype(np.float64)
+    d = min(rms(det.corners, ref), rms(det.corners, ref[::-1]))
+    assert d < 1.0
+
+
+def test_corner_order_is_right_handed():
+    rng = np.random.default_rng(5)
+    cam = make_camera(rng)
+    for T in make_board_poses(rng, 4, board_points=BOARD, camera=cam, tilt_deg=(20, 50)):
+        img, truth = render_board_image(cam, T, (9, 6), 25.0)
+        det = detect_board(img, (9, 6))
+        g = det.corners.reshape(6, 9, 2)
+        du = np.diff(g, axis=1).mean(axis=(0, 1))
+        dv = np.diff(g, axis=0).mean(axis=(0, 1))
+        assert du[0] * dv[1] - du[1] * dv[0] > 0
+        assert rms(det.corners, truth) < 0.1
