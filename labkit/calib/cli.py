@@ -1,181 +1,265 @@
-r"""``labkit calibrate``: calibrate a camera from a folder (or glob) of chessboard images.
+r"""``labkit calibrate``: calibrate a camera (fisheye included) from chessboard images.
 
-Example::
+Examples::
 
-    labkit calibrate --images "data/opencv_stereo_chessboard/left*.jpg" --board 9x6 \\
-        --square 30 --distortion brown4 --out left.json
+    labkit calibrate --images "data/opencv_stereo_chessboard/left*.jpg" --board 9x6 \
+        --square 30 --out left.yml --out left.json --report left_report
+    labkit calibrate --images shots/ --model auto --out cam.yml --ros cam_info.yaml
+    labkit calibrate --images fisheye/ --board 8x6 --square 40 --model kb4 --out fe.xml
 
-Detects the board in every image (:func:`labkit.targets.detect_board`), runs
-:func:`labkit.calib.zhang.calibrate_zhang`, prints K and the distortion coefficients with
-their 1 sigma, the RMS per view, and writes the result as JSON (``.json``) or YAML
-(``.yml``/``.yaml``, in OpenCV's ``FileStorage`` layout so ``cv2.FileStorage`` reads it).
+``--images`` takes a folder, a glob, or the folder of a ``labkit capture camera`` session
+(whose manifest gives ``--board`` and ``--square``). The board is detected in every image
+(a board bigger than ``--board`` is refused with its real size); the lens model is fitted
+(``--model``: the pinhole models ``none radial2 radial3 brown4 brown5``, the fisheye models
+``kb4 kb3 kb2 kb1 equidistant equisolid stereographic orthographic``, or ``auto``, which
+compares them by their error on held-out views and says which it chose and why); single
+corners far off the model are flagged (``--drop-outliers`` refits without them, before and
+after printed); warnings say what is wrong and how to fix it; the result is written as
+OpenCV FileStorage YAML/XML, JSON (``--out``, by suffix; any other suffix is refused) and
+ROS ``camera_info`` (``--ros``), and an HTML report (``--report DIR``).
 """
 
 from __future__ import annotations
 
 import argparse
-import glob
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from labkit.calib.zhang import DISTORTION_MODELS, ZhangCalibration, calibrate_zhang
-
-__all__ = ["add_arguments", "run", "find_images", "result_dict", "write_result"]
-
-_IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``calibrate`` options to ``parser``."""
-    parser.add_argument(
-        "--images",
-        required=True,
-        help="a folder of images or a glob pattern such as 'shots/left*.jpg'",
-    )
-    parser.add_argument(
-        "--board", default="9x6", help="inner corners per row x per column (default 9x6)"
-    )
-    parser.add_argument(
-        "--square",
-        type=float,
-        default=1.0,
-        help="side of one square in your unit, e.g. 25 for 25 mm (default 1)",
-    )
-    parser.add_argument(
-        "--distortion",
-        choices=list(DISTORTION_MODELS),
-        default="radial2",
-        help="lens model (default radial2: k1, k2)",
-    )
-    parser.add_argument("--skew", action="store_true", help="also estimate the skew K[0, 1]")
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        help="write the result here (.json, or .yml/.yaml for OpenCV FileStorage)",
-    )
+__all__ = ["add_arguments", "run", "find_images"]
 
 
 def find_images(spec: str) -> list[Path]:
-    """Images named by a folder or a glob pattern, sorted by name.
+    """Images named by a folder or a glob pattern, in natural order (``img2`` before ``img10``).
 
     Examples
     --------
     >>> find_images("/nonexistent/*.png")
     []
     """
-    p = Path(spec)
-    if p.is_dir():
-        files = [f for f in p.iterdir() if f.suffix.lower() in _IMAGE_EXT]
-    else:
-        files = [Path(f) for f in glob.glob(spec) if Path(f).suffix.lower() in _IMAGE_EXT]
-    return sorted(files)
+    from labkit.calibtool.pipeline import find_images as _find
+
+    return _find(spec)
 
 
-def result_dict(cal: ZhangCalibration, names: list[str]) -> dict[str, Any]:
-    """Plain-data form of a calibration (JSON-ready)."""
-    return {
-        "image_size": list(cal.image_size),
-        "distortion_model": cal.distortion,
-        "K": cal.K.tolist(),
-        "dist_coeffs": cal.dist_coeffs.tolist(),
-        "param_names": list(cal.param_names),
-        "params": cal.params.tolist(),
-        "std_1sigma": [cal.std[n] for n in cal.param_names],
-        "rms_px": cal.rms,
-        "rms_definition": "sqrt(sum of squared residuals / number of points), "
-        "as cv2.calibrateCamera",
-        "views": [
-            {"image": n, "rms_px": float(e), "rvec": r.tolist(), "tvec": t.tolist()}
-            for n, e, r, t in zip(names, cal.per_view_rms, cal.rvecs, cal.tvecs, strict=False)
-        ],
-    }
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``calibrate`` options to ``parser``."""
+    from labkit.calibtool.model_choice import model_names
 
-
-def _yaml_matrix(name: str, a: np.ndarray) -> str:
-    a = np.atleast_2d(a)
-    data = ", ".join(f"{v:.17g}" for v in a.ravel())
-    return (
-        f"{name}: !!opencv-matrix\n   rows: {a.shape[0]}\n   cols: {a.shape[1]}\n   dt: d\n"
-        f"   data: [ {data} ]\n"
+    parser.add_argument(
+        "--images",
+        required=True,
+        help="a folder of images, a glob such as 'shots/left*.jpg', or a `labkit capture "
+        "camera` session folder",
     )
+    parser.add_argument(
+        "--board",
+        default=None,
+        help="inner corners per row x per column, e.g. 9x6 (default: the session's, else 9x6)",
+    )
+    parser.add_argument(
+        "--square",
+        "--square-size",
+        dest="square",
+        type=float,
+        default=None,
+        help="side of one square in your unit, e.g. 25 for 25 mm (default: the session's, "
+        "else 1); extrinsics come out in this unit",
+    )
+    parser.add_argument(
+        "--model",
+        "--distortion",
+        dest="model",
+        choices=[*model_names(), "auto"],
+        default="radial2",
+        metavar="MODEL",
+        help="lens model: pinhole none, radial2 (default), radial3, brown4, brown5; fisheye "
+        "kb4 (OpenCV's cv2.fisheye), kb3, kb2, kb1, equidistant, equisolid, stereographic, "
+        "orthographic; or auto (compare them on held-out views)",
+    )
+    parser.add_argument(
+        "--skew", action="store_true", help="also estimate the skew (pinhole models)"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="write the calibration here: .yml/.yaml or .xml (OpenCV FileStorage), .json; "
+        "may be given several times",
+    )
+    parser.add_argument(
+        "--ros",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write a ROS camera_info YAML (camera_calibration_parsers layout)",
+    )
+    parser.add_argument(
+        "--camera-name", default="camera", help="camera_name in the ROS file (default camera)"
+    )
+    parser.add_argument(
+        "--report", type=Path, default=None, metavar="DIR", help="write an HTML report into DIR"
+    )
+    parser.add_argument(
+        "--drop-outliers",
+        action="store_true",
+        help="refit without the corners flagged as far off the model (before and after shown)",
+    )
+    parser.add_argument(
+        "--no-camera-check",
+        action="store_true",
+        help="skip the check that all views come from one camera (it recalibrates subsets)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="print only the summary")
 
 
-def write_result(cal: ZhangCalibration, names: list[str], path: Path) -> None:
-    """Write JSON, or YAML in OpenCV's FileStorage layout (by the file's suffix)."""
-    if path.suffix.lower() in (".yml", ".yaml"):
-        text = "%YAML:1.0\n---\n"
-        text += f"image_width: {cal.image_size[0]}\nimage_height: {cal.image_size[1]}\n"
-        text += f'distortion_model: "{cal.distortion}"\n'
-        text += _yaml_matrix("camera_matrix", cal.K)
-        text += _yaml_matrix("distortion_coefficients", cal.dist_coeffs[None, :])
-        text += _yaml_matrix("std_1sigma", np.array([list(cal.std.values())]))
-        text += f"avg_reprojection_error: {cal.rms:.17g}\n"
-        text += _yaml_matrix("per_view_reprojection_errors", cal.per_view_rms[:, None])
-        path.write_text(text, encoding="utf-8")
-    else:
-        path.write_text(json.dumps(result_dict(cal, names), indent=2) + "\n", encoding="utf-8")
+def _fail(message: str, code: int = 1) -> int:
+    print(f"labkit calibrate: {message}", file=sys.stderr)
+    return code
+
+
+def _print_detection(quiet: bool) -> Any:
+    def progress(name: str, det: Any) -> None:
+        if isinstance(det, str):
+            print(f"  {name}: skipped ({det})")
+        elif not det.found:
+            print(f"  {name}: board not found ({det.reason})")
+        elif not quiet:
+            print(
+                f"  {name}: {det.corners.shape[0]} corners ({det.method}, edges "
+                f"{det.sharpness:.1f} px)"
+            )
+
+    return progress
+
+
+def _print_result(run: Any, *, quiet: bool) -> None:
+    from labkit.diagnostics.views import robust_outlier_flags
+
+    res = run.result
+    np.set_printoptions(precision=6, suppress=True)
+    print(
+        f"\nmodel: {run.model} ({len(run.names)} views, {sum(len(q) for q in res.image_points)}"
+        " corners)"
+    )
+    print(f"camera_matrix =\n{np.asarray(res.camera.K)}")
+    coeffs = run.record().opencv_coefficients()[0]
+    label = (
+        "k1 k2 p1 p2 k3"
+        if run.model in ("none", "radial2", "radial3", "brown4", "brown5")
+        else "k1 k2 k3 k4 (cv2.fisheye)"
+    )
+    print(f"distortion_coefficients ({label}) = {coeffs}")
+    print("\nparameters with 1 sigma:")
+    print(res.summary())
+    pv = np.asarray(res.per_view_rms, dtype=np.float64)
+    flags = robust_outlier_flags(pv)[0] if pv.size >= 3 else np.zeros(pv.size, dtype=bool)
+    if not quiet or flags.any():
+        print("\nRMS per view (px):")
+        width = max(len(n) for n in run.names)
+        for n, e, f in zip(run.names, pv, flags, strict=True):
+            if quiet and not f:
+                continue
+            mark = "  <- far above the other views: check this image" if f else ""
+            print(f"  {n:<{width}}  {e:.4f}{mark}")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Detect, calibrate, print and (optionally) write; returns the exit status."""
-    import cv2
-
+    """Detect, calibrate, check, print and write; returns the exit status."""
     from labkit._validate import check_pattern_size
-    from labkit.synthetic import make_chessboard
-    from labkit.targets import detect_board
+    from labkit.calibtool.files import output_format, write_calibration
+    from labkit.calibtool.pipeline import calibrate_views, detect_views, open_image_set
+    from labkit.errors import ConvergenceError
 
+    outs = list(getattr(args, "out", None) or [])
+    try:  # refuse a bad output before any work
+        for p in outs:
+            output_format(p)
+    except ValueError as exc:
+        return _fail(str(exc), 2)
     try:
-        pattern = check_pattern_size(args.board)
+        images = open_image_set(args.images)
+    except ValueError as exc:
+        return _fail(str(exc), 2)
+    board_arg = args.board if args.board is not None else (images.board or "9x6")
+    try:
+        pattern = check_pattern_size(board_arg)
     except (TypeError, ValueError) as exc:
-        print(f"labkit calibrate: {exc}", file=sys.stderr)
-        return 2
-    files = find_images(args.images)
-    if not files:
-        print(f"labkit calibrate: no images match {args.images!r}", file=sys.stderr)
-        return 2
-    board = make_chessboard(pattern, args.square)
-    names, corners, size = [], [], None
-    for f in files:
-        img = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
-        if img is None:
-            print(f"  {f.name}: cannot read, skipped")
-            continue
-        this = (img.shape[1], img.shape[0])
-        if size is None:
-            size = this
-        elif this != size:
-            print(f"  {f.name}: size {this[0]}x{this[1]} differs from {size[0]}x{size[1]}, skipped")
-            continue
-        det = detect_board(img, pattern)
-        if not det.found:
-            print(f"  {f.name}: board not found ({det.reason}), skipped")
-            continue
-        names.append(f.name)
-        corners.append(det.corners)
-    print(f"board found in {len(corners)} of {len(files)} images")
-    if size is None:
-        print("labkit calibrate: no readable image", file=sys.stderr)
-        return 1
+        return _fail(f"{exc}; pass --board COLUMNSxROWS counting inner corners, e.g. 9x6", 2)
+    square = args.square if args.square is not None else (images.square_size or 1.0)
+    if not square > 0:
+        return _fail(f"--square must be positive, got {square}", 2)
+    if not images.files:
+        return _fail(
+            f"no images match {args.images!r} (looked for {', '.join(('.png', '.jpg', '...'))})", 2
+        )
+    if images.session is not None:
+        print(
+            f"capture session {images.session}: {len(images.files)} frames, board "
+            f"{pattern[0]}x{pattern[1]}, square {square:g}"
+        )
+    det = detect_views(images.files, pattern, progress=_print_detection(args.quiet))
+    print(f"board found in {len(det.names)} of {len(images.files)} images")
+    if det.board_sizes:
+        ((size, n),) = sorted(det.board_sizes.items(), key=lambda kv: -kv[1])[:1]
+        print(
+            f"  {n} image(s) show a board with {size[0]}x{size[1]} inner corners, not "
+            f"{pattern[0]}x{pattern[1]}: rerun with --board {size[0]}x{size[1]}"
+        )
+    if len(det.names) < 3:
+        why = {}
+        for _, reason in det.failures:
+            why[reason.split(":")[0]] = why.get(reason.split(":")[0], 0) + 1
+        common = ", ".join(f"{r} ({n})" for r, n in sorted(why.items(), key=lambda kv: -kv[1])[:3])
+        return _fail(
+            f"the board was found in {len(det.names)} image(s), a calibration needs at least 3 "
+            f"(10-20 give a reliable one); why the others failed: {common or 'no images'}"
+        )
+    if args.model == "auto":
+        print("\ncomparing lens models on held-out views (--model auto) ...")
     try:
-        cal = calibrate_zhang(board, corners, size, distortion=args.distortion, skew=args.skew)
-    except ValueError as exc:  # includes DegenerateConfigurationError
-        print(f"labkit calibrate: {exc}", file=sys.stderr)
-        return 1
-    np.set_printoptions(precision=6, suppress=True)
-    print(f"\nK =\n{cal.K}")
-    print(f"dist (k1 k2 p1 p2 k3) = {cal.dist_coeffs}")
-    print("\nparameters with 1 sigma:")
-    print(cal.summary())
-    print("\nRMS per view (px):")
-    for n, e in zip(names, cal.per_view_rms, strict=False):
-        flag = "  <- check this view" if e > 2 * cal.rms else ""
-        print(f"  {n:<24} {e:.4f}{flag}")
-    if args.out is not None:
-        write_result(cal, names, args.out)
-        print(f"\nwrote {args.out}")
+        result = calibrate_views(
+            det,
+            board=pattern,
+            square_size=square,
+            model=args.model,
+            skew=args.skew,
+            drop_outliers=args.drop_outliers,
+            check_cameras=not args.no_camera_check,
+        )
+    except (ValueError, ConvergenceError) as exc:
+        return _fail(str(exc))
+    if result.choice is not None:
+        print(result.choice.table())
+        print(result.choice.reason)
+    _print_result(result, quiet=args.quiet)
+    if result.outliers:
+        print(f"\ncorners far off the model ({len(result.outliers)}):")
+        for o in result.outliers[:20]:
+            print(f"  {o}")
+        if len(result.outliers) > 20:
+            print(f"  ... and {len(result.outliers) - 20} more")
+        if result.dropped:
+            print("\n--drop-outliers: refitted without them")
+            print(result.refit.table())
+    if result.advice:
+        print(f"\nwarnings ({len(result.advice)}):")
+        for a in result.advice:
+            print(f"  - {a}")
+    rec = result.record()
+    for p in outs:
+        kind = write_calibration(rec, p)
+        print(f"wrote {p} ({'OpenCV FileStorage ' if kind != 'json' else ''}{kind.upper()})")
+    if args.ros is not None:
+        write_calibration(rec, args.ros, format="ros", camera_name=args.camera_name)
+        print(f"wrote {args.ros} (ROS camera_info)")
+    if args.report is not None:
+        from labkit.calibtool.report import write_report
+
+        page = write_report(result, args.report)
+        print(f"wrote the report {page}")
     return 0

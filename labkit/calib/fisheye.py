@@ -81,6 +81,7 @@ __all__ = [
     "FisheyeCalibration",
     "calibrate_fisheye",
     "fit_fisheye_pose",
+    "fit_poses",
     "FisheyeStereoCalibration",
     "calibrate_fisheye_stereo",
 ]
@@ -912,6 +913,108 @@ def fit_fisheye_pose(camera: Any, board_points: ArrayLike, q: ArrayLike) -> Rigi
     except ConvergenceError:
         return T0
     return RigidTransform.from_rvec_tvec(sol.x_global[:3], sol.x_global[3:])
+
+
+def fit_poses(
+    camera: Any, object_points: Sequence[ArrayLike] | ArrayLike, image_points: Sequence[ArrayLike]
+) -> tuple[tuple[RigidTransform, ...], NDArray[np.float64]]:
+    """Every view's pose with the intrinsics held fixed, in one sparse solve (any model).
+
+    The held-out tests (:mod:`labkit.calibtool.model_choice`, the one-camera check of
+    :mod:`labkit.calibtool.advice`) give each test view its own pose with this: the views'
+    poses are independent local blocks of one :func:`labkit.calib.bundle.solve_bundle`
+    problem with no global parameter, started by :func:`pose_from_rays`.
+
+    Parameters
+    ----------
+    camera : labkit.models camera (pinhole or fisheye), or a calibration result
+    object_points : sequence of V (N_v, 3) array_like, or one (N, 3) array
+    image_points : sequence of V (N_v, 2) array_like
+
+    Returns
+    -------
+    poses : tuple of RigidTransform
+        ``T_cam_board`` of each view.
+    per_view_rms : (V,) ndarray
+        Reprojection RMS of each view at its pose, px (``inf`` if the camera cannot see a
+        view at all).
+
+    Examples
+    --------
+    >>> from labkit.models import Equisolid
+    >>> cam = Equisolid(300.0, 320.0, 240.0)
+    >>> P = np.array([[x, y, 0.0] for x in range(4) for y in range(3)]) * 30.0
+    >>> Ts = [RigidTransform.from_rvec_tvec([0.0, a, 0.0], [0.0, 0.0, 60.0]) for a in (0.5, 2.2)]
+    >>> poses, rms = fit_poses(cam, P, [cam.project(T.apply(P)) for T in Ts])
+    >>> bool(np.allclose(poses[1].t, Ts[1].t, atol=1e-6)), bool(rms.max() < 1e-9)
+    (True, True)
+    """
+    cam = camera
+    if hasattr(camera, "camera") and not hasattr(camera, "project"):  # a result
+        cam = camera.camera
+    obj, img = check_views(object_points, image_points)
+    starts = []
+    for o, q in zip(obj, img, strict=True):
+        rays = cam.unproject(q, invalid="nan")
+        good = np.all(np.isfinite(rays), axis=1)
+        if good.sum() < 4:
+            starts.append(None)
+            continue
+        try:
+            starts.append(pose_from_rays(o[good], rays[good]))
+        except DegenerateConfigurationError:
+            starts.append(None)
+    ok = [i for i, T in enumerate(starts) if T is not None]
+    rms = np.full(len(img), np.inf)
+    poses: list[RigidTransform] = [RigidTransform(np.eye(3), np.zeros(3))] * len(img)
+    # a view whose start pose puts a corner outside the field of view cannot start the solve
+    ok = [
+        i
+        for i in ok
+        if np.all(
+            np.isfinite(
+                cam.project(
+                    starts[i].apply(np.column_stack([obj[i], np.zeros(len(obj[i]))])),  # type: ignore[union-attr]
+                    invalid="nan",
+                )
+            )
+        )
+    ]
+    if not ok:
+        return tuple(poses), rms
+    P, Q, view = stack_views([obj[i] for i in ok], [img[i] for i in ok])
+    params = _full_params(cam)
+    kernel = type(cam).project_params
+
+    def evaluate(
+        g: NDArray[np.float64], L: NDArray[np.float64], jacobians: bool
+    ) -> tuple[NDArray[np.float64], None, NDArray[np.float64] | None]:
+        Rs, ts = poses_from_local(L)
+        Rp = np.einsum("nij,nj->ni", Rs[view], P)
+        out = kernel(params, Rp + ts[view], jacobians=jacobians, invalid="nan")
+        if not jacobians:
+            return (Q - out).ravel(), None, None
+        return (Q - out[0]).ravel(), None, pose_jacobian(Rp, chain=out[1]).reshape(-1, 6)
+
+    problem = BundleProblem(
+        evaluate,
+        np.repeat(view, 2),
+        retract=lambda g, L, dg, dL: (g, retract_poses(L, dL)),
+        local_names=_POSE_NAMES,
+        local_dim=6,
+    )
+    try:
+        sol = solve_bundle(
+            problem, np.zeros(0), local_from_poses([starts[i] for i in ok]), max_iter=100
+        )
+    except (ConvergenceError, DegenerateConfigurationError):
+        return tuple(poses), rms
+    Rs, ts = poses_from_local(sol.x_local)
+    pv = sol.per_view_rms()
+    for k, i in enumerate(ok):
+        poses[i] = RigidTransform(Rs[k], ts[k])
+        rms[i] = pv[k]
+    return tuple(poses), rms
 
 
 # --------------------------------------------------------------------------- stereo

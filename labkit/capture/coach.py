@@ -227,6 +227,18 @@ class CaptureCoach:
         else:
             return float("nan"), "unknown", float("nan")
         R, _ = cv2.Rodrigues(rvec)
+        return self.tilt_of_pose(R, tvec.reshape(3))
+
+    def tilt_of_pose(
+        self, R: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> tuple[float, str, float]:
+        """Tilt (deg), tilt direction and distance of the board in pose ``R, t`` (board to camera).
+
+        The tilt is the angle between the board's normal and the optical axis; the
+        direction names the edge nearer the camera (:data:`TILT_DIRECTIONS`), ``"flat"``
+        below 15 degrees.
+        """
+        R = np.asarray(R, dtype=np.float64)
         n = R[:, 2]
         if n[2] > 0:  # make the normal face the camera
             n = -n
@@ -238,7 +250,7 @@ class CaptureCoach:
             direction = TILT_DIRECTIONS[0] if nx > 0 else TILT_DIRECTIONS[1]
         else:
             direction = TILT_DIRECTIONS[2] if ny > 0 else TILT_DIRECTIONS[3]
-        centre = R @ self.board_points.mean(axis=0) + tvec.reshape(3)
+        centre = R @ self.board_points.mean(axis=0) + np.asarray(t, dtype=np.float64).reshape(3)
         return tilt, direction, float(np.linalg.norm(centre))
 
     def _cells(self, corners: NDArray[np.float64]) -> set[tuple[int, int]]:
@@ -396,7 +408,9 @@ class CaptureCoach:
             self.n_close_ups += 1
         self.accepted.append(corners)
 
-    def remember(self, corners: Any, image_size: tuple[int, int]) -> None:
+    def remember(
+        self, corners: Any, image_size: tuple[int, int], *, T_cam_board: Any = None
+    ) -> None:
         """Count a view kept earlier (e.g. when resuming a session) without re-detecting it.
 
         Parameters
@@ -405,6 +419,10 @@ class CaptureCoach:
             Its detected corners.
         image_size : (width, height)
             Size of its image.
+        T_cam_board : RigidTransform, optional, keyword-only
+            The board's pose if known (from a calibration: ``labkit calibrate`` judges the
+            finished collection by the coach's rules with the calibrated poses, which work
+            for fisheye lenses too); otherwise estimated with the nominal camera.
         """
         from labkit._validate import check_points
 
@@ -419,7 +437,10 @@ class CaptureCoach:
             self.image_size = size
         elif size != self.image_size:
             raise ValueError(f"image size {size} differs from the session's {self.image_size}")
-        tilt, direction, _ = self.board_pose(c)
+        if T_cam_board is not None:
+            tilt, direction, _ = self.tilt_of_pose(T_cam_board.R, T_cam_board.t)
+        else:
+            tilt, direction, _ = self.board_pose(c)
         area = float(cv2.contourArea(cv2.convexHull(c.astype(np.float32)))) / (size[0] * size[1])
         self._keep(c, tilt, direction, area)
 
