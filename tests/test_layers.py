@@ -55,6 +55,8 @@ ALLOWED["labkit.exercises"] = _CORE | {"labkit.labformat"}
 ALLOWED["labkit.plots"] = _CORE
 ALLOWED["labkit.widgets"] = _CORE | {"labkit.plots", "labkit.exercises", "labkit.capture"}
 ALLOWED["labkit.grading"] = _CORE | {"labkit.exercises", "labkit.labformat", "labkit.doctor"}
+#: The calibration tool behind ``labkit calibrate`` (files, report, warnings, model choice).
+ALLOWED["labkit.calibtool"] = _CORE | {"labkit.plots", "labkit.capture"}
 #: Applications on top (command-line front ends, the launcher, the doctor): anything.
 APPS = ("labkit.cli", "labkit.doctor", "labkit.labs_launcher", "labkit.newlab")
 #: Strictly forbidden, whatever the table above says.

@@ -255,15 +255,21 @@ def check_model(result: Any, *, refit: Callable[[str], Any] | None = None) -> li
     elif pinhole and getattr(cam, "distortion", None) is not None:
         rmax_ok = float(cam.distortion.max_radius)
         q, _ = _stack(result)
-        x = cam.distortion.undistort(cam.normalized_from_pixels(q))
+        x = cam.distortion.undistort(cam.normalized_from_pixels(q), invalid="nan")
         r = np.hypot(x[:, 0], x[:, 1])
-        if np.isfinite(rmax_ok) and np.nanmax(r) > 0.95 * rmax_ok:
+        r = np.where(np.isfinite(r), r, np.inf)  # no pre-image: beyond the fold
+        if np.isfinite(rmax_ok) and r.max() > 0.95 * rmax_ok:
             out.append(
                 Advice(
                     "model-folds",
                     f"the fitted distortion polynomial turns back at a normalised radius of "
-                    f"{rmax_ok:.3g}, inside the calibrated area (corners reach "
-                    f"{np.nanmax(r):.3g}): points beyond it cannot be undistorted",
+                    f"{rmax_ok:.3g}, inside the calibrated area ("
+                    + (
+                        f"corners reach {r.max():.3g}"
+                        if np.isfinite(r.max())
+                        else f"{int(np.sum(~np.isfinite(r)))} corners lie beyond it"
+                    )
+                    + "): points beyond it cannot be undistorted",
                     "use fewer coefficients (--model radial2), add views covering the image "
                     "corners, or a fisheye model (--model kb4)",
                 )

@@ -524,7 +524,11 @@ def read_calibration(path: str | os.PathLike[str]) -> dict[str, Any]:
 
         def strings(name: str) -> tuple[str, ...]:
             n = node(name)
-            return () if n is None else tuple(n.at(i).string() for i in range(n.size()))
+            if n is None:
+                return ()
+            if n.isString():  # XML reads a one-element sequence as a plain string
+                return (n.string(),)
+            return tuple(n.at(i).string() for i in range(n.size()))
 
         if node("camera_matrix") is None:
             raise ValueError(f"{p} has no camera_matrix: not a calibration file")

@@ -263,9 +263,10 @@ def refit_without_outliers(
         # a gross outlier pulls the fit and drags innocent corners over the threshold
         # (swamping): drop only the worst ones now, and judge the rest on the refit
         worst = flagged[0].distance
-        for o in [f for f in flagged if f.distance >= 0.5 * worst]:
+        now = [f for f in flagged if f.distance >= 0.5 * worst]
+        originals = [int(np.flatnonzero(keep[view_ids[o.view]])[o.index]) for o in now]
+        for o, original in zip(now, originals, strict=True):
             v = view_ids[o.view]
-            original = int(np.flatnonzero(keep[v])[o.index])
             keep[v][original] = False
             dropped.append(CornerOutlier(v, original, o.distance, o.sigmas, o.image, o.pixel))
         view_ids = [v for v in view_ids if keep[v].sum() >= min_points]

@@ -146,6 +146,8 @@ def _run_camera(args: argparse.Namespace) -> int:
     print(f"{len(session)} frame(s) in {args.out}; coverage {coach.coverage:.0%}")
     for m in missing:
         print(f"  still missing: {m}")
+    if len(session):  # the hand-off: the session holds the board and the square size
+        print(f"next: labkit calibrate --images {args.out} --out camera.yml --report report")
     return 0 if len(session) else 1
 
 
