@@ -1,9 +1,9 @@
 """Chessboard detection with reasons a student can act on.
 
-:func:`detect_board` wraps OpenCV's two detectors: ``cv2.findChessboardCornersSB`` (the
-sector-based detector, robust and accurate) first, then the classic
-``cv2.findChessboardCorners`` with ``cv2.cornerSubPix``. Corners come back as labkit's
-``(N, 2)`` float64 pixels (pixel (0, 0) is the centre of the top-left pixel, as in
+:func:`detect_board` wraps OpenCV's two detectors: the classic ``cv2.findChessboardCorners``
+(fast) first, then ``cv2.findChessboardCornersSB`` (the sector-based detector, more robust
+to blur and strong distortion), both refined with ``cv2.cornerSubPix``. Corners come back
+as labkit's ``(N, 2)`` float64 pixels (pixel (0, 0) is the centre of the top-left pixel, as in
 OpenCV), row-major in OpenCV's order. When no board is found, ``reason`` says why in
 words a student can act on: wrong pattern size, board cut off at an edge, too blurred,
 too dark or overexposed, not an 8-bit image.
@@ -12,11 +12,12 @@ A piece is never a board
 ------------------------
 Asked for 9x6 corners on a 13x12 board, a detector happily returns a 9x6 piece of it, and a
 calibration on such pieces fails much later with a misleading message (every view's object
-points are wrong by a different shift). :func:`detect_board` therefore runs the sector-based
-detector with ``CALIB_CB_LARGER``, which returns the whole board it sees with its layout, and
-refuses a board larger than asked for: "this board has 13x12 inner corners, not 9x6". Pieces
-found by the classic detector are checked by looking one square beyond each edge of the grid
-for more chessboard corners.
+points are wrong by a different shift). The classic detector only accepts a board with its
+white quiet zone, and its grid is checked once more by looking one square beyond each edge
+for more chessboard corners; when it finds nothing (or a piece), :func:`detect_board` runs
+the sector-based detector with ``CALIB_CB_LARGER``, which returns the whole board it sees
+with its layout, and refuses a board larger than asked for: "this board has 13x12 inner
+corners, not 9x6".
 
 Never hangs
 -----------
@@ -246,7 +247,7 @@ def _sharpness(gray: np.ndarray, pattern_size: tuple[int, int], corners: np.ndar
 
     try:
         pts = np.ascontiguousarray(corners.reshape(-1, 1, 2), dtype=np.float32)
-        val = cv2.estimateChessboardSharpness(gray, pattern_size, pts)
+        val: Any = cv2.estimateChessboardSharpness(gray, pattern_size, pts)
         return float(val[0][0])
     except cv2.error:  # pragma: no cover - depends on the OpenCV build
         return estimate_edge_width(gray)
@@ -426,8 +427,8 @@ def _continues(gray: np.ndarray, corners: np.ndarray, size: tuple[int, int]) -> 
     c, r = size
     box = cv2.blur(gray, (3, 3)).astype(np.float64)
     G = corners.reshape(r, c, 2).astype(np.float64)
-    du = np.gradient(G, axis=1)  # step along a row
-    dv = np.gradient(G, axis=0)  # step along a column
+    du = np.asarray(np.gradient(G, axis=1))  # step along a row
+    dv = np.asarray(np.gradient(G, axis=0))  # step along a column
     ref_contrast, _, _ = _quadrant_scores(
         box, G.reshape(-1, 2), du.reshape(-1, 2), dv.reshape(-1, 2)
     )
@@ -637,15 +638,16 @@ def detect_board(
 
     Notes
     -----
-    Order of work: 8-bit check, exposure check (1st/99th percentiles), then
-    ``findChessboardCornersSBWithMeta`` (flags ``NORMALIZE_IMAGE | EXHAUSTIVE | LARGER``;
+    Order of work: 8-bit check, exposure check (1st/99th percentiles), then the classic
+    ``findChessboardCorners`` (``ADAPTIVE_THRESH | NORMALIZE_IMAGE | FAST_CHECK``, about ten
+    times faster), whose grid must not continue beyond its edges; if it finds nothing (or a
+    piece), ``findChessboardCornersSBWithMeta`` (``NORMALIZE_IMAGE | EXHAUSTIVE | LARGER``:
     a board with more corners than asked is refused and its size reported in
-    ``board_size``), then the classic ``findChessboardCorners`` (``ADAPTIVE_THRESH |
-    NORMALIZE_IMAGE | FAST_CHECK``), whose grid must not continue beyond its edges; corners
-    from either are refined with ``cornerSubPix`` using a window of 0.4 times the corner
-    spacing (2..11 px) and ordered right-handed (row step, then column step, clockwise in
-    the image). Duda & Frese, "Accurate detection and
-    localization of checkerboard corners for calibration", BMVC 2018 (the SB detector).
+    ``board_size``). Corners from either are refined with ``cornerSubPix`` using a window of
+    0.4 times the corner spacing (2..11 px), which makes the two equally accurate, and
+    ordered right-handed (row step, then column step, clockwise in the image). Duda & Frese,
+    "Accurate detection and localization of checkerboard corners for calibration", BMVC 2018
+    (the SB detector).
 
     Examples
     --------
@@ -693,19 +695,24 @@ def detect_board(
     if problem:
         return result(False, empty, problem, float("nan"), "")
 
-    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
-    method = "sb"
-    corners, seen, seen_grid = _sb(gray, size, flags)
-    if seen is not None and seen_grid is not None:
-        reason = _bigger_reason(gray, size, seen, seen_grid)
-        oriented = _oriented(seen, size)
-        return result(False, empty, reason, estimate_edge_width(gray), "", oriented)
-    timed_out = False
-    if corners is None:
-        method = "classic"
-        corners, timed_out = _classic(gray, size, limit)
+    # the classic detector first: about ten times faster than the sector-based one and, after
+    # cornerSubPix, as accurate; it only accepts a board with its quiet zone, so it does not
+    # return a piece of a bigger board (checked once more by looking beyond the grid)
+    corners, timed_out = _classic(gray, size, limit)
+    method = "classic"
+    bigger = _continues(gray, corners, size) if corners is not None else []
+    if corners is None or bigger:
+        # the sector-based detector, with CALIB_CB_LARGER so that a bigger board shows its size
+        flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
+        sb_corners, seen, seen_grid = _sb(gray, size, flags)
+        if seen is not None and seen_grid is not None:
+            reason = _bigger_reason(gray, size, seen, seen_grid)
+            oriented = _oriented(seen, size)
+            return result(False, empty, reason, estimate_edge_width(gray), "", oriented)
+        if corners is None:
+            corners, method = sb_corners, "sb"
+            bigger = _continues(gray, corners, size) if corners is not None else []
     if corners is not None:
-        bigger = _continues(gray, corners, size)
         if bigger:
             c, r = size
             reason = (

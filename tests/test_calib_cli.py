@@ -258,3 +258,10 @@ def test_capture_session_hands_off_to_calibrate(tmp_path, capsys):
     assert rec["board"] == (9, 6) and rec["square_size"] == 25.0
     truth = json.loads((session / "manifest.json").read_text())["camera"]["model"]
     assert abs(rec["K"][0, 0] - truth["fx"]) < 0.02 * truth["fx"]
+
+
+def test_model_choices_are_every_model():
+    from labkit.calib.cli import MODELS
+    from labkit.calibtool.model_choice import model_names
+
+    assert MODELS == (*model_names(), "auto")

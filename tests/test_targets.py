@@ -57,7 +57,7 @@ def test_rendered_corners_within_a_tenth_of_a_pixel(distortion, blur, noise):
         assert det.found, det.reason
         assert det.corners.shape == (54, 2) and det.corners.dtype == np.float64
         assert rms(det.corners, truth) < 0.1  # same order as the board points, no flip
-        assert det.method == "sb" and det.reason == ""
+        assert det.method in ("classic", "sb") and det.reason == ""
         assert 1.0 < det.sharpness < 3.0 + 3 * blur
 
 
@@ -290,13 +290,18 @@ def test_bigger_board_cut_off_says_at_least():
 def test_spurious_lines_of_larger_are_trimmed():
     # OpenCV's left11.jpg: CALIB_CB_LARGER reports 7x9 where the board meets the background
     img = cv2.imread(str(dataset_path("opencv_stereo_chessboard") / "left11.jpg"), 0)
+    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
+    corners, bigger, _ = targets._sb(img, (9, 6), flags)
+    assert bigger is None and corners is not None and corners.shape == (54, 2)
     det = detect_board(img, (9, 6))
-    assert det.found and det.method == "sb", det.reason
+    assert det.found, det.reason
     ok, ref = cv2.findChessboardCorners(img, (9, 6))
     assert ok
     ref = ref.reshape(-1, 2).astype(np.float64)
     d = min(rms(det.corners, ref), rms(det.corners, ref[::-1]))
     assert d < 1.0
+    d = min(rms(corners, ref), rms(corners, ref[::-1]))
+    assert d < 1.0  # the trimmed SB grid is the board
 
 
 def test_corner_order_is_right_handed():

@@ -28,7 +28,26 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["add_arguments", "run", "find_images"]
+__all__ = ["add_arguments", "run", "find_images", "MODELS"]
+
+#: The ``--model`` choices (``labkit.calibtool.model_choice.model_names()`` and ``auto``),
+#: spelled out so that ``--help`` and the argument parsing import no estimator.
+MODELS: tuple[str, ...] = (
+    "none",
+    "radial2",
+    "radial3",
+    "brown4",
+    "brown5",
+    "kb4",
+    "kb3",
+    "kb2",
+    "kb1",
+    "equidistant",
+    "equisolid",
+    "stereographic",
+    "orthographic",
+    "auto",
+)
 
 
 def find_images(spec: str) -> list[Path]:
@@ -39,15 +58,13 @@ def find_images(spec: str) -> list[Path]:
     >>> find_images("/nonexistent/*.png")
     []
     """
-    from labkit.calibtool.pipeline import find_images as _find
+    from labkit.calibtool.images import find_images as _find
 
     return _find(spec)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``calibrate`` options to ``parser``."""
-    from labkit.calibtool.model_choice import model_names
-
     parser.add_argument(
         "--images",
         required=True,
@@ -72,7 +89,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--model",
         "--distortion",
         dest="model",
-        choices=[*model_names(), "auto"],
+        choices=MODELS,
         default="radial2",
         metavar="MODEL",
         help="lens model: pinhole none, radial2 (default), radial3, brown4, brown5; fisheye "
@@ -117,6 +134,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="print only the summary")
 
 
+def _import_estimators() -> None:
+    import importlib
+
+    for name in ("labkit.calibtool.pipeline", "labkit.capture.coach", "labkit.diagnostics.views"):
+        importlib.import_module(name)
+
+
 def _fail(message: str, code: int = 1) -> int:
     print(f"labkit calibrate: {message}", file=sys.stderr)
     return code
@@ -138,10 +162,14 @@ def _print_detection(quiet: bool) -> Any:
 
 
 def _print_result(run: Any, *, quiet: bool) -> None:
+    res = run.result
+    with np.printoptions(precision=6, suppress=True):
+        _print_numbers(run, res, quiet=quiet)
+
+
+def _print_numbers(run: Any, res: Any, *, quiet: bool) -> None:
     from labkit.diagnostics.views import robust_outlier_flags
 
-    res = run.result
-    np.set_printoptions(precision=6, suppress=True)
     print(
         f"\nmodel: {run.model} ({len(run.names)} views, {sum(len(q) for q in res.image_points)}"
         " corners)"
@@ -170,9 +198,13 @@ def _print_result(run: Any, *, quiet: bool) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Detect, calibrate, check, print and write; returns the exit status."""
+    import threading
+
+    import cv2  # noqa: F401 - before the import thread, so only one thread loads OpenCV
+
     from labkit._validate import check_pattern_size
     from labkit.calibtool.files import output_format, write_calibration
-    from labkit.calibtool.pipeline import calibrate_views, detect_views, open_image_set
+    from labkit.calibtool.images import detect_views, open_image_set
     from labkit.errors import ConvergenceError
 
     outs = list(getattr(args, "out", None) or [])
@@ -202,6 +234,9 @@ def run(args: argparse.Namespace) -> int:
             f"capture session {images.session}: {len(images.files)} frames, board "
             f"{pattern[0]}x{pattern[1]}, square {square:g}"
         )
+    # the estimators (and scipy) load while the boards are being detected
+    loader = threading.Thread(target=_import_estimators, name="labkit-import", daemon=True)
+    loader.start()
     det = detect_views(images.files, pattern, progress=_print_detection(args.quiet))
     print(f"board found in {len(det.names)} of {len(images.files)} images")
     if det.board_sizes:
@@ -211,7 +246,7 @@ def run(args: argparse.Namespace) -> int:
             f"{pattern[0]}x{pattern[1]}: rerun with --board {size[0]}x{size[1]}"
         )
     if len(det.names) < 3:
-        why = {}
+        why: dict[str, int] = {}
         for _, reason in det.failures:
             why[reason.split(":")[0]] = why.get(reason.split(":")[0], 0) + 1
         common = ", ".join(f"{r} ({n})" for r, n in sorted(why.items(), key=lambda kv: -kv[1])[:3])
@@ -221,6 +256,9 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.model == "auto":
         print("\ncomparing lens models on held-out views (--model auto) ...")
+    loader.join()
+    from labkit.calibtool.pipeline import calibrate_views
+
     try:
         result = calibrate_views(
             det,

@@ -953,9 +953,11 @@ def fit_poses(
     if hasattr(camera, "camera") and not hasattr(camera, "project"):  # a result
         cam = camera.camera
     obj, img = check_views(object_points, image_points)
-    starts = []
-    for o, q in zip(obj, img, strict=True):
-        rays = cam.unproject(q, invalid="nan")
+    counts = [len(q) for q in img]
+    cuts = np.cumsum(counts)[:-1]
+    all_rays = np.split(cam.unproject(np.vstack(img), invalid="nan"), cuts)  # one call
+    starts: list[RigidTransform | None] = []
+    for o, rays in zip(obj, all_rays, strict=True):
         good = np.all(np.isfinite(rays), axis=1)
         if good.sum() < 4:
             starts.append(None)
@@ -964,22 +966,19 @@ def fit_poses(
             starts.append(pose_from_rays(o[good], rays[good]))
         except DegenerateConfigurationError:
             starts.append(None)
-    ok = [i for i, T in enumerate(starts) if T is not None]
     rms = np.full(len(img), np.inf)
     poses: list[RigidTransform] = [RigidTransform(np.eye(3), np.zeros(3))] * len(img)
     # a view whose start pose puts a corner outside the field of view cannot start the solve
-    ok = [
-        i
-        for i in ok
-        if np.all(
-            np.isfinite(
-                cam.project(
-                    starts[i].apply(np.column_stack([obj[i], np.zeros(len(obj[i]))])),  # type: ignore[union-attr]
-                    invalid="nan",
-                )
-            )
-        )
-    ]
+    cand = [i for i, T in enumerate(starts) if T is not None]
+    ok: list[int] = []
+    if cand:
+        placed = [
+            starts[i].apply(np.column_stack([obj[i], np.zeros(len(obj[i]))]))  # type: ignore[union-attr]
+            for i in cand
+        ]
+        vis = cam.project(np.vstack(placed), invalid="nan")
+        seen = np.split(np.all(np.isfinite(vis), axis=1), np.cumsum([len(x) for x in placed])[:-1])
+        ok = [i for i, s_ in zip(cand, seen, strict=True) if bool(np.all(s_))]
     if not ok:
         return tuple(poses), rms
     P, Q, view = stack_views([obj[i] for i in ok], [img[i] for i in ok])

@@ -14,6 +14,8 @@ command line (:mod:`labkit.calib.cli`):
 - :mod:`~labkit.calibtool.model_choice` - lens models compared by held-out error
   (``--model auto``).
 - :mod:`~labkit.calibtool.report` - the HTML report (``--report DIR``).
-- :mod:`~labkit.calibtool.pipeline` - images (or a capture session) to a calibration:
-  what the command runs, usable from Python.
+- :mod:`~labkit.calibtool.images` - the images (folder, glob or capture session) and the
+  boards found in them.
+- :mod:`~labkit.calibtool.pipeline` - detections to a calibration with its checks: what the
+  command runs, usable from Python.
 """

@@ -176,8 +176,9 @@ def check_model(result: Any, *, refit: Callable[[str], Any] | None = None) -> li
     result : calibration result
     refit : callable ``model name -> result``, optional, keyword-only
         Calibrates the same views with another model. With it, the test is direct: a
-        stronger model (:data:`STRONGER`) that fits the same corners with an RMS below 70 %
-        of this one's shows this one is too weak. Without it, the residuals' structure
+        stronger model (:data:`STRONGER`; Kannala-Brandt only for corners seen more than 45
+        degrees off the axis) that fits the same corners with an RMS below 70 % of this
+        one's shows this one is too weak. Without it, the residuals' structure
         decides: neighbours alike (:func:`neighbour_correlation` above 0.6) and growing
         with the radius (outer RMS 1.5 times the inner one, above 0.1 px).
 
@@ -207,9 +208,15 @@ def check_model(result: Any, *, refit: Callable[[str], Any] | None = None) -> li
         f"{rms[0]:.3g} px near the principal point, {rms[-1]:.3g} px at {radius[-1]:.0f} px "
         "from it: a systematic error of the model, not detection noise"
     )
+    theta = incidence_angles_deg(result)
+    tmax = float(theta.max()) if theta.size else 0.0
     better = None
     if refit is not None:
         for alt in STRONGER.get(model, ()):
+            if pinhole and alt.startswith("kb") and tmax < 45.0:
+                continue  # a narrow lens: brown5 is the stronger model worth trying
+            if alt == model:
+                continue
             try:
                 other = refit(alt)
             except (ValueError, RuntimeError):
@@ -238,8 +245,6 @@ def check_model(result: Any, *, refit: Callable[[str], Any] | None = None) -> li
                 + "), or --model auto",
             )
         )
-    theta = incidence_angles_deg(result)
-    tmax = float(theta.max()) if theta.size else 0.0
     cam = result.camera
     if pinhole and tmax > 60.0:
         out.append(
@@ -374,7 +379,20 @@ def check_one_camera(
     Returns
     -------
     list of Advice
+
+    Notes
+    -----
+    The corners :func:`labkit.calibtool.outliers.refit_without_outliers` flags are left
+    out first: a few corners far off the model blur the difference between the cameras.
     """
+    from labkit.calibtool.outliers import refit_without_outliers
+
+    # single corners far off the model blur the views' differences: judge without them
+    clean = refit_without_outliers(result, calibrate)
+    if clean.dropped:
+        result = clean.after
+        if names is not None:
+            names = [names[i] for i in clean.views]
     obj = [np.asarray(o, dtype=np.float64) for o in result.object_points]
     img = [np.asarray(q, dtype=np.float64) for q in result.image_points]
     nv = len(img)

@@ -272,7 +272,7 @@ def kannala_brandt_equivalent(
     A = np.column_stack([th**3, th**5, th**7, th**9])
     k, *_ = np.linalg.lstsq(A, r - th, rcond=None)
     fit = th + A @ k
-    return f, k, float(f * np.abs(fit - r).max())
+    return f, np.asarray(k, dtype=np.float64), float(f * np.abs(fit - r).max())
 
 
 # --------------------------------------------------------------------------- writing
@@ -586,7 +586,7 @@ def read_calibration(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def _read_ros(p: Path) -> dict[str, Any]:
-    import yaml  # installed with Jupyter, which labkit depends on
+    import yaml  # type: ignore[import-untyped]  # installed with Jupyter (a dependency)
 
     from labkit.models import KannalaBrandt, PinholeCamera
 

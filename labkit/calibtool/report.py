@@ -83,8 +83,8 @@ def projection_sigma_map(result: Any, *, step: float | None = None) -> Any:
     if np.any(ok):
         J = cam.params_jacobian(rays[ok])[:, :, idx]
         cov[ok] = J @ C @ np.swapaxes(J, 1, 2)
-    cov = cov.reshape(len(v), len(u), 2, 2)
-    return UncertaintyMap(u, v, cov, np.sqrt(np.trace(cov, axis1=2, axis2=3)))
+    grid = cov.reshape(len(v), len(u), 2, 2)
+    return UncertaintyMap(u, v, grid, np.sqrt(np.trace(grid, axis1=2, axis2=3)))
 
 
 def distortion_displacement_any(
@@ -198,7 +198,8 @@ def _fig_coverage(run: Any, out: Path) -> str:
 def _fig_distortion(run: Any, out: Path) -> str:
     import matplotlib.pyplot as plt
 
-    size = tuple(int(v) for v in run.result.image_size)
+    w0, h0 = (int(v) for v in run.result.image_size)
+    size = (w0, h0)
     cam = run.result.camera
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     if run.model in _PINHOLE:
@@ -206,8 +207,8 @@ def _fig_distortion(run: Any, out: Path) -> str:
 
         plot_distortion_field(cam, ax=ax, image_size=size, step=max(size) / 16)
     else:
-        U, V, dU, dV = distortion_displacement_any(cam, size, step=max(size) / 16)  # type: ignore[arg-type]
-        Uf, Vf, dUf, dVf = distortion_displacement_any(cam, size, step=max(size) / 48)  # type: ignore[arg-type]
+        U, V, dU, dV = distortion_displacement_any(cam, size, step=max(size) / 16)
+        Uf, Vf, dUf, dVf = distortion_displacement_any(cam, size, step=max(size) / 48)
         mag = np.hypot(dUf, dVf)
         if np.any(np.isfinite(mag)) and np.nanmax(mag) > 0:
             cs = ax.contour(Uf, Vf, mag, levels=8, colors="tab:blue", linewidths=0.8)

@@ -229,9 +229,7 @@ class CaptureCoach:
         R, _ = cv2.Rodrigues(rvec)
         return self.tilt_of_pose(R, tvec.reshape(3))
 
-    def tilt_of_pose(
-        self, R: NDArray[np.float64], t: NDArray[np.float64]
-    ) -> tuple[float, str, float]:
+    def tilt_of_pose(self, R: Any, t: Any) -> tuple[float, str, float]:
         """Tilt (deg), tilt direction and distance of the board in pose ``R, t`` (board to camera).
 
         The tilt is the angle between the board's normal and the optical axis; the
