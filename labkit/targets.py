@@ -1,23 +1,22 @@
 """Chessboard detection with reasons a student can act on.
 
-:func:`detect_board` wraps OpenCV's two detectors: the classic ``cv2.findChessboardCorners``
-(fast) first, then ``cv2.findChessboardCornersSB`` (the sector-based detector, more robust
-to blur and strong distortion), both refined with ``cv2.cornerSubPix``. Corners come back
-as labkit's ``(N, 2)`` float64 pixels (pixel (0, 0) is the centre of the top-left pixel, as in
-OpenCV), row-major in OpenCV's order. When no board is found, ``reason`` says why in
-words a student can act on: wrong pattern size, board cut off at an edge, too blurred,
-too dark or overexposed, not an 8-bit image.
+:func:`detect_board` wraps OpenCV's two detectors: ``cv2.findChessboardCornersSB`` (the
+sector-based detector, robust and accurate) first, then the classic
+``cv2.findChessboardCorners`` (``first="classic"``: the fast classic one first), both refined
+with ``cv2.cornerSubPix``. Corners come back as labkit's ``(N, 2)`` float64 pixels (pixel
+(0, 0) is the centre of the top-left pixel, as in OpenCV), row-major in OpenCV's order. When
+no board is found, ``reason`` says why in words a student can act on: wrong pattern size,
+board cut off at an edge, too blurred, too dark or overexposed, not an 8-bit image.
 
 A piece is never a board
 ------------------------
 Asked for 9x6 corners on a 13x12 board, a detector happily returns a 9x6 piece of it, and a
 calibration on such pieces fails much later with a misleading message (every view's object
-points are wrong by a different shift). The classic detector only accepts a board with its
-white quiet zone, and its grid is checked once more by looking one square beyond each edge
-for more chessboard corners; when it finds nothing (or a piece), :func:`detect_board` runs
-the sector-based detector with ``CALIB_CB_LARGER``, which returns the whole board it sees
-with its layout, and refuses a board larger than asked for: "this board has 13x12 inner
-corners, not 9x6".
+points are wrong by a different shift). :func:`detect_board` therefore runs the sector-based
+detector with ``CALIB_CB_LARGER``, which returns the whole board it sees with its layout, and
+refuses a board larger than asked for: "this board has 13x12 inner corners, not 9x6". The
+classic detector only accepts a board with its white quiet zone, and its grid is checked
+once more by looking one square beyond each edge for more chessboard corners.
 
 Never hangs
 -----------
@@ -609,6 +608,7 @@ def detect_board(
     refine: bool = True,
     diagnose: bool = True,
     timeout_s: float = 5.0,
+    first: str = "sb",
 ) -> BoardDetection:
     """Find the inner corners of a chessboard, or say why not.
 
@@ -625,6 +625,11 @@ def detect_board(
         from a board cut off at the edge. ``False`` returns a generic reason quickly.
     timeout_s : float, keyword-only
         Time limit for the classic detector (see the module notes on hangs).
+    first : {"sb", "classic"}, keyword-only
+        Which detector to try first: the sector-based one (the default: more robust to blur
+        and strong distortion) or the classic one (about ten times faster and, after
+        ``cornerSubPix``, as accurate on sharp images; ``labkit calibrate`` uses it). The
+        other one runs if the first finds nothing.
 
     Returns
     -------
@@ -638,14 +643,15 @@ def detect_board(
 
     Notes
     -----
-    Order of work: 8-bit check, exposure check (1st/99th percentiles), then the classic
-    ``findChessboardCorners`` (``ADAPTIVE_THRESH | NORMALIZE_IMAGE | FAST_CHECK``, about ten
-    times faster), whose grid must not continue beyond its edges; if it finds nothing (or a
-    piece), ``findChessboardCornersSBWithMeta`` (``NORMALIZE_IMAGE | EXHAUSTIVE | LARGER``:
-    a board with more corners than asked is refused and its size reported in
-    ``board_size``). Corners from either are refined with ``cornerSubPix`` using a window of
-    0.4 times the corner spacing (2..11 px), which makes the two equally accurate, and
-    ordered right-handed (row step, then column step, clockwise in the image). Duda & Frese,
+    Order of work: 8-bit check, exposure check (1st/99th percentiles), then
+    ``findChessboardCornersSBWithMeta`` (``NORMALIZE_IMAGE | EXHAUSTIVE | LARGER``: a board
+    with more corners than asked is refused and its size reported in ``board_size``), then
+    the classic ``findChessboardCorners`` (``ADAPTIVE_THRESH | NORMALIZE_IMAGE |
+    FAST_CHECK``), whose grid must not continue beyond its edges (``first="classic"``
+    swaps the two, running the sector-based one also when the classic one finds a piece).
+    Corners from either are refined with ``cornerSubPix`` using a window of 0.4 times the
+    corner spacing (2..11 px) and ordered right-handed (row step, then column step,
+    clockwise in the image). Duda & Frese,
     "Accurate detection and localization of checkerboard corners for calibration", BMVC 2018
     (the SB detector).
 
@@ -667,6 +673,8 @@ def detect_board(
     img = check_image(image)
     size = check_pattern_size(pattern_size)
     limit = check_positive(timeout_s, name="timeout_s")
+    if first not in ("sb", "classic"):
+        raise ValueError(f"expected `first` to be 'sb' or 'classic', got {first!r}")
     empty = np.zeros((0, 2), dtype=np.float64)
 
     def result(
@@ -695,23 +703,32 @@ def detect_board(
     if problem:
         return result(False, empty, problem, float("nan"), "")
 
-    # the classic detector first: about ten times faster than the sector-based one and, after
-    # cornerSubPix, as accurate; it only accepts a board with its quiet zone, so it does not
-    # return a piece of a bigger board (checked once more by looking beyond the grid)
-    corners, timed_out = _classic(gray, size, limit)
-    method = "classic"
-    bigger = _continues(gray, corners, size) if corners is not None else []
+    flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
+    timed_out = False
+    corners = None
+    method = ""
+    bigger: list[str] = []
+    if first == "classic":
+        # about ten times faster than the sector-based detector and, after cornerSubPix, as
+        # accurate; it only accepts a board with its quiet zone, so it does not return a piece
+        # of a bigger board (checked once more by looking beyond the grid)
+        corners, timed_out = _classic(gray, size, limit)
+        method = "classic"
+        bigger = _continues(gray, corners, size) if corners is not None else []
     if corners is None or bigger:
         # the sector-based detector, with CALIB_CB_LARGER so that a bigger board shows its size
-        flags = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE
         sb_corners, seen, seen_grid = _sb(gray, size, flags)
         if seen is not None and seen_grid is not None:
             reason = _bigger_reason(gray, size, seen, seen_grid)
             oriented = _oriented(seen, size)
             return result(False, empty, reason, estimate_edge_width(gray), "", oriented)
-        if corners is None:
+        if corners is None and sb_corners is not None:
             corners, method = sb_corners, "sb"
-            bigger = _continues(gray, corners, size) if corners is not None else []
+            bigger = _continues(gray, corners, size)
+    if corners is None and first == "sb":
+        corners, timed_out = _classic(gray, size, limit)
+        method = "classic"
+        bigger = _continues(gray, corners, size) if corners is not None else []
     if corners is not None:
         if bigger:
             c, r = size

@@ -306,3 +306,34 @@ def test_stereo_agrees_with_opencv_fix_intrinsic():
     R, T = out[5], out[6]
     np.testing.assert_allclose(st.T_right_left.t, T.ravel(), rtol=1e-5, atol=1e-4)
     np.testing.assert_allclose(st.T_right_left.R, R, atol=1e-6)
+
+
+# ----------------------------------------------------------------------------- rendered images
+@pytest.mark.slow
+@pytest.mark.opencv
+@pytest.mark.parametrize(
+    ("model", "cam", "max_theta"),
+    [
+        ("kb4", KannalaBrandt(300.0, 300.5, 641.0, 481.0, k=(-0.03, 0.004, -0.0005, 0.0)), 80),
+        ("equisolid", Equisolid(290.0, 642.0, 478.0), 100),  # a 200-degree lens
+    ],
+)
+def test_rendered_boards_recover_the_truth_within_sigma(model, cam, max_theta):
+    from labkit.synthetic import render_board_image
+    from labkit.targets import detect_board
+
+    poses, _ = fisheye_scene(cam, 14, max_theta, np.random.default_rng(101))
+    views = []
+    for T in poses:
+        img, _ = render_board_image(cam, T, (9, 6), 30.0, image_size=SIZE)
+        det = detect_board(img, (9, 6))
+        if det.found:
+            views.append(det.corners)
+    assert len(views) >= 12
+    cal = calibrate_fisheye(BOARD, views, SIZE, model=model)
+    sigma = np.array([cal.std[n] for n in cal.param_names])
+    z = (cal.params - truth_of(cal, cam)) / sigma
+    assert np.abs(z).max() < 3.5, z
+    assert cal.rms < 0.15  # detection error on rendered boards, about 0.06 px
+    if model == "equisolid":
+        assert cal.max_incidence_deg > 90

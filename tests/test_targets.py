@@ -315,3 +315,18 @@ def test_corner_order_is_right_handed():
         dv = np.diff(g, axis=0).mean(axis=(0, 1))
         assert du[0] * dv[1] - du[1] * dv[0] > 0
         assert rms(det.corners, truth) < 0.1
+
+
+def test_classic_first_is_as_accurate_and_still_refuses_pieces():
+    rng = np.random.default_rng(9)
+    cam = make_camera(rng, distortion="mild")
+    for T in make_board_poses(rng, 3, board_points=BOARD, camera=cam):
+        img, truth = render_board_image(cam, T, (9, 6), 25.0)
+        det = detect_board(img, (9, 6), first="classic")
+        assert det.found and det.method == "classic" and rms(det.corners, truth) < 0.1
+        assert rms(det.corners, detect_board(img, (9, 6)).corners) < 0.02
+    img, _ = _big_board_images(1, seed=2)[0]
+    det = detect_board(img, (9, 6), first="classic")
+    assert not det.found and det.board_size == (13, 12)
+    with pytest.raises(ValueError, match="expected `first` to be 'sb' or 'classic'"):
+        detect_board(img, (9, 6), first="fast")

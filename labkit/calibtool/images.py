@@ -165,7 +165,7 @@ def _detect_one(path: Path, pattern: tuple[int, int]) -> tuple[Any, ...]:
     if img is None:
         return path.name, None, None, "cannot read the file as an image"
     size = (int(img.shape[1]), int(img.shape[0]))
-    det = detect_board(img, pattern)
+    det = detect_board(img, pattern, first="classic")  # the fast detector first
     return path.name, size, det, ""
 
 
