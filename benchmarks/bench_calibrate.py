@@ -182,9 +182,21 @@ def _fisheye(quick: bool) -> dict:
     out: dict = {}
     seeds = range(2 if quick else 5)
     z_kb, z_es, z_es_kb, rel, cv_ok, lab_t, cv_t, rough_fail = [], [], [], [], 0, [], [], 0
+    z_kb_wide, wide_inc = [], 0.0
     for s in seeds:
         rng = np.random.default_rng(100 + s)
+        # boards out to about 100 degrees off the axis: labkit only (cv2.fisheye uses atan)
         poses = _fisheye_poses(kb, board, 14, 80, rng, size)
+        views = []
+        for T in poses:
+            det = detect_board(render_board_image(kb, T, (9, 6), 30.0, image_size=size)[0], (9, 6))
+            if det.found:
+                views.append(det.corners)
+        cw = calibrate_fisheye(board, views, size, model="kb4")
+        z_kb_wide.append((cw.params - kb.params) / np.array([cw.std[n] for n in cw.param_names]))
+        wide_inc = max(wide_inc, cw.max_incidence_deg)
+        # boards within 85 degrees of the axis, which cv2.fisheye can represent
+        poses = _fisheye_poses(kb, board, 14, 50, rng, size)
         views = []
         for T in poses:
             det = detect_board(render_board_image(kb, T, (9, 6), 30.0, image_size=size)[0], (9, 6))
@@ -194,6 +206,9 @@ def _fisheye(quick: bool) -> dict:
         cal = calibrate_fisheye(board, views, size, model="kb4")
         lab_t.append(time.perf_counter() - t0)
         z_kb.append((cal.params - kb.params) / np.array([cal.std[n] for n in cal.param_names]))
+        out["kb4_under_90deg_max_incidence_deg"] = max(
+            out.get("kb4_under_90deg_max_incidence_deg", 0.0), cal.max_incidence_deg
+        )
         try:
             rms, ocv, tc = _cv_fisheye(board, views, size, kb.K, kb.coeffs)
             cv_t.append(tc)
@@ -223,11 +238,14 @@ def _fisheye(quick: bool) -> dict:
         out["equisolid_200deg_max_incidence_deg"] = max(
             out.get("equisolid_200deg_max_incidence_deg", 0.0), ce.max_incidence_deg
         )
-    zk, ze = np.array(z_kb), np.array(z_es)
+    zk, ze, zw = np.array(z_kb), np.array(z_es), np.array(z_kb_wide)
     out.update(
         {
             "kb4_truth_max_abs_z": float(np.abs(zk).max()),
             "kb4_truth_rms_z": float(np.sqrt(np.mean(zk**2))),
+            "kb4_wide_max_incidence_deg": float(wide_inc),
+            "kb4_wide_truth_max_abs_z": float(np.abs(zw).max()),
+            "kb4_wide_truth_rms_z": float(np.sqrt(np.mean(zw**2))),
             "equisolid_200deg_truth_max_abs_z": float(np.abs(ze).max()),
             "equisolid_200deg_truth_rms_z": float(np.sqrt(np.mean(ze**2))),
             "equisolid_200deg_kb4_rms_px": float(np.mean(z_es_kb)),

@@ -137,7 +137,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _import_estimators() -> None:
     import importlib
 
-    for name in ("labkit.calibtool.pipeline", "labkit.capture.coach", "labkit.diagnostics.views"):
+    for name in ("labkit.calibtool.pipeline", "labkit.capture.coach"):
         importlib.import_module(name)
 
 
@@ -168,7 +168,7 @@ def _print_result(run: Any, *, quiet: bool) -> None:
 
 
 def _print_numbers(run: Any, res: Any, *, quiet: bool) -> None:
-    from labkit.diagnostics.views import robust_outlier_flags
+    from labkit.robust import robust_z
 
     print(
         f"\nmodel: {run.model} ({len(run.names)} views, {sum(len(q) for q in res.image_points)}"
@@ -185,7 +185,8 @@ def _print_numbers(run: Any, res: Any, *, quiet: bool) -> None:
     print("\nparameters with 1 sigma:")
     print(res.summary())
     pv = np.asarray(res.per_view_rms, dtype=np.float64)
-    flags = robust_outlier_flags(pv)[0] if pv.size >= 3 else np.zeros(pv.size, dtype=bool)
+    # Iglewicz & Hoaglin's test, as labkit.diagnostics.robust_outlier_flags (lab 03)
+    flags = robust_z(pv) > 3.5 if pv.size >= 3 else np.zeros(pv.size, dtype=bool)
     if not quiet or flags.any():
         print("\nRMS per view (px):")
         width = max(len(n) for n in run.names)
