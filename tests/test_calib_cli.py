@@ -142,6 +142,8 @@ def test_bad_arguments_and_empty_folders(tmp_path, capsys):
     assert "--board COLUMNSxROWS" in capsys.readouterr().err
     assert main(["calibrate", "--images", str(tmp_path), "--square", "-2"]) == 2
     assert "--square must be positive" in capsys.readouterr().err
+    assert main(["calibrate", "--images", str(tmp_path), "--model", "kb4", "--skew"]) == 2
+    assert "--skew applies to the pinhole models only" in capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- the pipeline

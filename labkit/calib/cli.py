@@ -223,6 +223,12 @@ def run(args: argparse.Namespace) -> int:
         pattern = check_pattern_size(board_arg)
     except (TypeError, ValueError) as exc:
         return _fail(f"{exc}; pass --board COLUMNSxROWS counting inner corners, e.g. 9x6", 2)
+    if args.skew and args.model not in ("none", "radial2", "radial3", "brown4", "brown5", "auto"):
+        return _fail(
+            f"--skew applies to the pinhole models only; the fisheye model {args.model} has "
+            "none (drop --skew)",
+            2,
+        )
     square = args.square if args.square is not None else (images.square_size or 1.0)
     if not square > 0:
         return _fail(f"--square must be positive, got {square}", 2)
