@@ -53,12 +53,13 @@ def detect_corners(
     Uses ``labkit.targets.detect_board`` (fast mode, no diagnosis) when available, else
     ``cv2.findChessboardCornersSB``. The reason is empty when the board was found.
     """
+    detect: Any
     try:
-        from labkit.targets import detect_board
+        from labkit.targets import detect_board as detect
     except ImportError:
-        detect_board = None
-    if detect_board is not None:
-        det = detect_board(gray, pattern_size, diagnose=False)
+        detect = None
+    if detect is not None:
+        det = detect(gray, pattern_size, diagnose=False)
         if not det.found:
             return None, det.reason
         return np.asarray(det.corners, dtype=np.float64).reshape(-1, 2), ""
@@ -342,7 +343,7 @@ class CaptureCoach:
         prev, self._prev = self._prev, corners
         if corners is None:
             return fb(False, f"no board found ({why}): show the whole board, evenly lit, no glare")
-        sharp = cv2.estimateChessboardSharpness(
+        sharp: Any = cv2.estimateChessboardSharpness(
             gray, self.pattern_size, corners.reshape(-1, 1, 2).astype(np.float32)
         )
         edge = float(sharp[0][0])  # OpenCV reports 9999 when it cannot measure
@@ -451,8 +452,8 @@ class CaptureCoach:
         bgr = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
         h, w = gray.shape
         gx, gy = self.grid
-        heat = (self.counts > 0).astype(np.uint8) * 255
-        heat = cv2.resize(heat, (w, h), interpolation=cv2.INTER_NEAREST)
+        cells = (self.counts > 0).astype(np.uint8) * 255
+        heat = cv2.resize(cells, (w, h), interpolation=cv2.INTER_NEAREST)
         tint = bgr.copy()
         tint[heat > 0] = (0.6 * tint[heat > 0] + 0.4 * np.array([0, 180, 0])).astype(np.uint8)
         bgr = tint
