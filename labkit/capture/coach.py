@@ -53,12 +53,13 @@ def detect_corners(
     Uses ``labkit.targets.detect_board`` (fast mode, no diagnosis) when available, else
     ``cv2.findChessboardCornersSB``. The reason is empty when the board was found.
     """
+    detect: Any
     try:
-        from labkit.targets import detect_board
+        from labkit.targets import detect_board as detect
     except ImportError:
-        detect_board = None
-    if detect_board is not None:
-        det = detect_board(gray, pattern_size, diagnose=False)
+        detect = None
+    if detect is not None:
+        det = detect(gray, pattern_size, diagnose=False)
         if not det.found:
             return None, det.reason
         return np.asarray(det.corners, dtype=np.float64).reshape(-1, 2), ""
@@ -227,6 +228,16 @@ class CaptureCoach:
         else:
             return float("nan"), "unknown", float("nan")
         R, _ = cv2.Rodrigues(rvec)
+        return self.tilt_of_pose(R, tvec.reshape(3))
+
+    def tilt_of_pose(self, R: Any, t: Any) -> tuple[float, str, float]:
+        """Tilt (deg), tilt direction and distance of the board in pose ``R, t`` (board to camera).
+
+        The tilt is the angle between the board's normal and the optical axis; the
+        direction names the edge nearer the camera (:data:`TILT_DIRECTIONS`), ``"flat"``
+        below 15 degrees.
+        """
+        R = np.asarray(R, dtype=np.float64)
         n = R[:, 2]
         if n[2] > 0:  # make the normal face the camera
             n = -n
@@ -238,7 +249,7 @@ class CaptureCoach:
             direction = TILT_DIRECTIONS[0] if nx > 0 else TILT_DIRECTIONS[1]
         else:
             direction = TILT_DIRECTIONS[2] if ny > 0 else TILT_DIRECTIONS[3]
-        centre = R @ self.board_points.mean(axis=0) + tvec.reshape(3)
+        centre = R @ self.board_points.mean(axis=0) + np.asarray(t, dtype=np.float64).reshape(3)
         return tilt, direction, float(np.linalg.norm(centre))
 
     def _cells(self, corners: NDArray[np.float64]) -> set[tuple[int, int]]:
@@ -332,7 +343,7 @@ class CaptureCoach:
         prev, self._prev = self._prev, corners
         if corners is None:
             return fb(False, f"no board found ({why}): show the whole board, evenly lit, no glare")
-        sharp = cv2.estimateChessboardSharpness(
+        sharp: Any = cv2.estimateChessboardSharpness(
             gray, self.pattern_size, corners.reshape(-1, 1, 2).astype(np.float32)
         )
         edge = float(sharp[0][0])  # OpenCV reports 9999 when it cannot measure
@@ -396,7 +407,9 @@ class CaptureCoach:
             self.n_close_ups += 1
         self.accepted.append(corners)
 
-    def remember(self, corners: Any, image_size: tuple[int, int]) -> None:
+    def remember(
+        self, corners: Any, image_size: tuple[int, int], *, T_cam_board: Any = None
+    ) -> None:
         """Count a view kept earlier (e.g. when resuming a session) without re-detecting it.
 
         Parameters
@@ -405,6 +418,10 @@ class CaptureCoach:
             Its detected corners.
         image_size : (width, height)
             Size of its image.
+        T_cam_board : RigidTransform, optional, keyword-only
+            The board's pose if known (from a calibration: ``labkit calibrate`` judges the
+            finished collection by the coach's rules with the calibrated poses, which work
+            for fisheye lenses too); otherwise estimated with the nominal camera.
         """
         from labkit._validate import check_points
 
@@ -419,7 +436,10 @@ class CaptureCoach:
             self.image_size = size
         elif size != self.image_size:
             raise ValueError(f"image size {size} differs from the session's {self.image_size}")
-        tilt, direction, _ = self.board_pose(c)
+        if T_cam_board is not None:
+            tilt, direction, _ = self.tilt_of_pose(T_cam_board.R, T_cam_board.t)
+        else:
+            tilt, direction, _ = self.board_pose(c)
         area = float(cv2.contourArea(cv2.convexHull(c.astype(np.float32)))) / (size[0] * size[1])
         self._keep(c, tilt, direction, area)
 
@@ -432,8 +452,8 @@ class CaptureCoach:
         bgr = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
         h, w = gray.shape
         gx, gy = self.grid
-        heat = (self.counts > 0).astype(np.uint8) * 255
-        heat = cv2.resize(heat, (w, h), interpolation=cv2.INTER_NEAREST)
+        cells = (self.counts > 0).astype(np.uint8) * 255
+        heat = cv2.resize(cells, (w, h), interpolation=cv2.INTER_NEAREST)
         tint = bgr.copy()
         tint[heat > 0] = (0.6 * tint[heat > 0] + 0.4 * np.array([0, 180, 0])).astype(np.uint8)
         bgr = tint
