@@ -161,16 +161,22 @@ def backproject_to_plane(
     """
     T = _pose(T_cam_world, "T_cam_world")
     q = check_points(pixels, 2, name="pixels", min_n=0)
+    return _rays_to_planes(camera, q, T, np.full(q.shape[0], float(z_world)))
+
+
+def _rays_to_planes(
+    camera: Any, q: NDArray[np.float64], T: RigidTransform, z: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Intersect each pixel's ray with its own plane ``Z_W = z_i`` (see backproject_to_plane)."""
     v_world = camera.unproject(q) @ T.R  # rows: R^T v
     C = -T.R.T @ T.t
-    z = float(z_world)
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = (z - C[2]) / v_world[:, 2]
     bad = ~np.isfinite(lam) | (lam <= 0)
     if np.any(bad):
         i = int(np.argmax(bad))
         raise ValueError(
-            f"{int(bad.sum())} pixel ray(s) miss the plane Z_W = {z:g} (parallel to it or "
+            f"{int(bad.sum())} pixel ray(s) miss the plane Z_W = {z[i]:g} (parallel to it or "
             f"meeting it behind the camera), first pixels[{i}] = {q[i].tolist()}"
         )
     out = C + lam[:, None] * v_world
@@ -915,10 +921,15 @@ def calibrate_galvo_scanner(
     axis = check_vector(stage_axis_world, 3, name="stage_axis_world")
     axis = axis / np.linalg.norm(axis)
     z = (pos - float(reference_position)) * axis[2]
-    pts = []
-    for i, px in enumerate(stripe_pixels):
-        q = check_points(px, 2, name=f"stripe_pixels[{i}]", min_n=0)
-        pts.append(backproject_to_plane(camera, q, T_cw, z_world=float(z[i])))
+    qs = [
+        check_points(px, 2, name=f"stripe_pixels[{i}]", min_n=0)
+        for i, px in enumerate(stripe_pixels)
+    ]
+    counts = [q.shape[0] for q in qs]
+    # one unprojection for all stripes (undistortion is the costly part), then per plane
+    z_rows = np.repeat(z, counts)
+    all_pts = _rays_to_planes(camera, np.vstack(qs) if qs else np.empty((0, 2)), T_cw, z_rows)
+    pts = np.split(all_pts, np.cumsum(counts)[:-1])
     levels, which = _group_volts(U, float(volts_tol))
     m = levels.size
     if m < 3:

@@ -194,6 +194,19 @@ class GalvoMirror:
         return self._optics(volts)[2]
 
 
+_RAYS: dict[Any, RayCache] = {}
+
+
+def _ray_cache(camera: Any, image_size: tuple[int, int], supersample: int) -> RayCache:
+    """One :class:`RayCache` per camera model (unprojecting a frame's rays takes ~1 s)."""
+    key = (camera, tuple(image_size), int(supersample))
+    if key not in _RAYS:
+        if len(_RAYS) >= 4:
+            _RAYS.pop(next(iter(_RAYS)))
+        _RAYS[key] = RayCache(camera, image_size, supersample)
+    return _RAYS[key]
+
+
 class _SheetAtU0:
     """Adapter giving :func:`labkit.synthetic.laser.stripe_truth` a ``LaserPlaneModel`` face."""
 
@@ -388,9 +401,9 @@ class GalvoBench:
             q[:, 0] += check_rng(rng).normal(0.0, noise_px, q.shape[0])
         return q
 
-    @cached_property
+    @property
     def _rays(self) -> RayCache:
-        return RayCache(self.camera, self.image_size, 2)
+        return _ray_cache(self.camera, self.image_size, 2)
 
     @cached_property
     def _targets(self) -> dict[tuple[float, float], tuple[Any, ...]]:
@@ -776,6 +789,8 @@ def scan_objects(
     tc, idc, _ = _surface(objects, np.broadcast_to(C, p.shape), vu)
     keep &= (idc == idx) & (np.abs(tc - dist) < 1e-6 * np.maximum(dist, 1.0))
     p, idx = p[keep], idx[keep]
+    if p.shape[0] == 0:
+        return np.empty((0, 2)), np.empty((0, 3)), np.empty(0, dtype=np.intp)
     q = bench.camera.project(p, T_cam_world=bench.T_cam_world, invalid="nan")
     w, h = bench.image_size
     inside = np.all(np.isfinite(q), axis=1)
@@ -795,12 +810,12 @@ def render_objects(
     objects: Sequence[Sphere | Box],
     volts: float,
     *,
-    sheet_sigma: float = 0.4,
+    sheet_sigma: float = 0.5,
     peak: float = 200.0,
-    ambient: float = 0.12,
+    ambient: float = 0.05,
     noise_std: float = 0.0,
     rng: np.random.Generator | int | None = None,
-    supersample: int = 2,
+    supersample: int = 4,
 ) -> NDArray[np.uint8]:
     """Ray-cast the objects lit by the sheet at ``volts`` (black background), with shadows.
 
@@ -809,26 +824,51 @@ def render_objects(
     (no object in between, facing the laser), and the ambient light ``255 ambient
     albedo`` shades every surface.
     """
-    rays = (
-        bench._rays if supersample == 2 else RayCache(bench.camera, bench.image_size, supersample)
-    )
+    rays = _ray_cache(bench.camera, bench.image_size, supersample)
     T = bench.T_cam_world
-    v_world = rays.rays.astype(np.float64) @ T.R  # (H', W', 3) rows R^T v
-    C = bench.camera_centre_world
-    t, idx, normals = _surface(objects, C, v_world)
-    hit = np.isfinite(t)
-    albedo = np.zeros(t.shape)
-    for k, obj in enumerate(objects):
-        albedo[idx == k] = obj.albedo
-    light = np.where(hit, 255.0 * ambient * albedo, 0.0)
-    n, d = bench.plane_world(volts)
-    p = C + np.where(hit, t, 0.0)[..., None] * v_world
-    dist = p @ n - d
-    near = hit & (np.abs(dist) < 5.0 * sheet_sigma)
-    if np.any(near):
-        src = T.inverse.apply(bench.mirror.source_cam(volts)[None])[0]
-        lam = _lit(objects, p[near], normals[near], src)
-        light[near] += peak * albedo[near] * lam * np.exp(-0.5 * (dist[near] / sheet_sigma) ** 2)
+    ss = rays.supersample
+    w, h = bench.image_size
+    light = np.zeros((h * ss, w * ss))
+    # only the rays inside the objects' image bounding box are traced
+    corners = []
+    for obj in objects:
+        c, r = (
+            (obj.centre, obj.radius)
+            if isinstance(obj, Sphere)
+            else (
+                obj.T_world_box.t,
+                0.5 * float(np.linalg.norm(obj.size)),
+            )
+        )
+        cube = c + r * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+        corners.append(bench.camera.project(cube, T_cam_world=T, invalid="nan"))
+    q = np.vstack(corners)
+    q = q[np.all(np.isfinite(q), axis=1)]
+    if q.size:
+        u0_, v0_ = (np.floor(q.min(axis=0)) - 2).astype(int)
+        u1_, v1_ = (np.ceil(q.max(axis=0)) + 3).astype(int)
+        u0_, v0_ = max(u0_, 0), max(v0_, 0)
+        u1_, v1_ = min(u1_, w), min(v1_, h)
+    if q.size and u1_ > u0_ and v1_ > v0_:
+        sub = (slice(v0_ * ss, v1_ * ss), slice(u0_ * ss, u1_ * ss))
+        v_world = rays.rays[sub].astype(np.float64) @ T.R  # rows R^T v
+        C = bench.camera_centre_world
+        t, idx, normals = _surface(objects, C, v_world)
+        hit = np.isfinite(t)
+        albedo = np.zeros(t.shape)
+        for k, obj in enumerate(objects):
+            albedo[idx == k] = obj.albedo
+        part = np.where(hit, 255.0 * ambient * albedo, 0.0)
+        n, d = bench.plane_world(volts)
+        p = C + np.where(hit, t, 0.0)[..., None] * v_world
+        dist = p @ n - d
+        near = hit & (np.abs(dist) < 5.0 * sheet_sigma)
+        if np.any(near):
+            src = T.inverse.apply(bench.mirror.source_cam(volts)[None])[0]
+            lam = _lit(objects, p[near], normals[near], src)
+            sheet = np.exp(-0.5 * (dist[near] / sheet_sigma) ** 2)
+            part[near] += peak * albedo[near] * lam * sheet
+        light[sub] = part
     img = rays.downsample(light)
     if noise_std > 0:
         if rng is None:
