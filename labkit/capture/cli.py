@@ -7,6 +7,8 @@ Examples::
     labkit capture scan --port /dev/ttyACM0 --source 0 --voltages -10:10:21 --out scan/
     labkit capture scan --port sim --source virtual --voltages -10:10:21 \
         --positions 0:25:6 --out /tmp/scan
+    labkit capture scan --port sim --source virtual --bench seed --voltages -5:5:6 \
+        --positions 0:25:6 --out /tmp/galvo      # lab 05's bench (labkit.synthetic.galvo)
 
 ``--port sim`` starts a simulated galvo on a pseudo-terminal; with ``--source virtual`` the
 whole bench (camera, galvo, laser plane, stage) is simulated and the manifest holds the truth.
@@ -57,6 +59,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--manual-stage",
         action="store_true",
         help="prompt to move the stage by hand at each position",
+    )
+    sc.add_argument(
+        "--bench",
+        default=None,
+        choices=("seed", "ideal", "misaligned_stage", "mirror_offset"),
+        help="with --port sim --source virtual: the galvo bench of lab 05 "
+        "(labkit.synthetic.galvo) instead of the default stripe scene",
+    )
+    sc.add_argument(
+        "--noise", type=float, default=0.0, help="virtual bench: image noise (grey levels)"
     )
     sc.add_argument("--baud", type=int, default=115200)
     sc.add_argument("--timeout", type=float, default=1.0, help="galvo reply timeout (s)")
@@ -165,7 +177,12 @@ def _run_scan(args: argparse.Namespace) -> int:
             from labkit.capture.laser import VirtualScanner
 
             size = (args.width or 640, args.height or round((args.width or 640) * 3 / 4))
-            bench = stack.enter_context(VirtualScanner(image_size=size))
+            if args.bench is not None:
+                bench = stack.enter_context(
+                    VirtualScanner(bench=args.bench, noise_std=args.noise, rng=0)
+                )
+            else:
+                bench = stack.enter_context(VirtualScanner(image_size=size))
             port, camera = bench.port, bench.camera
             meta["truth"] = bench.truth()
             if positions is not None:

@@ -24,7 +24,13 @@ from labkit.models.laser import LaserPlaneModel
 from labkit.synthetic import RayCache
 from labkit.synthetic.laser import render_stripe_image, stripe_truth
 
-__all__ = ["LaserPlaneModel", "StripeScene", "SimulatedStage", "VirtualScanner"]
+__all__ = [
+    "LaserPlaneModel",
+    "StripeScene",
+    "BenchStripeScene",
+    "SimulatedStage",
+    "VirtualScanner",
+]
 
 
 class SimulatedStage:
@@ -121,6 +127,39 @@ class StripeScene:
         return image, truth
 
 
+class BenchStripeScene:
+    """The stripes of a :class:`labkit.synthetic.galvo.GalvoBench` as a VirtualCamera scene.
+
+    The pose is ``(volts, position)``: the voltage the galvo applies and the stage reading.
+    Frames come from :meth:`~labkit.synthetic.galvo.GalvoBench.render_stripe` (the mirror's
+    physics, the D/A gain, the stage's real direction); the truth holds the true sheet.
+    """
+
+    def __init__(self, bench: Any, *, noise_std: float = 0.0) -> None:
+        self.bench = bench
+        self.noise_std = float(noise_std)
+
+    def render(
+        self, camera: Any, pose: Any, image_size: tuple[int, int], rng: np.random.Generator | None
+    ) -> tuple[NDArray[np.uint8], dict[str, Any]]:
+        """Render the stripe at ``pose = (volts, position)``."""
+        volts, position = (float(v) for v in pose)
+        if tuple(image_size) != tuple(self.bench.image_size):
+            raise ValueError(
+                f"this bench renders {self.bench.image_size} frames, asked for {image_size}"
+            )
+        image = self.bench.render_stripe(volts, position, noise_std=self.noise_std, rng=rng)
+        n, d = self.bench.plane_world(volts)
+        truth = {
+            "volts": volts,
+            "position": position,
+            "angle_deg": float(self.bench.angle_deg(volts)[0]),
+            "plane_world": [*np.asarray(n).tolist(), float(d)],
+            "stripe_px": self.bench.stripe_pixels(volts, position),
+        }
+        return image, truth
+
+
 class VirtualScanner:
     """The seed's bench in software: camera, galvo (on a real pty), laser plane, stage, target.
 
@@ -151,10 +190,26 @@ class VirtualScanner:
         latency_s: float = 0.0,
         noise_std: float = 0.0,
         rng: np.random.Generator | int | None = None,
+        bench: Any = None,
         **scene_options: Any,
     ) -> None:
         from labkit.capture.simulated_galvo import SimulatedGalvo
 
+        if bench is not None:  # a labkit.synthetic.galvo bench (or the name of one)
+            if isinstance(bench, str):
+                from labkit.synthetic.galvo import make_galvo_bench
+
+                bench = make_galvo_bench(bench)
+            self.bench: Any = bench
+            self.camera_model = bench.camera
+            self.scene: Any = BenchStripeScene(bench, noise_std=noise_std)
+            self.galvo = SimulatedGalvo(latency_s=latency_s)
+            self.stage = SimulatedStage()
+            self.camera = VirtualCamera(
+                self.camera_model, self.scene, self._state, image_size=bench.image_size, rng=rng
+            )
+            return
+        self.bench = None
         self.camera_model = camera_model or default_camera(image_size, fov_deg=50.0)
         if laser is None:
             # galvo 150 mm to the right of the camera, shaft vertical, plane facing the camera's x
@@ -185,11 +240,13 @@ class VirtualScanner:
 
     @property
     def laser(self) -> LaserPlaneModel:
-        """The true laser-plane model."""
+        """The true laser-plane model (the default bench; a galvo bench has :attr:`bench`)."""
         return self.scene.laser
 
     def truth(self) -> dict[str, Any]:
         """JSON-ready ground truth of the bench (for a manifest)."""
+        if self.bench is not None:
+            return {"galvo_bench": self.bench.truth()}
         return {
             "laser": self.laser.as_dict(),
             "T_cam_target0": self.scene.T_cam_target0.as_matrix().tolist(),

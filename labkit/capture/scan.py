@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,7 @@ from numpy.typing import ArrayLike
 from labkit._validate import check_positive
 from labkit.capture.session import CaptureSession
 
-__all__ = ["scan", "parse_range"]
+__all__ = ["scan", "parse_range", "read_scan", "ScanFrames"]
 
 
 def parse_range(text: str) -> list[float]:
@@ -203,3 +204,63 @@ def scan(
         raise
     session.update(complete=True)
     return session
+
+
+@dataclass(frozen=True)
+class ScanFrames:
+    """The frames of a galvo scan session (:func:`read_scan`).
+
+    Attributes
+    ----------
+    images : list of ndarray
+        The frames, in capture order.
+    volts : (S,) ndarray
+        The voltage the galvo reported as applied (``voltage_applied``; the DAC's
+        quantised value), else the one asked for.
+    positions : (S,) ndarray
+        Stage readings (NaN without a stage).
+    manifest : dict
+        The session's manifest (plan, galvo, camera, a virtual bench's truth).
+    """
+
+    images: list[Any]
+    volts: Any
+    positions: Any
+    manifest: dict[str, Any]
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+
+def read_scan(path: str | os.PathLike[str], *, grey: bool = True) -> ScanFrames:
+    """Read a scan written by :func:`scan` (or ``labkit capture scan``): frames, volts, positions.
+
+    Parameters
+    ----------
+    path : path
+        The session folder.
+    grey : bool, keyword-only
+        Convert colour frames to grey (a laser's colour channel may be better: pass
+        ``grey=False`` and pick it).
+
+    Raises
+    ------
+    ValueError
+        If the folder holds no galvo scan.
+    """
+    import cv2
+
+    session = CaptureSession.open(path)
+    if session.manifest.get("kind") != "galvo-scan":
+        raise ValueError(f"{path} holds no galvo scan (kind {session.manifest.get('kind')!r})")
+    images, volts, positions = [], [], []
+    for i, rec in enumerate(session.frames):
+        img = session.read_frame(i)
+        if grey and img.ndim == 3:
+            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+        images.append(img)
+        applied = rec.get("voltage_applied")
+        volts.append(float(rec["voltage"] if applied is None else applied))
+        p = rec.get("position")
+        positions.append(float("nan") if p is None else float(p))
+    return ScanFrames(images, np.array(volts), np.array(positions), dict(session.manifest))
