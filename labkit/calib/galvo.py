@@ -754,6 +754,17 @@ class GalvoCalibration(CalibrationResult):
             invalid=invalid,
         )
 
+    def summary(self) -> str:
+        """Return a short table: each parameter with its 1 sigma, then the RMS (mm)."""
+        std = self.std
+        units = {"rx": "rad", "ry": "rad", "rz": "rad", "ox": "mm", "oz": "mm", "a": "V/deg"}
+        lines = [
+            f"{n:>8} = {v:12.6f} +- {std[n]:.6f} {units.get(n, '')} (1 sigma)"
+            for n, v in zip(self.param_names, self.params, strict=True)
+        ]
+        lines.append(f"     rms = {self.rms:.6f} mm (stripe points to their laser planes)")
+        return "\n".join(lines)
+
     def __repr__(self) -> str:
         sa = self.std.get("a", float("nan"))
         return (

@@ -207,6 +207,25 @@ def _ray_cache(camera: Any, image_size: tuple[int, int], supersample: int) -> Ra
     return _RAYS[key]
 
 
+_BOX_RAYS: dict[Any, NDArray[np.float64]] = {}
+
+
+def _box_rays(camera: Any, box: tuple[int, int, int, int], ss: int) -> NDArray[np.float64]:
+    """Unit rays of the sub-pixels of an image box (cached: a scan repeats the same box)."""
+    key = (camera, box, ss)
+    if key not in _BOX_RAYS:
+        if len(_BOX_RAYS) >= 8:
+            _BOX_RAYS.pop(next(iter(_BOX_RAYS)))
+        u0, v0, u1, v1 = box
+        off = (np.arange(ss) + 0.5) / ss - 0.5
+        us = (np.arange(u0, u1)[:, None] + off[None, :]).ravel()
+        vs = (np.arange(v0, v1)[:, None] + off[None, :]).ravel()
+        uu, vv = np.meshgrid(us, vs)
+        rays = camera.unproject(np.column_stack([uu.ravel(), vv.ravel()]), invalid="nan")
+        _BOX_RAYS[key] = rays.reshape(vv.shape + (3,))
+    return _BOX_RAYS[key]
+
+
 class _SheetAtU0:
     """Adapter giving :func:`labkit.synthetic.laser.stripe_truth` a ``LaserPlaneModel`` face."""
 
@@ -824,9 +843,10 @@ def render_objects(
     (no object in between, facing the laser), and the ambient light ``255 ambient
     albedo`` shades every surface.
     """
-    rays = _ray_cache(bench.camera, bench.image_size, supersample)
     T = bench.T_cam_world
-    ss = rays.supersample
+    ss = int(supersample)
+    if ss < 1:
+        raise ValueError(f"expected `supersample` >= 1, got {supersample!r}")
     w, h = bench.image_size
     light = np.zeros((h * ss, w * ss))
     # only the rays inside the objects' image bounding box are traced
@@ -845,13 +865,14 @@ def render_objects(
     q = np.vstack(corners)
     q = q[np.all(np.isfinite(q), axis=1)]
     if q.size:
-        u0_, v0_ = (np.floor(q.min(axis=0)) - 2).astype(int)
-        u1_, v1_ = (np.ceil(q.max(axis=0)) + 3).astype(int)
+        u0_, v0_ = (int(x) for x in np.floor(q.min(axis=0)) - 2)
+        u1_, v1_ = (int(x) for x in np.ceil(q.max(axis=0)) + 3)
         u0_, v0_ = max(u0_, 0), max(v0_, 0)
         u1_, v1_ = min(u1_, w), min(v1_, h)
     if q.size and u1_ > u0_ and v1_ > v0_:
         sub = (slice(v0_ * ss, v1_ * ss), slice(u0_ * ss, u1_ * ss))
-        v_world = rays.rays[sub].astype(np.float64) @ T.R  # rows R^T v
+        v_cam = _box_rays(bench.camera, (u0_, v0_, u1_, v1_), ss)
+        v_world = v_cam @ T.R  # rows R^T v
         C = bench.camera_centre_world
         t, idx, normals = _surface(objects, C, v_world)
         hit = np.isfinite(t)
@@ -869,7 +890,7 @@ def render_objects(
             sheet = np.exp(-0.5 * (dist[near] / sheet_sigma) ** 2)
             part[near] += peak * albedo[near] * lam * sheet
         light[sub] = part
-    img = rays.downsample(light)
+    img = light.reshape(h, ss, w, ss).mean(axis=(1, 3))
     if noise_std > 0:
         if rng is None:
             raise ValueError("`noise_std` > 0 needs `rng`")
