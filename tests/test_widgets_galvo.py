@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from labkit.widgets import MAIN_WIDGET_CLASS

@@ -211,7 +211,7 @@ _BOX_RAYS: dict[Any, NDArray[np.float64]] = {}
 
 
 def _box_rays(camera: Any, box: tuple[int, int, int, int], ss: int) -> NDArray[np.float64]:
-    """Unit rays of the sub-pixels of an image box (cached: a scan repeats the same box)."""
+    """Return the unit rays of an image box's sub-pixels (cached: scans repeat the box)."""
     key = (camera, box, ss)
     if key not in _BOX_RAYS:
         if len(_BOX_RAYS) >= 8:
