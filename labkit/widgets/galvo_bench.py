@@ -156,12 +156,12 @@ def _planes_panel(ax3: Any, cal: Any) -> None:
         n, d = n_all[j], d_all[j]
         X = (d - n[1] * Y - n[2] * Z) / n[0]
         ax3.plot(X, Y, Z, "-", lw=1, color=col, label=f"{u:+.0f} V")
-    ax3.set_xlabel("X_W (mm)", fontsize=9)
-    ax3.set_ylabel("Y_W (mm)", fontsize=9)
-    ax3.set_zlabel("Z_W (mm)", fontsize=9)
-    ax3.tick_params(labelsize=8)
+    ax3.set_xlabel("X_W (mm)", fontsize=10)
+    ax3.set_ylabel("Y_W (mm)", fontsize=10)
+    ax3.set_zlabel("Z_W (mm)", fontsize=10)
+    ax3.tick_params(labelsize=9)
     ax3.set_title("stripe points and fitted laser planes", fontsize=11)
-    ax3.legend(fontsize=8, loc="upper left", ncol=2)
+    ax3.legend(fontsize=9, loc="upper left", ncol=2)
     ax3.view_init(elev=18, azim=-60)
 
 
@@ -297,7 +297,7 @@ def galvo_bench_explorer(*, case: str = "seed", seed: int = 0) -> Any:
         readout_format=".2f",
     )
     spec = widgets.ToggleButtons(
-        options=[("calibrated a", False), ("specification a = 1 V/deg", True)],
+        options=[("calibrated a", False), ("spec: 1 V/deg", True)],
         value=defaults["spec"],
         description="measure with",
         style=style,
