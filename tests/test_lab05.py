@@ -211,3 +211,16 @@ def test_the_seed_s_findings_are_reproduced():
     far = rms_gauge[t.gauge_angle > 15].mean()
     near = rms_gauge[t.gauge_angle < 8].mean()
     assert slope > 0 and far > 1.5 * near
+
+
+def test_a_mistake_written_differently_is_still_named():
+    """The student's arccos without the norms and with np.polyfit: not bit-equal, still named."""
+    ex = LAB.exercise("scale_factor")
+    case = ex.public_cases()[2]
+    volts, normals, _ = case.args
+    th = np.degrees(np.arccos(np.clip(normals @ normals[0], -1, 1)))
+    s, c = np.polyfit(volts, th, 1)
+    r = th - np.polyval([s, c], volts)
+    sig = np.sqrt(r @ r / (len(th) - 2) / np.sum((volts - np.mean(volts)) ** 2))
+    out = ex.judge((1 / s, sig / s**2), ex.reference(*case.args), case)
+    assert not out.passed and out.message.endswith("[arccos]")

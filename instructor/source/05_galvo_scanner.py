@@ -855,9 +855,15 @@ from labkit.capture import GalvoController
 from labkit.capture.laser import VirtualScanner
 from labkit.capture.scan import read_scan, scan
 
-scan_dir = tempfile.mkdtemp(prefix="lab05_scan_")
-with VirtualScanner(bench="seed", noise_std=2.0, rng=3) as vs:
-    with GalvoController(vs.port, timeout_s=2.0) as galvo:
+
+def scan_simulated_galvo(out):
+    """Run the seed's scan through SimulatedGalvo (a pseudo-terminal); None without one."""
+    try:
+        bench_hw = VirtualScanner(bench="seed", noise_std=2.0, rng=3)
+    except OSError as exc:  # e.g. a sandbox without /dev/ptmx
+        print(f"no pseudo-terminal here ({exc.strerror}): the hardware path is skipped")
+        return None
+    with bench_hw as vs, GalvoController(vs.port, timeout_s=2.0) as galvo:
         print(galvo.identify())
         scan(
             galvo,
@@ -866,18 +872,22 @@ with VirtualScanner(bench="seed", noise_std=2.0, rng=3) as vs:
             positions=SEED_POSITIONS,
             stage=vs.stage,
             settle_s=0.0,
-            out=scan_dir,
+            out=out,
             meta={"truth": vs.truth()},
         )
-frames = read_scan(scan_dir)
-print(f"{len(frames)} frames; applied voltages {np.unique(frames.volts).round(4)} V")
-hw_px = [centre_fn(im, 100.0, 5) for im in frames.images]
-hw = calibrate_galvo_scanner(camera, hw_px, frames.volts, frames.positions, T_cam_world)
-print(hw)
-print(
-    f"a error {100 * (hw.volts_per_deg / bench.volts_per_deg - 1):+.3f} % "
-    "(the voltages are the DAC's 12-bit steps, as on hardware)"
-)
+    return read_scan(out)
+
+
+frames = scan_simulated_galvo(tempfile.mkdtemp(prefix="lab05_scan_"))
+if frames is not None:
+    print(f"{len(frames)} frames; applied voltages {np.unique(frames.volts).round(4)} V")
+    hw_px = [centre_fn(im, 100.0, 5) for im in frames.images]
+    hw = calibrate_galvo_scanner(camera, hw_px, frames.volts, frames.positions, T_cam_world)
+    print(hw)
+    print(
+        f"a error {100 * (hw.volts_per_deg / bench.volts_per_deg - 1):+.3f} % "
+        "(the voltages are the DAC's 12-bit steps, as on hardware)"
+    )
 
 # %% [markdown]
 # ## 11. Explore

@@ -51,12 +51,37 @@ class Mistake:
     fn: Callable[..., Any]
 
 
+def _flat(x: Any) -> np.ndarray | None:
+    """All numbers of a (nested) output as one float vector, or None if not numeric."""
+    if isinstance(x, (tuple, list)):
+        parts = [_flat(v) for v in x]
+        if any(p is None for p in parts):
+            return None
+        return np.concatenate(parts) if parts else np.zeros(0)
+    try:
+        return np.asarray(x, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return None
+
+
+def _distance(a: Any, b: Any) -> float:
+    """Largest absolute difference of two outputs of the same shape (inf if not comparable)."""
+    fa, fb = _flat(a), _flat(b)
+    if fa is None or fb is None or fa.shape != fb.shape:
+        return float("inf")
+    same = (fa == fb) | (np.isnan(fa) & np.isnan(fb))
+    with np.errstate(invalid="ignore"):
+        d = np.where(same, 0.0, np.abs(fa - fb))
+    return float(np.max(d)) if d.size else 0.0
+
+
 def diagnosing(
     compare: Callable[[Any, Any, Case], Outcome] | None,
     mistakes: Sequence[Mistake],
     *,
     rtol: float,
     atol: float,
+    sign_free: bool = False,
 ) -> Callable[[Any, Any, Case], Outcome]:
     """Wrap a comparison so that a failing answer that matches a catalogued mistake is named.
 
@@ -67,11 +92,21 @@ def diagnosing(
         ``rtol``, ``atol``).
     mistakes : sequence of Mistake
     rtol, atol : float
-        Tolerances for matching an answer with a mistake's output.
+        The exercise's tolerances.
+    sign_free : bool, keyword-only
+        The answer is defined up to its sign (a plane ``(n, d)``): compare with both.
 
     Returns
     -------
     callable ``(got, expected, case) -> Outcome``
+
+    Notes
+    -----
+    A failing answer is attributed to the catalogued mistake whose output on the same
+    inputs it is closest to, if it is at least twenty times closer to it than to the
+    expected answer (or within the exercise's tolerance of it): a mistake implemented a
+    little differently (another formula, another library) is still recognised, an
+    unrelated wrong answer is not.
 
     Examples
     --------
@@ -87,10 +122,20 @@ def diagnosing(
             return compare(got, expected, case)
         return compare_outputs(got, expected, rtol=rtol, atol=atol)
 
+    def distance(got: Any, other: Any) -> float:
+        d = _distance(got, other)
+        if sign_free:
+            g = _flat(got)
+            if g is not None:
+                d = min(d, _distance(-g, _flat(other)))
+        return d
+
     def judge(got: Any, expected: Any, case: Case) -> Outcome:
         out = base(got, expected, case)
         if out.passed:
             return out
+        d_exp = distance(got, expected)
+        best: tuple[float, Mistake] | None = None
         for m in mistakes:
             try:
                 with warnings.catch_warnings(), np.errstate(all="ignore"):
@@ -99,7 +144,16 @@ def diagnosing(
             except Exception:  # noqa: BLE001 - a mistake that cannot run names nothing
                 continue
             if base(got, wrong, case).passed:
-                return Outcome(False, f"{out.message} -- this looks like {m.message} [{m.name}]")
-        return out
+                d = 0.0
+            else:
+                d = distance(got, wrong)
+                if not d <= d_exp / 20:
+                    continue
+            if best is None or d < best[0]:
+                best = (d, m)
+        if best is None:
+            return out
+        m = best[1]
+        return Outcome(False, f"{out.message} -- this looks like {m.message} [{m.name}]")
 
     return judge

@@ -654,7 +654,9 @@ MISTAKES: dict[str, tuple[Mistake, ...]] = {
 
 
 def _judge(name: str, rtol: float, atol: float, compare: Any = None) -> Any:
-    return diagnosing(compare, MISTAKES[name], rtol=rtol, atol=atol)
+    return diagnosing(
+        compare, MISTAKES[name], rtol=rtol, atol=atol, sign_free=name == "fit_laser_plane"
+    )
 
 
 def _plane_compare(rtol: float, atol: float) -> Any:
