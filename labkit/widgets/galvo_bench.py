@@ -52,6 +52,13 @@ def _bench(case: str, tilt: float) -> Any:
     return make_galvo_bench(case, stage_tilt_deg=tilt if tilt else None)
 
 
+@lru_cache(maxsize=8)
+def _exact_pixels(case: str, tilt: float) -> list[NDArray[np.float64]]:
+    from labkit.exercises.lab05.scene import noisy_pixels, seed_scan
+
+    return noisy_pixels(_bench(case, tilt), *seed_scan())
+
+
 @lru_cache(maxsize=16)
 def _calibration(case: str, tilt: float, noise_px: float, seed: int) -> Any:
     from labkit.exercises.lab05.scene import calibrate_from_pixels, noisy_pixels, seed_scan
@@ -59,7 +66,8 @@ def _calibration(case: str, tilt: float, noise_px: float, seed: int) -> Any:
     bench = _bench(case, tilt)
     U, s = seed_scan()
     rng = np.random.default_rng(seed)
-    px = noisy_pixels(bench, U, s, noise_px=noise_px, rng=rng)
+    exact = _exact_pixels(case, tilt)
+    px = noisy_pixels(bench, U, s, noise_px=noise_px, rng=rng, exact=exact)
     return calibrate_from_pixels(bench, px, U, s)
 
 
@@ -147,7 +155,7 @@ def _planes_panel(ax3: Any, cal: Any) -> None:
             [p for p, uu in zip(cal.stripe_points, _volts_of(cal), strict=True) if uu == u]
         )
         col = colours[j % 10]
-        ax3.plot(pts[::25, 0], pts[::25, 1], pts[::25, 2], ".", ms=2, color=col)
+        ax3.plot(pts[::60, 0], pts[::60, 1], pts[::60, 2], ".", ms=2, color=col)
         # outline of the fitted plane over the stripe points' extent
         y = [pts[:, 1].min(), pts[:, 1].max()]
         z = [pts[:, 2].min(), pts[:, 2].max()]
