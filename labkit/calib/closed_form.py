@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_matrix, check_points
 from labkit.errors import DegenerateConfigurationError
-from labkit.geometry import nearest_rotation
+from labkit.models import PinholeCamera
 
 __all__ = [
     "DISTORTION_MODELS",
@@ -46,6 +46,7 @@ __all__ = [
     "zhang_v_matrix",
     "K_from_B",
     "min_views",
+    "pixel_conditioning",
     "intrinsics_from_homographies",
     "extrinsics_from_homography",
     "extrinsics_from_homographies",
@@ -88,18 +89,8 @@ def v_ij(H: ArrayLike, i: int, j: int) -> NDArray[np.float64]:
     >>> v_ij(np.eye(3), 0, 0)
     array([1., 0., 0., 0., 0., 0.])
     """
-    H = check_matrix(H, (3, 3), name="H")
-    a, b = H[:, i], H[:, j]
-    return np.array(
-        [
-            a[0] * b[0],
-            a[0] * b[1] + a[1] * b[0],
-            a[1] * b[1],
-            a[2] * b[0] + a[0] * b[2],
-            a[2] * b[1] + a[1] * b[2],
-            a[2] * b[2],
-        ]
-    )
+    Hm = check_matrix(H, (3, 3), name="H")
+    return _v_rows(Hm[None, :, i], Hm[None, :, j])[0]
 
 
 def _check_homographies(Hs: Any) -> list[NDArray[np.float64]]:
@@ -136,11 +127,27 @@ def zhang_v_matrix(Hs: ArrayLike) -> NDArray[np.float64]:
     >>> zhang_v_matrix([np.eye(3)]).shape
     (2, 6)
     """
-    rows = []
-    for H in _check_homographies(Hs):
-        rows.append(v_ij(H, 0, 1))
-        rows.append(v_ij(H, 0, 0) - v_ij(H, 1, 1))
-    return np.array(rows)
+    H = np.array(_check_homographies(Hs))
+    V = np.empty((2 * H.shape[0], 6))
+    h1, h2 = H[:, :, 0], H[:, :, 1]
+    V[0::2] = _v_rows(h1, h2)
+    V[1::2] = _v_rows(h1, h1) - _v_rows(h2, h2)
+    return V
+
+
+def _v_rows(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`v_ij` of columns ``a = h_i``, ``b = h_j`` of many homographies (rows)."""
+    return np.stack(
+        [
+            a[:, 0] * b[:, 0],
+            a[:, 0] * b[:, 1] + a[:, 1] * b[:, 0],
+            a[:, 1] * b[:, 1],
+            a[:, 2] * b[:, 0] + a[:, 0] * b[:, 2],
+            a[:, 2] * b[:, 1] + a[:, 1] * b[:, 2],
+            a[:, 2] * b[:, 2],
+        ],
+        axis=1,
+    )
 
 
 def K_from_B(B: ArrayLike) -> NDArray[np.float64]:
@@ -179,11 +186,13 @@ def K_from_B(B: ArrayLike) -> NDArray[np.float64]:
            [  0., 480., 240.],
            [  0.,   0.,   1.]])
     """
-    B = check_matrix(B, (3, 3), name="B")
-    B = 0.5 * (B + B.T)
-    if B[0, 0] < 0:
-        B = -B
-    B11, B12, B22, B13, B23, B33 = B[0, 0], B[0, 1], B[1, 1], B[0, 2], B[1, 2], B[2, 2]
+    Bm = check_matrix(B, (3, 3), name="B")
+    Bm = 0.5 * (Bm + Bm.T)
+    if Bm[0, 0] < 0:
+        Bm = -Bm
+    B11, B12, B22, B13, B23, B33 = (
+        float(Bm[i, j]) for i, j in ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
+    )
     den = B11 * B22 - B12**2
     if not (B11 > 0 and den > 0):
         raise DegenerateConfigurationError(
@@ -206,10 +215,20 @@ def K_from_B(B: ArrayLike) -> NDArray[np.float64]:
     return np.array([[alpha, gamma, u0], [0.0, beta, v0], [0.0, 0.0, 1.0]])
 
 
-def _preconditioner(
+def pixel_conditioning(
     Hs: Sequence[NDArray[np.float64]], image_size: tuple[int, int] | None
 ) -> NDArray[np.float64]:
-    """Affine N (pixels -> ~unit coordinates) so V is well conditioned; K = N^-1 K'."""
+    """Affine ``N`` (pixels -> coordinates of order one) so ``V`` is well conditioned.
+
+    Centre of the image (or of the boards' origins) to 0, half its size to 1; a homography
+    ``H`` becomes ``N H`` and the intrinsics ``N K`` (Hartley's remedy), so
+    ``K = N^-1 K'`` exactly.
+
+    Examples
+    --------
+    >>> pixel_conditioning([np.eye(3)], (640, 480)) @ [319.5, 239.5, 1.0]
+    array([0., 0., 1.])
+    """
     if image_size is not None:
         w, h = image_size
         c = np.array([(w - 1) / 2.0, (h - 1) / 2.0])
@@ -284,7 +303,7 @@ def intrinsics_from_homographies(
             f"({'free skew: 5' if skew else 'zero skew: 4'} unknowns, 2 equations per view); "
             f"add views with the board at different tilts"
         )
-    N = _preconditioner(H_list, image_size)
+    N = pixel_conditioning(H_list, image_size)
     Hn = [N @ H for H in H_list]
     Hn = [H / np.linalg.norm(H) for H in Hn]
     V = zhang_v_matrix(Hn)
@@ -340,13 +359,8 @@ def extrinsics_from_homography(
     """
     K = check_matrix(K, (3, 3), name="K")
     H = check_matrix(H, (3, 3), name="H")
-    M = np.linalg.solve(K, H)
-    lam = 1.0 / np.linalg.norm(M[:, 0])
-    if M[2, 2] * lam < 0:
-        lam = -lam
-    r1, r2, t = lam * M[:, 0], lam * M[:, 1], lam * M[:, 2]
-    R = nearest_rotation(np.column_stack([r1, r2, np.cross(r1, r2)]))
-    return R, t
+    R, t = extrinsics_from_homographies(K, H[None])
+    return R[0], t[0]
 
 
 def extrinsics_from_homographies(
@@ -415,13 +429,16 @@ def fit_distortion_linear(
     Notes
     -----
     Given the ideal normalised point ``x = K^-1 q_ideal``, the distorted pixel is linear in
-    the coefficients. For Zhang's two radial terms (zero skew) each point gives::
+    the coefficients (:class:`labkit.models.BrownConrady`), so each point gives two rows
+    of a linear system whose columns are the projection's derivative by the coefficients
+    (:meth:`labkit.models.PinholeCamera.project_params`). For Zhang's two radial terms
+    (zero skew)::
 
         [(u - u0) r^2   (u - u0) r^4] [k1]   [u_obs - u]
         [(v - v0) r^2   (v - v0) r^4] [k2] = [v_obs - v]
 
-    solved with ``numpy.linalg.lstsq`` (SVD). The other models add the columns of ``r^6`` and
-    of the tangential terms ``2xy``, ``r^2 + 2x^2``, ``r^2 + 2y^2`` scaled by the focal lengths.
+    solved with ``numpy.linalg.lstsq`` (SVD); the other models add the columns of ``k3`` and
+    of the tangential terms.
 
     Examples
     --------
@@ -443,15 +460,14 @@ def fit_distortion_linear(
     if not names:
         return out
     xn = np.linalg.solve(K, np.vstack([qi.T, np.ones(len(qi))]))
-    x, y = xn[0] / xn[2], xn[1] / xn[2]
-    r2 = x * x + y * y
-    cols_x = {"k1": x * r2, "k2": x * r2**2, "k3": x * r2**3, "p1": 2 * x * y, "p2": r2 + 2 * x * x}
-    cols_y = {"k1": y * r2, "k2": y * r2**2, "k3": y * r2**3, "p1": r2 + 2 * y * y, "p2": 2 * x * y}
-    fx, s, fy = K[0, 0], K[0, 1], K[1, 1]
-    A = np.zeros((2 * len(x), len(names)))
+    p = np.column_stack([xn[0] / xn[2], xn[1] / xn[2], np.ones(len(qi))])
+    # the distorted pixel is linear in the coefficients: its columns are the model's
+    # derivative by them (labkit.models.PinholeCamera.project_params) at zero distortion
+    _, _, J = PinholeCamera.project_params(PinholeCamera.from_K(K).params, p, jacobians=True)
+    A = np.zeros((2 * len(p), len(names)))
     for c, nm in enumerate(names):
-        A[0::2, c] = fx * cols_x[nm] + s * cols_y[nm]
-        A[1::2, c] = fy * cols_y[nm]
+        A[0::2, c] = J[:, 0, 5 + _COEFF_INDEX[nm]]
+        A[1::2, c] = J[:, 1, 5 + _COEFF_INDEX[nm]]
     rhs = (qo - qi).ravel()
     coef, *_ = np.linalg.lstsq(A, rhs, rcond=None)
     for nm, v in zip(names, coef, strict=False):
@@ -498,7 +514,7 @@ def check_not_parallel(
     ...
     labkit.errors.DegenerateConfigurationError: all 2 boards are (nearly) parallel ...
     """
-    N = _preconditioner(Hs, image_size)
+    N = pixel_conditioning(list(Hs), image_size)
     NH = np.asarray([N @ H for H in Hs])
     e3 = np.broadcast_to([0.0, 0.0, 1.0], (len(NH), 3))[:, :, None]
     lines = np.linalg.solve(NH.transpose(0, 2, 1), e3)[:, :, 0]
