@@ -22,6 +22,7 @@ ALLOWED: dict[str, set[str]] = {
     "labkit.labformat": set(),
     "labkit.models": {"labkit.geometry"},
     "labkit.targets": {"labkit.geometry", "labkit.models"},
+    "labkit.stripes": set(),
     "labkit.synthetic": {"labkit.geometry", "labkit.models"},
     "labkit.calib": {"labkit.geometry", "labkit.models"},
     "labkit.sky": {
@@ -37,6 +38,7 @@ ALLOWED: dict[str, set[str]] = {
         "labkit.models",
         "labkit.synthetic",
         "labkit.targets",
+        "labkit.stripes",
         "labkit.calib",
         "labkit.data",
     },
@@ -49,6 +51,7 @@ _CORE = {
     "labkit.synthetic",
     "labkit.sky",
     "labkit.targets",
+    "labkit.stripes",
     "labkit.data",
 }
 ALLOWED["labkit.exercises"] = _CORE | {"labkit.labformat"}
