@@ -26,6 +26,8 @@ ESTIMATOR_RESULTS = {
     "labkit.calib.stereo": "StereoCalibration",
     "labkit.calib.board_pose": "BoardPoseFit",
     "labkit.calib.posture": "StarPostureResult",
+    "labkit.calib.galvo": "GalvoCalibration",
+    "labkit.calib.surfaces": "SphereFit",
 }
 
 #: Argument names that hold 3-D data, 2-D data and a camera model.
