@@ -275,6 +275,16 @@ def pixels_to_plane(pixels, K, dist, T_cam_world, z_w):
 labkit.check("pixels_to_plane")
 
 # %% [markdown]
+# <details><summary><b>Self-check:</b> a stripe pixel near the image corner is 0.3 px off
+# after a 5-iteration undistortion. How far off is its 3-D point on a board 450 mm away?
+# </summary>
+#
+# One pixel spans about $450/686 \approx 0.66$ mm on the board at this focal length, so
+# 0.3 px is about 0.2 mm along the board — as large as the whole calibration's budget.
+# Undistortion must converge.
+# </details>
+
+# %% [markdown]
 # ## 4. Laser planes
 #
 # The seed's protocol: the stage moves six times by 5 mm; at each position the galvo is
@@ -653,6 +663,16 @@ def triangulate_stripe(pixels, volts, K, dist, T_cam_world, T_world_galvo, a, u0
 
 # %%
 labkit.check("triangulate_stripe")
+
+# %% [markdown]
+# <details><summary><b>Self-check:</b> which pixels cannot be triangulated at all?
+# </summary>
+#
+# Those whose ray is parallel to the laser plane (the camera would look along the sheet) or
+# meets it behind the camera. The camera must see the sheet from the side: the larger the
+# angle between the rays and the sheet (the triangulation angle, set by the distance
+# between camera and galvo), the smaller the depth error per pixel.
+# </details>
 
 # %% [markdown]
 # ## 9. Accuracy: a standard ball and gauge blocks
