@@ -438,12 +438,7 @@ class GalvoBench:
             rays = self._rays
             T = self.T_cam_target(position)
             xy, hit, _ = rays.hit_plane(T)
-            albedo = checker_albedo(
-                xy,  # type: ignore[arg-type]
-                self.pattern_size,
-                self.square_size,
-                background=0.0,
-            )
+            albedo = checker_albedo(xy, self.pattern_size, self.square_size, background=0.0)
             on = hit & (albedo > 0)
             nz = T.R[:, 2].astype(np.float32)
             with np.errstate(divide="ignore", invalid="ignore"):

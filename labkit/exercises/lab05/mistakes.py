@@ -55,9 +55,10 @@ def _flat(x: Any) -> np.ndarray | None:
     """All numbers of a (nested) output as one float vector, or None if not numeric."""
     if isinstance(x, (tuple, list)):
         parts = [_flat(v) for v in x]
-        if any(p is None for p in parts):
+        arrays = [p for p in parts if p is not None]
+        if len(arrays) < len(parts):
             return None
-        return np.concatenate(parts) if parts else np.zeros(0)
+        return np.concatenate(arrays) if arrays else np.zeros(0)
     try:
         return np.asarray(x, dtype=float).ravel()
     except (TypeError, ValueError):
