@@ -22,6 +22,7 @@ ALLOWED: dict[str, set[str]] = {
     "labkit.labformat": set(),
     "labkit.models": {"labkit.geometry"},
     "labkit.targets": {"labkit.geometry", "labkit.models"},
+    "labkit.stripes": set(),
     "labkit.synthetic": {"labkit.geometry", "labkit.models"},
     "labkit.calib": {"labkit.geometry", "labkit.models"},
     "labkit.sky": {
@@ -38,6 +39,7 @@ ALLOWED: dict[str, set[str]] = {
         "labkit.models",
         "labkit.synthetic",
         "labkit.targets",
+        "labkit.stripes",
         "labkit.calib",
         "labkit.data",
     },
@@ -50,6 +52,7 @@ _CORE = {
     "labkit.synthetic",
     "labkit.sky",
     "labkit.targets",
+    "labkit.stripes",
     "labkit.data",
     "labkit.imaging",
 }
@@ -57,6 +60,8 @@ ALLOWED["labkit.exercises"] = _CORE | {"labkit.labformat"}
 ALLOWED["labkit.plots"] = _CORE
 ALLOWED["labkit.widgets"] = _CORE | {"labkit.plots", "labkit.exercises", "labkit.capture"}
 ALLOWED["labkit.grading"] = _CORE | {"labkit.exercises", "labkit.labformat", "labkit.doctor"}
+#: The calibration tool behind ``labkit calibrate`` (files, report, warnings, model choice).
+ALLOWED["labkit.calibtool"] = _CORE | {"labkit.plots", "labkit.capture"}
 #: Applications on top (command-line front ends, the launcher, the doctor): anything.
 APPS = ("labkit.cli", "labkit.doctor", "labkit.labs_launcher", "labkit.newlab")
 #: Strictly forbidden, whatever the table above says.
