@@ -146,6 +146,13 @@ def run(args: argparse.Namespace) -> int:
                 )
         else:
             print(f"  {e.message}")
+        if not ok and getattr(e, "hint", "") and e.status != "not implemented":
+            print(f"  hint: {e.hint}  (more hints: labkit.hint({e.name!r}))")
+    done = [e for e in res.exercises if e.status == "passed"]
+    print(
+        f"{len(done)} of {len(res.exercises)} exercises pass their public cases "
+        f"({sum(e.max_points for e in done):g} of {res.max_total:g} points)."
+    )
     if all_ok:
         print("All public cases pass. Hidden cases will also be graded when you hand in.")
     return 0 if all_ok else 1

@@ -50,6 +50,53 @@ def test_lab_in_browser(
     assert all(p.stat().st_size > 0 for p in run.screenshots)
 
 
+#: Student notebooks whose Run All still stops at an unfinished exercise (issue 19): remove
+#: a lab when its cells that need an exercise are guarded with ``labkit.ready``.
+_STUDENT_NOT_YET_RUN_ALL = {"01", "02", "03", "04"}
+_STUDENTS = sorted((Path(__file__).resolve().parents[2] / "labs").glob("[0-9][0-9]_*.ipynb"))
+
+
+@pytest.mark.timeout(600)
+@pytest.mark.parametrize(
+    "student_notebook",
+    [
+        pytest.param(
+            p,
+            id=p.stem,
+            marks=[
+                pytest.mark.xfail(
+                    strict=True,
+                    reason=f"lab {p.name[:2]}: cells that need an exercise are not guarded "
+                    "with labkit.ready yet (issue 19)",
+                )
+            ]
+            if p.name[:2] in _STUDENT_NOT_YET_RUN_ALL
+            else [],
+        )
+        for p in _STUDENTS
+    ],
+)
+def test_untouched_student_lab_runs_to_the_end_in_browser(
+    student_notebook: Path,
+    e2e_harness: Any,
+    lab_page: Any,
+    lab_server: Any,
+    shot_dir: Path,
+    e2e_runs: list[Any],
+) -> None:
+    """Run All on the student notebook, nothing solved: no error, the main widget redraws."""
+    folder = lab_server.root / "student"
+    folder.mkdir(exist_ok=True)
+    t0 = time.perf_counter()
+    copy = e2e_harness.copy_clean_notebook(student_notebook, folder)
+    run = e2e_harness.run_notebook(lab_page, lab_server, copy, shot_dir=shot_dir)
+    if e2e_harness.has_main_widget(copy):
+        e2e_harness.exercise_main_widget(lab_page, run, copy, shot_dir)
+        assert run.update_latency_s is not None
+    run.timings["wall_s"] = round(time.perf_counter() - t0, 2)
+    e2e_runs.append(run)
+
+
 def test_lab00_is_covered(e2e_harness: Any, source_dir: Path) -> None:
     """Lab 00 (orientation) exists and is among the notebooks the browser test covers."""
     lab00 = [p for p in e2e_harness.master_notebooks(source_dir) if p.name.startswith("00_")]
