@@ -546,7 +546,8 @@ def _insecure(cfg, kernel_argv):
     _die_with_parent(cfg["judge_pid"])
     for procs in cfg.get("cgroup_procs", []):
         _write(procs, str(os.getpid()))
-    os.setsid()
+    if os.getsid(0) != os.getpid():  # its own session (the judge usually made it one)
+        os.setsid()
     _prctl(PR_SET_CHILD_SUBREAPER, 1)
     work = os.path.join(cfg["own"], "work")
     os.makedirs(work, exist_ok=True)

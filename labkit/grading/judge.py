@@ -130,7 +130,7 @@ class _Batch:
     def create(cls, plan: Plan, opts: Options) -> _Batch:
         from labkit.grading.build import make_build
 
-        scratch = Path(tempfile.mkdtemp(prefix="labkit-judge-"))
+        scratch = Path(tempfile.mkdtemp(prefix=f"labkit-judge-{os.getpid()}-"))
         os.chmod(scratch, 0o711)
         build = make_build(plan.lab, scratch / "build")
         stubs = {name: s.exercises for name, s in build.stubs.items()}
