@@ -327,7 +327,9 @@ def test_feedback_never_leaks_hidden_inputs(batch, student, exercise):
         leaked = [v for v in values if v in text or v[:10] in text]
         assert not leaked, (path.name, leaked[:3])
     md = (out / "feedback" / "wrong.md").read_text()
-    assert "hidden cases: 0 of 3 passed (values outside the tolerance)" in md
+    assert "hidden cases: 0 of 3 passed" in md
+    # a failing hidden case is named by its category, with the value-free diagnosis (issue 14)
+    assert "hidden case \u201ca random pose 4 to 8 m from the points, fx != fy\u201d" in md
 
 
 def test_a_changed_resubmission_gets_fresh_hidden_cases(batch, tmp_path):

@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
                 )
         else:
             print(f"  {e.message}")
-        if not ok and getattr(e, "hint", "") and e.status != "not implemented":
+        if not ok and e.hint and e.status != "not implemented":
             print(f"  hint: {e.hint}  (more hints: labkit.hint({e.name!r}))")
     done = [e for e in res.exercises if e.status == "passed"]
     print(

@@ -358,6 +358,7 @@ def score_exercise(
     cases = [(c, e, True) for c, e in zip(pe.public_cases, pe.public_expected, strict=True)]
     cases += [(c, e, False) for c, e in zip(pe.hidden_cases, pe.hidden_expected, strict=True)]
     n_pass, kinds = 0, []
+    kind: str | None
     for (case, expected, is_public), r in zip(cases, all_results, strict=True):
         # a hidden case is named by its category only ("a board tilted 70°"), never its values
         label = case.label or "public case" if is_public else case.category or "hidden case"
