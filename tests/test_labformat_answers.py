@@ -164,3 +164,16 @@ def test_frozen_makes_scene_arrays_read_only_without_touching_the_original():
         scene["views"][0].corners[0, 0] = 1.0
     src[0, 0] = 5.0
     assert scene["views"][0].corners[0, 0] == 0.0 and src.flags.writeable
+
+
+def test_residuals_of_either_sign_are_accepted_and_nothing_else():
+    from labkit.labformat.answers import accept_either_sign
+
+    e = np.array([[0.5, -0.2], [1.0, 0.3]])
+    cmp = accept_either_sign(rtol=1e-9, atol=1e-9)
+    assert cmp(e, e, None).passed and cmp(-e, e, None).passed
+    assert "opposite sign" in cmp(-e, e, None).message
+    assert not cmp(2 * e, e, None).passed and not cmp(e[:, ::-1], e, None).passed
+    both = accept_either_sign(rtol=1e-9, atol=1e-9, part=0)
+    assert both((-e, 0.7), (e, 0.7), None).passed
+    assert not both((-e, 0.8), (e, 0.7), None).passed  # the RMS is not sign-dependent

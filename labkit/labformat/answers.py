@@ -36,7 +36,7 @@ import copy
 import dataclasses
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,6 +50,7 @@ __all__ = [
     "mutation_outcome",
     "frozen",
     "error_advice",
+    "accept_either_sign",
     "OUTCOME_KINDS",
 ]
 
@@ -205,8 +206,8 @@ def _findings(g: np.ndarray, e: np.ndarray, rtol: float, atol: float) -> list[_F
             _Finding(
                 "negated",
                 "Your result is the expected one with every sign flipped (x -1): a "
-                "subtraction in the other order (for residuals: observed - predicted is "
-                "expected, not predicted - observed) or the opposite sign convention.",
+                "subtraction in the other order or the opposite sign convention (labkit's "
+                "residuals are observed - predicted).",
             )
         )
         return out
@@ -640,7 +641,7 @@ def compare_outputs(
     'element [1]: expected 2.5, got 2, off by 0.5 (tolerance atol=1e-09, rtol=0); only this element of 2 differs.'
     >>> out = compare_outputs(np.array([-1.0, 2.0]), np.array([1.0, -2.0]), rtol=0, atol=1e-9)
     >>> print(out.message)
-    element [0]: expected 1, got -1, off by 2 (tolerance atol=1e-09, rtol=0); 2 of 2 elements differ, the largest by 4 at [1]. Your result is the expected one with every sign flipped (x -1): a subtraction in the other order (for residuals: observed - predicted is expected, not predicted - observed) or the opposite sign convention.
+    element [0]: expected 1, got -1, off by 2 (tolerance atol=1e-09, rtol=0); 2 of 2 elements differ, the largest by 4 at [1]. Your result is the expected one with every sign flipped (x -1): a subtraction in the other order or the opposite sign convention (labkit's residuals are observed - predicted).
     """  # noqa: E501
     where = f"{path}: " if path else ""
     if isinstance(expected, (tuple, list)):
@@ -765,6 +766,62 @@ def compare_outputs(
         diagnosis=" ".join(f.say(True) for f in findings),
         kind="values",
     )
+
+
+def accept_either_sign(
+    *, rtol: float, atol: float, part: int | None = None
+) -> Callable[[Any, Any, Any], Outcome]:
+    """Return a ``compare`` that accepts residuals of either sign convention.
+
+    The residual-sign decision of issue 14: labkit's residuals are observed - predicted
+    (``docs/conventions.md``); exercises graded since 2026 with predicted - observed keep
+    that reference, and both conventions pass, so no correct answer loses points and the
+    library's convention is right everywhere. The passing message says which one was used.
+
+    Parameters
+    ----------
+    rtol, atol : float, keyword-only
+        Tolerances, as for :func:`compare_outputs`.
+    part : int, keyword-only, optional
+        For an exercise returning a tuple, the index of the residual array in it (the other
+        parts are compared as they are, e.g. an RMS, which does not depend on the sign).
+
+    Examples
+    --------
+    >>> cmp = accept_either_sign(rtol=0, atol=1e-12)
+    >>> cmp(np.array([1.0, -2.0]), np.array([-1.0, 2.0]), None).message
+    "your residuals have the opposite sign to the reference's (observed - predicted versus predicted - observed): both conventions are accepted"
+    >>> cmp((np.zeros(2) + 3), np.array([-1.0, 2.0]), None).passed
+    False
+    >>> cmp2 = accept_either_sign(rtol=0, atol=1e-12, part=0)
+    >>> cmp2((np.array([1.0]), 0.5), (np.array([-1.0]), 0.5), None).passed
+    True
+    """  # noqa: E501
+
+    def flip(x: Any) -> Any:
+        if part is None:
+            return -np.asarray(x, dtype=np.float64)
+        out = list(x)
+        out[part] = -np.asarray(out[part], dtype=np.float64)
+        return type(x)(out) if isinstance(x, tuple) else out
+
+    def compare(got: Any, expected: Any, case: Any) -> Outcome:
+        out = compare_outputs(got, expected, rtol=rtol, atol=atol)
+        if out.passed:
+            return out
+        try:
+            other = flip(expected)
+        except (TypeError, ValueError, IndexError):
+            return out
+        if compare_outputs(got, other, rtol=rtol, atol=atol).passed:
+            return Outcome(
+                True,
+                "your residuals have the opposite sign to the reference's (observed - "
+                "predicted versus predicted - observed): both conventions are accepted",
+            )
+        return out
+
+    return compare
 
 
 # ----------------------------------------------------------------------- errors
