@@ -16,9 +16,11 @@ data, the autograder and the capture helpers. Subpackages are imported on first 
 - :mod:`labkit.exercises` the labs' specifications and scenes, one package per lab
 - :mod:`labkit.grading` checks, release and the secure grader
 
-In a lab notebook, ``labkit.check("name")`` checks one exercise, ``labkit.hint("name")``
-shows the next hint and ``labkit.show_solution("name")`` shows the reference (outside
-graded mode).
+In a lab notebook, ``labkit.check("name")`` checks one exercise (``labkit.check()`` the
+whole lab, as a table with the total), ``labkit.hint("name")`` shows the next hint,
+``labkit.ready("name", ...)`` guards a cell that needs finished exercises (one friendly line
+instead of an error, so Run All reaches the end) and ``labkit.show_solution("name")`` shows
+the reference (outside graded mode).
 """
 
 from __future__ import annotations
