@@ -9,6 +9,7 @@ from labkit.imaging.cylinder import cylinder_from_pixels
 from labkit.imaging.lut import Lut, compose_luts, remap_bilinear
 from labkit.imaging.polar import polar_map
 from labkit.imaging.surround import (
+    OpenCVChain,
     SurroundView,
     build_circular_view,
     build_strip_view,
@@ -199,3 +200,38 @@ def test_explorer_simulation_readouts_follow_the_physics():
     narrow = simulate_surround(image_size=(96, 64), f_strip=24.0, circular_size=90, fov_deg=100.0)
     assert narrow.overlap_far_deg == pytest.approx(10.0) and not narrow.registered
     assert len(draw_surround(base).axes) == 2
+
+
+@pytest.mark.opencv
+def test_opencv_chain_gives_the_same_circular_view_as_the_composed_tables():
+    rig, scene, f, R, ring = _ring_setup(size=(160, 108))
+    f = 60.0
+    geom = strip_geometry(f, ring.period, elevation_deg=(30.0, -40.0))
+    sizes = [rig.image_size] * 4
+    args = (rig.cameras, R, ring.affines, geom)
+    strip = build_strip_view(*args, image_sizes=sizes, max_theta_deg=rig.max_theta_deg)
+    composed = build_circular_view(
+        *args,
+        size=(161, 161),
+        r_inner=20.0,
+        image_sizes=sizes,
+        strip_weights=strip.weights,
+        max_theta_deg=rig.max_theta_deg,
+    )
+    chain = OpenCVChain(
+        *args,
+        size=(161, 161),
+        r_inner=20.0,
+        image_sizes=sizes,
+        strip_weights=strip.weights,
+        max_theta_deg=rig.max_theta_deg,
+        half_width_deg=110.0,
+    )
+    images = render_surround(rig, scene, supersample=1)
+    a = composed.render(images).astype(float)
+    b = chain.render(images).astype(float)
+    ring_px = composed.covered
+    r = np.hypot(*np.mgrid[-80:81, -80:81])
+    inner = ring_px & (r > 24) & (r < 76)  # away from the rims, which round differently
+    # the chain interpolates three times (cylinder, strip, polar), the tables once
+    assert np.median(np.abs(a - b).mean(axis=2)[inner]) < 6.0

@@ -744,18 +744,18 @@ class OpenCVChain:
         self._W, self._H = W, H
 
     def render(self, images: Sequence[ArrayLike]) -> NDArray[np.uint8]:
-        """One circular-view frame from the cameras' frames (8-bit RGB)."""
+        """Compose one circular-view frame from the cameras' frames (8-bit RGB)."""
         import cv2
 
         W, H = self._W, self._H
-        acc = np.zeros((H, W, 3), dtype=np.float32)
+        acc: Any = np.zeros((H, W, 3), dtype=np.float32)
         for img, (m1, m2), warps, w3 in zip(
             images, self._cyl, self._warps, self.weights3, strict=True
         ):
             cyl = cv2.remap(
                 np.asarray(img), m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
             )
-            layer = np.zeros((H, W, 3), dtype=np.float32)
+            layer: Any = np.zeros((H, W, 3), dtype=np.float32)
             for M in warps:
                 part = cv2.warpAffine(
                     cyl, M, (W, H), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
@@ -771,10 +771,5 @@ class OpenCVChain:
         r_max = self.r_outer * polar.shape[1] / (polar.shape[1] - 1)
         # theta0 = 90 deg: the strip's first column straight down
         polar = np.roll(polar, int(round(polar.shape[0] / 4)), axis=0)
-        return cv2.warpPolar(
-            polar,
-            self.size,
-            c,
-            r_max,
-            cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP | cv2.WARP_FILL_OUTLIERS,
-        )
+        flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP | cv2.WARP_FILL_OUTLIERS
+        return np.asarray(cv2.warpPolar(polar, self.size, c, r_max, flags), dtype=np.uint8)

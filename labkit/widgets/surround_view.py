@@ -11,7 +11,6 @@ strip and the circular view, with the overlap, the seam errors on the walls and 
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,6 +45,7 @@ __all__ = [
     "simulate_surround",
     "draw_surround",
     "figure_png",
+    "update_surround",
     "surround_view_explorer",
 ]
 
@@ -374,6 +374,17 @@ def simulate_surround(
     )
 
 
+def _title(sim: SurroundSimulation) -> str:
+    blind = f", blind {sim.blind_walls_deg:.0f} deg" if sim.blind_walls_deg > 0 else ""
+    drift = "n/a" if not np.isfinite(sim.drift_px) else f"{sim.drift_px:+.1f} px"
+    return (
+        f"overlap {sim.overlap_far_deg:.0f} deg far, {sim.overlap_walls_deg:.0f} deg at the "
+        f"walls{blind}; chained drift {drift}\nseam error: {sim.seam_boards_px:.2f} px on the "
+        f"boards, {sim.seam_walls_px:.2f} px on the walls, {sim.seam_photometric:.1f} grey "
+        "levels in the overlaps"
+    )
+
+
 def draw_surround(sim: SurroundSimulation) -> Any:
     """Draw the strip over the circular view, with the readouts in the title; a ``Figure``.
 
@@ -383,11 +394,13 @@ def draw_surround(sim: SurroundSimulation) -> Any:
     >>> len(draw_surround(sim).axes)
     2
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from labkit.plots.style import WIDGET_DPI, label_image_axes
 
     fig = Figure(figsize=(10.0, 4.6), dpi=WIDGET_DPI)
+    FigureCanvasAgg(fig)
     ax1 = fig.add_axes((0.07, 0.13, 0.56, 0.66))
     ax2 = fig.add_axes((0.66, 0.05, 0.32, 0.76))
     h, w = sim.strip.shape[:2]
@@ -397,23 +410,53 @@ def draw_surround(sim: SurroundSimulation) -> Any:
     )
     ax2.imshow(sim.circular, interpolation="nearest")
     label_image_axes(ax2, "circular view (camera 0 up)", ticks=False)
-    blind = f", blind {sim.blind_walls_deg:.0f} deg" if sim.blind_walls_deg > 0 else ""
-    drift = "n/a" if not np.isfinite(sim.drift_px) else f"{sim.drift_px:+.1f} px"
-    fig.suptitle(
-        f"overlap {sim.overlap_far_deg:.0f} deg far, {sim.overlap_walls_deg:.0f} deg at the "
-        f"walls{blind}; chained drift {drift}\nseam error: {sim.seam_boards_px:.2f} px on the "
-        f"boards, {sim.seam_walls_px:.2f} px on the walls, {sim.seam_photometric:.1f} grey "
-        "levels in the overlaps",
-        fontsize=11,
-    )
+    fig.suptitle(_title(sim), fontsize=11)
     return fig
 
 
+def update_surround(fig: Any, sim: SurroundSimulation) -> None:
+    """Put another simulation into a figure made by :func:`draw_surround` (no re-layout).
+
+    Examples
+    --------
+    >>> sim = simulate_surround(image_size=(96, 64), f_strip=20.0, circular_size=80)
+    >>> fig = draw_surround(sim)
+    >>> update_surround(fig, simulate_surround(image_size=(96, 64), f_strip=20.0,
+    ...                                        circular_size=80, fov_deg=150.0))
+    >>> "overlap 60 deg far" in fig.get_suptitle()
+    True
+    """
+    ax1, ax2 = fig.axes
+    (im1,), (im2,) = ax1.get_images(), ax2.get_images()
+    h = sim.strip.shape[0]
+    im1.set_data(sim.strip)
+    im1.set_extent((-180, 180, h, 0))
+    ax1.set_ylim(h, 0)
+    im2.set_data(sim.circular)
+    fig.suptitle(_title(sim), fontsize=11)
+
+
 def figure_png(fig: Any) -> bytes:
-    """Return a figure as PNG bytes (fast compression: the explorer redraws live)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
-    return buf.getvalue()
+    r"""Return a figure as PNG bytes, fast (Agg draws, OpenCV encodes: the explorer is live).
+
+    Examples
+    --------
+    >>> sim = simulate_surround(image_size=(96, 64), f_strip=20.0, circular_size=80)
+    >>> figure_png(draw_surround(sim))[:4]
+    b'\x89PNG'
+    """
+    import cv2
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    ok, png = cv2.imencode(
+        ".png", cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    )
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the figure as PNG")
+    return bytes(png.tobytes())
 
 
 def surround_view_explorer(**overrides: Any) -> Any:
@@ -484,6 +527,7 @@ def surround_view_explorer(**overrides: Any) -> Any:
     out = widgets.Output()
     out.append_display_data(figure)
     busy = {"on": False}
+    state: dict[str, Any] = {"fig": None}
 
     def redraw(_change: Any = None) -> None:
         if busy["on"]:
@@ -499,7 +543,11 @@ def surround_view_explorer(**overrides: Any) -> Any:
             f"{vals['n_cameras']} cameras, overlap {sim.overlap_far_deg:.0f} deg; seam error "
             f"on the walls {sim.seam_walls_px:.2f} px; drift {sim.drift_px:+.2f} px{note}"
         )
-        figure.value = figure_png(draw_surround(sim))
+        if state["fig"] is None:
+            state["fig"] = draw_surround(sim)
+        else:
+            update_surround(state["fig"], sim)
+        figure.value = figure_png(state["fig"])
 
     def do_reset(_button: Any) -> None:
         busy["on"] = True
