@@ -379,8 +379,14 @@ pn, qn = noisy[0]
 samples = affine.minimal_samples(len(pn), 200, np.random.default_rng(0))
 lib = affine.ransac_affine(qn, pn, threshold=2.0, samples=samples)
 A_cv, mask_cv = cv2.estimateAffine2D(qn, pn, ransacReprojThreshold=2.0)
+cv_set = mask_cv.ravel() > 0
+on_cv_set = affine.fit_affine(qn[cv_set], pn[cv_set]).A
 print(f"library: {lib.n_inliers} of {len(pn)} inliers, rms {lib.rms:.3f} px")
-print(f"OpenCV : {int(mask_cv.sum())} inliers, |A - A_library| <= {np.abs(A_cv - lib.A).max():.1e}")
+print(
+    f"OpenCV : {int(cv_set.sum())} inliers (its own random samples; "
+    f"{int(np.sum(cv_set != lib.inliers))} differ from the library's); least squares on "
+    f"OpenCV's set gives its refined map to {np.abs(A_cv - on_cv_set).max():.1e}"
+)
 if labkit.ready("ransac_affine_samples"):
     A_mine, inl = ransac_affine_samples(qn, pn, samples, 2.0)
     print(
