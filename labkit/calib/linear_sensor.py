@@ -33,7 +33,7 @@ from labkit._validate import as_float_array, check_points, check_rng, check_vect
 from labkit.calib.glsdc import GLSDCResult, glsdc
 from labkit.errors import DegenerateConfigurationError
 from labkit.geometry import R_from_rvec, RigidTransform, nearest_rotation, skew
-from labkit.models.linear_sensor import LinearSensorCamera
+from labkit.models.linear_sensor import LinearSensor, LinearSensorCamera
 
 __all__ = [
     "POSE_PARAM_NAMES",
@@ -322,14 +322,28 @@ def calibrate_linear_camera(
         xa[idx] = xf
         return camera_with_params(start, xa)
 
+    pose_free = bool(np.any(idx >= 6 * S))
+    b_fixed = start.to_camera(U)  # the beacons in the camera frame, while the pose is held
+
     def residual(xf: NDArray[np.float64]) -> NDArray[np.float64]:
-        return cam_of(xf).measure(U, invalid="nan").ravel() - yv
+        if pose_free:
+            return cam_of(xf).measure(U, invalid="nan").ravel() - yv
+        xa = x_all.copy()
+        xa[idx] = xf
+        sensors = [LinearSensor.from_params(xa[6 * k : 6 * k + 6]) for k in range(S)]
+        return np.column_stack([s.measure(b_fixed, invalid="nan") for s in sensors]).ravel() - yv
 
     def jacobian(xf: NDArray[np.float64]) -> NDArray[np.float64]:
         xa = x_all.copy()
         xa[idx] = xf
-        cam = camera_with_params(start, xa)
-        return camera_jacobian(cam, xa[6 * S : 6 * S + 3], U)[:, idx]
+        if pose_free:
+            cam = camera_with_params(start, xa)
+            return camera_jacobian(cam, xa[6 * S : 6 * S + 3], U)[:, idx]
+        J = np.zeros((U.shape[0], S, 6 * S + 6))
+        for k in range(S):
+            sensor = LinearSensor.from_params(xa[6 * k : 6 * k + 6])
+            J[:, k, 6 * k : 6 * k + 6] = sensor.params_jacobian(b_fixed)
+        return J.reshape(U.shape[0] * S, -1)[:, idx]
 
     H0 = jacobian(x_all[idx])
     if (

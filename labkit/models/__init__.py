@@ -5,6 +5,10 @@
 - Fisheye projections :class:`Equidistant`, :class:`Equisolid`, :class:`Stereographic`,
   :class:`Orthographic` (``r = f g(theta)``) and :class:`KannalaBrandt` (``cv2.fisheye``);
   :func:`fisheye_model` builds one by name.
+- :class:`~labkit.models.linear_sensor.LinearSensor`,
+  :class:`~labkit.models.linear_sensor.LinearSensorCamera` (in
+  :mod:`labkit.models.linear_sensor`) — linear (1-D) sensors behind slits, the
+  motion-capture camera of lab 06 (one reading per beacon per sensor).
 
 Every model has ``project`` (``(N, 3)`` camera-frame points -> ``(N, 2)`` pixels),
 ``unproject`` (pixels -> ``(N, 3)`` unit directions), ``project_jacobian`` (``(N, 2, 3)``)

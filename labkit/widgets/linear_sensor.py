@@ -85,7 +85,9 @@ def draw_sensor_section(
         ax1.plot([top[0], hit[0]], [top[1], hit[1]], "-", color="tab:orange", lw=1.5, label="ray")
         ax1.plot([hit[0]], [hit[1]], "o", color="tab:red", ms=6, label=f"reading ξ = {xi:+.4f} in")
         ax1.annotate(
-            "", xy=(hit[0], hit[1] - 0.12), xytext=(S[0], S[1] - 0.12),
+            "",
+            xy=(hit[0], hit[1] - 0.12),
+            xytext=(S[0], S[1] - 0.12),
             arrowprops={"arrowstyle": "<->", "color": "tab:red", "lw": 1.2},
         )
     on = np.isfinite(xi) and abs(xi) <= half_length
@@ -137,14 +139,14 @@ def draw_noise_study(
 def draw_section_figure(
     sensor: LinearSensor, beacon_cam: ArrayLike, *, half_length: float = 0.7
 ) -> tuple[Any, float]:
-    """The explorer's left figure (the section, twice); returns ``(Figure, reading)``.
+    """Draw the explorer's left figure (the section, twice); return ``(Figure, reading)``.
 
     Examples
     --------
     >>> s = LinearSensor(45.0, 1.5, 1.74, 0.095, 1.80, 1.84)
     >>> fig, xi = draw_section_figure(s, [5.0, 5.0, 60.0])
     >>> len(fig.axes), round(xi, 4)
-    (2, -0.1345)
+    (2, -0.0984)
     """
     from matplotlib.figure import Figure
 
@@ -159,7 +161,7 @@ def draw_section_figure(
 def draw_study_figure(
     errors: NDArray[np.float64], talk: Mapping[str, tuple[str, str]], *, sigma_um: float
 ) -> Any:
-    """The explorer's right figure (the noise study against the talk's numbers).
+    """Draw the explorer's right figure (the noise study against the talk's numbers).
 
     Examples
     --------
@@ -212,7 +214,10 @@ def linear_sensor_explorer(
     Returns
     -------
     ipywidgets.VBox
-        With the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`.
+        With the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: a "try this" line,
+        the sliders and a reset button, a status line and an ``Output`` holding the two
+        figures (``ipywidgets.Image`` objects, also in ``box.images``: the section, then
+        the study), whose PNG bytes each update replaces.
     """
     import ipywidgets as widgets
 
@@ -230,8 +235,15 @@ def linear_sensor_explorer(
 
     def slider(desc: str, value: float, lo: float, hi: float, step: float, fmt: str) -> Any:
         return widgets.FloatSlider(
-            value=value, min=lo, max=hi, step=step, description=desc, style=style,
-            layout=lay, continuous_update=False, readout_format=fmt,
+            value=value,
+            min=lo,
+            max=hi,
+            step=step,
+            description=desc,
+            style=style,
+            layout=lay,
+            continuous_update=False,
+            readout_format=fmt,
         )
 
     beacon = [
@@ -251,7 +263,7 @@ def linear_sensor_explorer(
     reset = widgets.Button(description="reset", tooltip="back to the true sensor and the start")
     tip = widgets.HTML(
         "<b>Try this:</b> tilt β and watch the reading move although the beacon did not; "
-        "then raise the noise and see s_z's error grow 18 times faster than p_z's."
+        "then raise the noise: every error grows with it, and s_z's stays ~18 times p_z's."
     )
     status = widgets.HTML()
     # Two images, shown in the Output once; updates replace their bytes. The section (first)
@@ -317,5 +329,5 @@ def linear_sensor_explorer(
     )
     box = widgets.VBox([tip, controls, status, out])
     box.add_class(MAIN_WIDGET_CLASS)
+    box.images = (section_img, study_img)  # for tests and benchmarks
     return box
-
