@@ -80,6 +80,7 @@ from labkit.exercises.lab06.scene import (
     look_at,
     make_rig_system,
 )
+from labkit.models.linear_sensor import LinearSensor
 from labkit.widgets.linear_sensor import draw_section_figure
 
 np.set_printoptions(precision=5, suppress=True)
@@ -400,12 +401,14 @@ labkit.check("reading_jacobian")
 
 # %% [markdown]
 # **Exercise 4.** Write `calibrate_sensor(points_cam, readings, start)`: GLSDC for one sensor.
-# Start from `x = start` (the ideal sensor). In every iteration simulate with your
-# `sensor_reading`, take $\Delta y$ = readings − simulated, linearise with your
-# `reading_jacobian`, correct with `glsdc_step(H, dy)` (from lab 01, imported above; equal
-# weights), and stop when the simulated readings no longer change:
-# $\|\Delta y_k - \Delta y_{k-1}\| < 10^{-13}$, or after 50 iterations. Return the `(6,)`
-# parameters.
+# Start from `x = start` (the ideal sensor). In every iteration, simulate the readings and
+# take $\Delta y$ = readings − simulated. Linearise to get $H$, correct with
+# `glsdc_step(H, dy)` (from lab 01, imported above; equal weights), and stop when the
+# simulated readings no longer change: $\|\Delta y_k - \Delta y_{k-1}\| < 10^{-13}$, or
+# after 50 iterations. Return the `(6,)` parameters. To simulate and linearise, use the
+# library's model, `LinearSensor.from_params(x).measure(points_cam)` and
+# `.params_jacobian(points_cam)`. They compute the same as your exercises 1 and 3, so a slip
+# there does not cost you here. You may also use your own functions.
 
 
 # %%
@@ -416,10 +419,11 @@ def calibrate_sensor(points_cam, readings, start):
     y = np.asarray(readings, dtype=float)
     dy_prev = None
     for _ in range(50):
-        dy = y - sensor_reading(x, points_cam)
+        model = LinearSensor.from_params(x)
+        dy = y - model.measure(points_cam)
         if dy_prev is not None and np.linalg.norm(dy - dy_prev) < 1e-13:
             break
-        x = x + glsdc_step(reading_jacobian(x, points_cam), dy)
+        x = x + glsdc_step(model.params_jacobian(points_cam), dy)
         dy_prev = dy
     return x
     ### END SOLUTION
@@ -729,7 +733,8 @@ except ValueError as exc:
 # sensor 2's), `T_cam_world` `(C, 4, 4)`, `rig_points` `(K, 3)` in the rig frame, `T_world_rig`
 # `(F, 4, 4)` per frame, and `readings` `(C, F, K, 2)`. Return the observed minus predicted
 # readings, shape `(C, F, K, 2)`: the $\Delta y$ of slide 17. A frame's beacons are in the world
-# at $u = R_f p + t_f$; camera $c$ sees them at $b = R_c u + t_c$. Use your `sensor_reading`.
+# at $u = R_f p + t_f$; camera $c$ sees them at $b = R_c u + t_c$. Compute the readings with
+# `LinearSensor.from_params(...).measure(b)` (or your `sensor_reading`).
 
 
 # %%
@@ -747,7 +752,8 @@ def rig_residuals(camera_params, T_cam_world, rig_points, T_world_rig, readings)
         for c in range(cp.shape[0]):
             b = u @ Tc[c, :3, :3].T + Tc[c, :3, 3]
             for k in range(2):
-                out[c, f, :, k] = y[c, f, :, k] - sensor_reading(cp[c, 6 * k : 6 * k + 6], b)
+                model = LinearSensor.from_params(cp[c, 6 * k : 6 * k + 6])
+                out[c, f, :, k] = y[c, f, :, k] - model.measure(b)
     return out
     ### END SOLUTION
 

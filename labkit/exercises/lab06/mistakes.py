@@ -526,8 +526,8 @@ MISTAKES: tuple[Mistake, ...] = (
     Mistake(
         "rig_residuals",
         "predicted_minus_observed",
-        "your residuals are predicted minus observed: this lab (like labkit) uses "
-        "observed minus predicted, y - y_hat",
+        "your residuals are model minus measurement: this lab (like labkit) uses "
+        "measured minus modelled readings, y - y_hat",
         _rig_sign,
     ),
     Mistake(

@@ -203,7 +203,7 @@ def _calibration_compare(got: Any, expected: Any, case: Case) -> Outcome:
         return Outcome(
             False,
             f"parameter {j} ({name}): expected {exp[j]:.10g}, got {g[j]:.10g} "
-            f"(predicted sigma {sd[j]:.2g})",
+            f"(its standard deviation from these data: {sd[j]:.2g})",
         )
     return Outcome(True)
 
@@ -563,9 +563,10 @@ LAB = Lab(
                 "scipy.optimize.minimize",
             ),
             hints=(
-                "x = np.array(start, dtype=float); in a loop: y_hat = sensor_reading(x, "
-                "points_cam), dy = readings - y_hat, H = reading_jacobian(x, points_cam), "
-                "dx = glsdc_step(H, dy), x = x + dx.",
+                "x = np.array(start, dtype=float); in a loop: y_hat = "
+                "LinearSensor.from_params(x).measure(points_cam) (or your sensor_reading), "
+                "dy = readings - y_hat, H = LinearSensor.from_params(x).params_jacobian("
+                "points_cam) (or your reading_jacobian), dx = glsdc_step(H, dy), x = x + dx.",
                 "Stop when the simulated readings stop changing: keep the previous dy and "
                 "break when np.linalg.norm(dy - dy_prev) < 1e-13 (or after 50 iterations).",
                 "glsdc_step (from labkit.calib.glsdc) solves dx = (H^T W H)^-1 H^T W dy "
@@ -648,8 +649,10 @@ LAB = Lab(
                 "For frame f the beacons are in the world at u = R_f p + t_f "
                 "(T_world_rig[f]); camera c sees them at b = R_c u + t_c (T_cam_world[c]).",
                 "Sensor k of camera c has the parameters camera_params[c, 6k:6k+6]: "
-                "xi = sensor_reading(camera_params[c, 6 * k : 6 * k + 6], b).",
-                "Return readings - predicted (observed minus predicted), shape (C, F, K, 2).",
+                "xi = LinearSensor.from_params(camera_params[c, 6 * k : 6 * k + 6]).measure(b) "
+                "(or your sensor_reading).",
+                "Return readings - modelled readings (measured minus modelled), shape "
+                "(C, F, K, 2).",
             ),
             why="These residuals are the y - y_hat of the talk's system calibration (slide 17).",
         ),
