@@ -165,3 +165,25 @@ def test_rig_system_scene_is_seeded_and_in_view():
     np.testing.assert_array_equal(a.measure(), b.measure())
     assert np.abs(a.measure()).max() < SENSOR_HALF_LENGTH
     assert a.cameras[0].params.tolist() == TRUE.params.tolist()
+
+
+@pytest.mark.slow
+def test_master_grades_to_full_marks_and_the_stub_to_zero(tmp_path):
+    from labkit.grading.cli_grade import grade_folder
+    from labkit.grading.judge import Options
+    from labkit.grading.release import find_repo_root
+    from labkit.grading.sandbox import probe
+    from tests.conftest import master_ipynb
+
+    if not probe().ok:
+        pytest.skip(f"sandbox unavailable: {probe().reason}")
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    (subs / "master.ipynb").write_bytes(master_ipynb("06"))
+    stub = find_repo_root() / "labs" / "06_linear_sensor_camera.ipynb"
+    (subs / "student.ipynb").write_bytes(stub.read_bytes())
+    opts = Options(cell_timeout=60, exercise_timeout=30, submission_timeout=240)
+    results = grade_folder(subs, "06", tmp_path / "out", opts=opts, workers=2, seed=6)
+    by = {r.student: r for r in results}
+    assert by["master"].total == by["master"].max_total == LAB.total_points == 16.0
+    assert by["student"].total == 0.0
