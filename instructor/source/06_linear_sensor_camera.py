@@ -488,8 +488,9 @@ print(
 # the average and maximum error over 5 trials. The slides give neither the noise level nor
 # the beacon positions. Our eight beacons sit at 40 and 80 in, four corners each
 # (`BEACONS_WORLD`). We chose the noise, $\sigma = 0.6\ \mu$m on the sensor, so that the
-# average error of $s_z$ comes out near the talk's 2.9 %. The other five numbers are then
-# predictions.
+# average error of $s_z$ comes out near the talk's 2.9 %. The errors of $\alpha$, $s_{x'}$,
+# $p_{x'}$ and $p_z$ are then predictions. $\beta$'s is not, because its size was guessed from
+# this table (section 2).
 
 # %%
 five = simulation_study(TRUE, IDEAL, BEACONS_WORLD, sigma=NOISE_SIGMA, trials=5, rng=2009)
