@@ -329,7 +329,8 @@ table(["", "true (sensor 1, 2)", "slide 10 (%)", "recomputed (%)", ""], rows)
 # %% [markdown]
 # ## 3. Calibrating by GLSDC
 #
-# GLSDC (lab 01) repeats four steps: simulate the readings $\hat y(x)$, compare
+# GLSDC (lab 01; J. L. Crassidis and J. L. Junkins, *Optimal Estimation of Dynamic Systems*,
+# section 1.4) repeats four steps: simulate the readings $\hat y(x)$, compare
 # $\Delta y = y - \hat y$, linearise $H = \partial \hat y / \partial x$, and correct
 #
 # $$\Delta x = (H^\top W H)^{-1} H^\top W\, \Delta y .$$
@@ -603,6 +604,15 @@ print(
 mine = yours(parameter_correlation, cal.fit.jacobian, np.full(16, 1 / NOISE_SIGMA**2))
 if mine is not None:
     print("your correlation matrix agrees:", np.allclose(mine, cal.correlation, atol=1e-8))
+
+# %% [markdown]
+# <details><summary><b>Self-check.</b> In inches, which is known better: the depth of the slit
+# $p_z$ or that of the sensor $s_z$? And in percent?</summary>
+#
+# In inches about equally well (badly): their errors nearly cancel in $f$, so they are almost
+# the same size. In percent $s_z$ is far worse, because $s_z$ is 18 times smaller. A percent
+# error says as much about the size of the true value as about the estimate.
+# </details>
 
 # %% [markdown]
 # ## 5. Explore
