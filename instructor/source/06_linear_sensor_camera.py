@@ -474,6 +474,13 @@ print(
 )
 
 # %% [markdown]
+# Slide 13 then measured the lens distortion, which this model leaves out. The camera was
+# rolled by ±45° so that one sensor was horizontal and the other vertical, and levelled until
+# the vertical sensor read the same for a beacon at either end of the field of view. A beacon
+# was then swept across the field. The departure of the horizontal sensor's readings from
+# the pinhole law above is the distortion, which a real calibration would add as a
+# polynomial in $\xi$.
+#
 # <details><summary><b>Self-check.</b> Your loop stops when $\Delta y$ stops changing, not when
 # $\Delta y = 0$. Why?</summary>
 #
