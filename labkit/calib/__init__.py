@@ -15,6 +15,8 @@ Every estimator returns the result contract of :mod:`labkit.calib.result` (``cam
 - :mod:`labkit.calib.board_pose` the pose of a board with known intrinsics (lab 03)
 - :mod:`labkit.calib.wahba` Wahba's problem, :mod:`labkit.calib.posture` the star posture
   (lab 04)
+- :mod:`labkit.calib.linear_sensor` linear-sensor camera by GLSDC, pose, triangulation (lab 06)
+- :mod:`labkit.calib.mocap_system` many cameras and a beacon rig, gauge null space (lab 06)
 
 Import the submodule you need, e.g. ``from labkit.calib.dlt import calibrate_dlt``.
 """
