@@ -113,13 +113,19 @@ def _lut_chain(quick: bool) -> dict[str, Any]:
 
 @benchmark("surround_explorer_update")
 def _explorer(quick: bool) -> dict[str, Any]:
-    from labkit.widgets.surround_view import draw_surround, figure_png, simulate_surround
+    from labkit.widgets.surround_view import (
+        draw_surround,
+        figure_png,
+        simulate_surround,
+        update_surround,
+    )
 
-    state = {"fov": 185.0}
+    state: dict[str, Any] = {"fov": 185.0, "fig": draw_surround(simulate_surround())}
 
-    def step() -> None:
+    def step() -> None:  # what one slider move costs: simulate, update the figure, PNG
         state["fov"] = 190.0 if state["fov"] == 185.0 else 185.0
-        figure_png(draw_surround(simulate_surround(fov_deg=state["fov"])))
+        update_surround(state["fig"], simulate_surround(fov_deg=state["fov"]))
+        figure_png(state["fig"])
 
     reps = 3 if quick else 10
     t_sim = _median_time(lambda: simulate_surround(fov_deg=190.0), reps)
