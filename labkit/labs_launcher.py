@@ -39,10 +39,14 @@ __all__ = [
     "jupyter_command",
     "launch_env",
     "lab_url",
+    "START_PAGE",
 ]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _MANIFEST = ".labkit-labs.json"
+#: The labs' start page (``labkit.grading.startpage.START_PAGE``; named here so that
+#: ``labkit lab`` imports neither NumPy nor nbformat before JupyterLab starts).
+START_PAGE = "index.ipynb"
 
 
 def _clone_root() -> Path | None:
@@ -297,8 +301,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"  updated {len(rep.updated)} untouched file(s) to the new version")
         for name in rep.new_versions:
             print(f"  kept your work; the new shipped version is {name}")
-    from labkit.grading.startpage import START_PAGE
-
     port = args.port if args.port is not None else _free_port()
     token = os.environ.get("JUPYTER_TOKEN") or secrets.token_hex(24)
     page = START_PAGE if (folder / START_PAGE).is_file() else None

@@ -1,4 +1,4 @@
-"""Lab 00's notebooks execute headless: the master cleanly, the student version up to a stub."""
+"""Lab 00's notebooks run headless: the master cleanly, the untouched student one to the end."""
 
 from __future__ import annotations
 
@@ -46,13 +46,16 @@ def test_master_runs_without_errors_and_shows_the_widget():
 
 
 @pytest.mark.slow
-def test_student_version_runs_to_the_first_stub_only():
+def test_untouched_student_version_runs_to_the_end_and_says_what_is_to_do():
+    """No error (Run All would stop there): the stubs are reported, the drawing is skipped."""
     errors, nb = _errors(ROOT / "labs" / "00_orientation.ipynb")
-    assert errors and all(o.ename == "NotImplementedError" for _, o in errors)
+    assert errors == []
     texts = [
-        o.get("data", {}).get("text/plain", "")
+        o.get("data", {}).get("text/plain", "") + o.get("text", "")
         for c in nb.cells
         if c.cell_type == "code"
         for o in c.get("outputs", [])
     ]
     assert sum("[TODO]" in t for t in texts) == 4
+    assert any("Skipped: this cell needs `intrinsic_matrix`" in t for t in texts)
+    assert any("0 of 5 points so far" in t for t in texts)  # the progress table

@@ -85,6 +85,9 @@ def test_command_opens_the_start_page_quietly_with_a_known_token():
         "http://localhost:8890/lab/tree/index.ipynb?token=t0k"
     )
     assert (L.shipped_labs_dir() / "index.ipynb").is_file()
+    from labkit.grading.startpage import START_PAGE
+
+    assert L.START_PAGE == START_PAGE
 
 
 def test_labkit_is_first_on_the_path_jupyterlab_gets():

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
-import nbformat
-
-from labkit.labformat import Lab
+if TYPE_CHECKING:  # (imports nothing at run time: `labkit lab` needs only START_PAGE)
+    from labkit.labformat import Lab
 
 __all__ = ["START_PAGE", "navigation_markdown", "start_page_notebook", "start_page_bytes"]
 
@@ -100,7 +100,9 @@ _HOW = """\
 """
 
 
-def _cell(kind: str, source: str, index: int) -> nbformat.NotebookNode:
+def _cell(kind: str, source: str, index: int) -> Any:
+    import nbformat
+
     cell = (
         nbformat.v4.new_markdown_cell(source)
         if kind == "markdown"
@@ -117,8 +119,10 @@ def _minutes(m: int) -> str:
     return f"about {m} min" if m < 90 else f"about {m / 60:.1f} h".replace(".0 h", " h")
 
 
-def start_page_notebook(numbers: Sequence[str]) -> nbformat.NotebookNode:
+def start_page_notebook(numbers: Sequence[str]) -> Any:
     """Return the start page for the labs ``numbers`` as a notebook (Markdown cells only)."""
+    import nbformat  # here, so that START_PAGE is importable without it (``labkit lab``)
+
     rows = ["| lab | what it teaches | time | before it |", "|---|---|---|---|"]
     details = []
     for n in sorted(numbers):
@@ -177,6 +181,8 @@ def start_page_notebook(numbers: Sequence[str]) -> nbformat.NotebookNode:
 
 def start_page_bytes(numbers: Sequence[str]) -> bytes:
     """Return the start page's exact bytes (deterministic: ``release --check`` compares them)."""
+    import nbformat
+
     nb = start_page_notebook(numbers)
     nbformat.validate(nb)
     return (nbformat.writes(nb) + "\n").encode("utf-8")
