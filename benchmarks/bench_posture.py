@@ -53,10 +53,10 @@ def _night(size: int = 600) -> tuple[Any, ...]:
     R = R_from_euler("zxy", [12.0, 0.8, -0.5], degrees=True) @ np.diag([-1.0, -1.0, 1.0])
     cam = Equisolid(f=size / 2 / np.sqrt(2) * 0.97, cx=size / 2 + 2.9, cy=size / 2 - 2.4)
     sky = render_sky(
+        cam,
         d,
         stars.vmag,
         R,
-        cam,
         (size, size),
         rng=np.random.default_rng(1),
         hr=stars.hr,
@@ -101,7 +101,7 @@ def _(quick: bool) -> dict[str, Any]:
     for i in range(2 if quick else 5):
         t0 = time.perf_counter()
         render_sky(
-            d, stars.vmag, R, cam, (600, 600), rng=np.random.default_rng(i), psf_sigma_px=0.9
+            cam, d, stars.vmag, R, (600, 600), rng=np.random.default_rng(i), psf_sigma_px=0.9
         )
         times.append(time.perf_counter() - t0)
     return {"median_s": float(np.median(times)), "stars_drawn": int(sky.pixels.shape[0])}
@@ -143,10 +143,10 @@ def _(quick: bool) -> dict[str, Any]:
 
 @benchmark("star_posture_identify_and_calibrate_600px")
 def _(quick: bool) -> dict[str, Any]:
-    from labkit.calib.posture import identify_and_calibrate
     from labkit.geometry import rotation_angle_deg
     from labkit.models import Equisolid
     from labkit.sky.detect import detect_stars
+    from labkit.sky.identify import identify_and_calibrate
 
     stars, d, R, cam, sky = _night()
     det = detect_stars(sky.image)
@@ -157,11 +157,11 @@ def _(quick: bool) -> dict[str, Any]:
         for _ in range(1 if quick else 3):
             t0 = time.perf_counter()
             res, m = identify_and_calibrate(
-                det,
                 d,
                 stars.vmag,
-                np.diag([-1.0, -1.0, 1.0]),
-                tentative,
+                det,
+                camera_initial=tentative,
+                R_initial=np.diag([-1.0, -1.0, 1.0]),
                 image_size=(600, 600),
                 fit=fit,
                 roll_search_deg=180,
