@@ -115,7 +115,7 @@ def diagnosing(
     >>> judge = diagnosing(None, [Mistake("double", "doubling", lambda x: 2.0 * x)],
     ...                    rtol=1e-9, atol=1e-9)
     >>> judge(6.0, 4.0, Case(args=(3.0,))).message
-    'value: expected 4, got 6, off by 2 (tolerance atol=1e-09, rtol=1e-09) -- this looks like doubling [double]'
+    'value: expected 4, got 6, off by 2 (tolerance atol=1e-09, rtol=1e-09). -- this looks like doubling [double]'
     """  # noqa: E501
 
     def base(got: Any, expected: Any, case: Case) -> Outcome:
