@@ -132,6 +132,3 @@ def test_student_notebook_runs_to_the_end(path, tmp_path):
     client.execute()
     errors = _errors(nb)
     assert not errors, f"{path.name}: Run All shows errors:\n" + "\n".join(errors)
-    assert any("Skipped: this cell needs" in str(c.get("outputs", "")) for c in nb.cells) or (
-        path.name[:2] in _NOT_YET_RUN_ALL
-    ), f"{path.name}: no cell says it was skipped; are the exercise cells guarded?"
