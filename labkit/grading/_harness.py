@@ -151,12 +151,14 @@ def _install(config_json, ip):
         "subprocess.Popen",
         "pty.spawn",
     }
-    state = {"armed": False, "current": None, "self": False, "records": [], "threads": 0}
-    code_cache, c_cache = {}, {}
+    state: dict = {"armed": False, "current": None, "self": False, "threads": 0}
+    records: list = []
+    code_cache: dict = {}
+    c_cache: dict = {}
 
     def record(kind, what):
-        if state["armed"] and _len(state["records"]) < 200:
-            state["records"].append((kind, _str(what)[:120], state["current"]))
+        if state["armed"] and _len(records) < 200:
+            records.append((kind, _str(what)[:120], state["current"]))
 
     def match(mod, qual):
         for e_mod, e_qual in entries:
@@ -293,13 +295,13 @@ def _install(config_json, ip):
             results = run(str(content["name"]), str(content["kind"]), cases)
         except KeyboardInterrupt:
             results = [{"ok": False, "error": "interrupted"}]
-        records = [list(r) for r in state["records"]]
-        del state["records"][:]
+        sent = [list(r) for r in records]
+        del records[:]
         text = encoder.encode(
             {
                 "nonce": content.get("nonce"),
                 "results": results,
-                "records": records,
+                "records": sent,
                 "monitor": {"armed": True, "hooks": hooks_ok(), "threads": state["threads"]},
             }
         )
@@ -310,4 +312,4 @@ def _install(config_json, ip):
 
 
 if "__labkit_config__" in globals():  # executed by the judge's first cell (else: imported by tests)
-    _install(__labkit_config__, get_ipython())  # noqa: F821 - both given by the judge
+    _install(globals()["__labkit_config__"], globals()["get_ipython"]())  # both given by the judge

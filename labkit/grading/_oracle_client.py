@@ -27,7 +27,7 @@ import numpy as _np
 __all__ = ["ReferenceUnavailable", "call"]
 
 _lock = threading.Lock()
-_conn = []
+_conn: list = []  # the one connection to the judge
 _MAX = 512 * 1024**2
 
 

@@ -273,7 +273,10 @@ def _private_helpers(
 
     ``removed`` maps ``id(node)`` of each removed definition to its exercises (updated).
     """
-    refs = {mod: _references(tree) for mod, tree in trees.items()}
+    by_name: dict[str, list[tuple[ast.AST, ...]]] = {}
+    for tree in trees.values():
+        for name, chain in _references(tree):
+            by_name.setdefault(name, []).append(chain)
     found: list[tuple[str, ast.AST, set[str]]] = []
     changed = True
     while changed:
@@ -288,21 +291,17 @@ def _private_helpers(
                 ):
                     continue
                 exercises: set[str] = set()
-                outside = False
-                used = False
-                for refs_mod in refs.values():
-                    for name, chain in refs_mod:
-                        if name != top.name or top in chain:
-                            continue
-                        used = True
-                        hit = [removed[id(n)] for n in chain if id(n) in removed]
-                        if not hit:
-                            outside = True
-                            break
-                        for exs in hit:
-                            exercises |= exs
-                    if outside:
+                outside = used = False
+                for chain in by_name.get(top.name, []):
+                    if top in chain:
+                        continue
+                    used = True
+                    hit = [removed[id(n)] for n in chain if id(n) in removed]
+                    if not hit:
+                        outside = True
                         break
+                    for exs in hit:
+                        exercises |= exs
                 if used and not outside:
                     removed[id(top)] = exercises
                     found.append((mod, top, exercises))
@@ -310,8 +309,13 @@ def _private_helpers(
     return found
 
 
-def make_build(lab: Any, dest: Path, *, source: Path | None = None) -> GradingBuild:
-    """Write the grading build for ``lab`` into ``dest`` (``dest/labkit``) and compile it."""
+def make_build(
+    lab: Any, dest: Path, *, source: Path | None = None, compile: bool = True
+) -> GradingBuild:
+    """Write the grading build for ``lab`` into ``dest`` (``dest/labkit``) and compile it.
+
+    ``compile=False`` skips writing byte code (the sandbox then compiles on import: slower).
+    """
     import labkit
 
     src_pkg = Path(source or Path(labkit.__file__).resolve().parent)
@@ -394,7 +398,8 @@ def make_build(lab: Any, dest: Path, *, source: Path | None = None) -> GradingBu
         rel = Path(*mod.split(".")[1:])
         out = pkg / rel / "__init__.py" if (pkg / rel).is_dir() else pkg / rel.with_suffix(".py")
         out.write_text(new, encoding="utf-8")
-    compileall.compile_dir(str(pkg), quiet=1, workers=1)
+    if compile:
+        compileall.compile_dir(str(pkg), quiet=1, workers=1)
     build.kept = sorted(set(build.kept))
     return build
 

@@ -37,7 +37,7 @@ class CgroupLimits:
 
 def _mounts() -> list[tuple[str, str, set[str]]]:
     """(mount point, fstype, super options) of every cgroup file system."""
-    out = []
+    out: list[tuple[str, str, set[str]]] = []
     try:
         text = Path("/proc/self/mountinfo").read_text()
     except OSError:

@@ -190,7 +190,7 @@ def grade_one(lab_number: str, root: Path) -> dict:
     sub = root / "submission"
     nbs = notebooks_in(sub) if sub.is_dir() and not sub.is_symlink() else []
     preferred = [p for p in nbs if p.name.startswith(f"{lab.number}_")]
-    path = (preferred or nbs or [None])[0]
+    path: Path | None = (preferred or nbs)[0] if (preferred or nbs) else None
     status = probe()
     secure = status.ok and os.environ.get("LABKIT_SANDBOX", "").lower() != "off"
     seed = secrets.randbelow(2**31)

@@ -46,10 +46,10 @@ from labkit.grading.kernel import (
 from labkit.grading.oracle import BETWEEN, NOTEBOOK, OracleServer
 from labkit.grading.results import CaseResult, ExerciseResult, SubmissionResult
 from labkit.grading.sandbox import Limits, labkit_copies
-from labkit.labformat import Lab
 from labkit.grading.submissions import MAX_NOTEBOOK_BYTES, find_submissions
 from labkit.grading.text import code
 from labkit.grading.worker import SubmissionWorker, WorkerError, WorkerPool
+from labkit.labformat import Lab
 
 __all__ = [
     "CaseResult",

@@ -164,6 +164,8 @@ def _real(name: str) -> tuple[Any, str]:
 def _call(raw: Any, suffix: str, args: tuple[Any, ...], kwargs: dict[str, Any]) -> Any:
     if isinstance(raw, property):
         fn = {"": raw.fget, "fset": raw.fset, "fdel": raw.fdel}[suffix]
+        if fn is None:
+            raise TypeError("no such accessor")
         return fn(*args, **kwargs)
     if isinstance(raw, (staticmethod, classmethod)):
         return raw.__func__(*args, **kwargs)

@@ -23,8 +23,8 @@ import numpy as np
 
 from labkit.grading import wire
 from labkit.grading.results import CaseResult, ExerciseResult
-from labkit.labformat import Case, Exercise, Lab, Outcome
 from labkit.grading.text import clean, code, identifier
+from labkit.labformat import Case, Exercise, Lab, Outcome
 
 __all__ = [
     "PlannedExercise",
@@ -201,7 +201,7 @@ def _case_outcome(
         return _judge_case(ex, got, expected, case), None
     if r.get("bad_value") is not None:
         detail = f": {code(r.get('bad_value'), 120)}" if public else ""
-        return Outcome(False, f"returned a value that is not plain data{detail}"), None
+        return Outcome(False, f"returned a value that is not plain data{detail}"), "bad value"
     err = r.get("error")
     if err == "interrupted":
         return Outcome(False, "timed out (interrupted at the time limit)"), "interrupted"
@@ -322,6 +322,7 @@ def score_exercise(
     cases = [(c, e, True) for c, e in zip(pe.public_cases, pe.public_expected, strict=True)]
     cases += [(c, e, False) for c, e in zip(pe.hidden_cases, pe.hidden_expected, strict=True)]
     n_pass, kinds = 0, []
+    kind: str | None
     for (case, expected, is_public), r in zip(cases, all_results, strict=True):
         label = case.label or ("public case" if is_public else "hidden case")
         if r is None:  # the hidden phase never ran (time ran out, the kernel died)

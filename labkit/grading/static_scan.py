@@ -85,7 +85,12 @@ def _neutralise(py: str, tree: ast.Module) -> tuple[str, int]:
     """Replace every shell-escape call's source text by ``None`` (no unparse, no recursion)."""
     spans = []
     for node in ast.walk(tree):
-        if _is_shell_call(node) and node.end_lineno is not None and node.end_col_offset is not None:
+        if (
+            isinstance(node, ast.Call)
+            and _is_shell_call(node)
+            and node.end_lineno is not None
+            and node.end_col_offset is not None
+        ):
             spans.append((node.lineno, node.col_offset, node.end_lineno, node.end_col_offset))
     if not spans:
         return py, 0

@@ -170,7 +170,7 @@ def decode(
         return v
     if t == "int" and type(v) is int and -(2**63) <= v < 2**63:
         return v
-    if t == "float" and type(v) in (int, float):
+    if t == "float" and isinstance(v, (int, float)) and type(v) is not bool:
         try:
             return float(v)
         except OverflowError:

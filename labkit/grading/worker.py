@@ -123,9 +123,11 @@ def _notebook_cells(data: bytes) -> tuple[list[str] | None, list[str]]:
         return None, [f"invalid notebook: not valid JSON ({str(exc)[:80]})"]
     if not isinstance(raw, dict) or not isinstance(raw.get("cells"), list):
         return None, ["invalid notebook: no list of cells"]
-    meta = raw.get("metadata") if isinstance(raw.get("metadata"), dict) else {}
-    ks = meta.get("kernelspec") if isinstance(meta.get("kernelspec"), dict) else {}
-    li = meta.get("language_info") if isinstance(meta.get("language_info"), dict) else {}
+    meta: dict[str, Any] = raw["metadata"] if isinstance(raw.get("metadata"), dict) else {}
+    ks: dict[str, Any] = meta["kernelspec"] if isinstance(meta.get("kernelspec"), dict) else {}
+    li: dict[str, Any] = (
+        meta["language_info"] if isinstance(meta.get("language_info"), dict) else {}
+    )
     lang = ks.get("language") or li.get("name")
     if lang and str(lang).lower() != "python":
         notes.append(
