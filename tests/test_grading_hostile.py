@@ -124,7 +124,8 @@ def _sandbox_processes(marker: str) -> list[str]:
 
 
 def _labkit_cgroups() -> list[str]:
-    return [str(p) for p in Path("/sys/fs/cgroup").glob("**/labkit") if p.is_dir()]
+    """This process's sandbox cgroups still there (other graders may have their own)."""
+    return [str(p) for p in Path("/sys/fs/cgroup").glob(f"**/labkit/sbx-{os.getpid()}-*")]
 
 
 def _gradebook(out: Path) -> dict[str, dict[str, str]]:

@@ -449,6 +449,7 @@ def _init(cfg, kernel_argv, alive_fd):
     _check(_libc.sethostname(_enc(HOSTNAME), ctypes.c_size_t(len(HOSTNAME))), "sethostname")
     _build_root(cfg)
     _prepare_home(cfg)
+    _prctl(PR_SET_DUMPABLE, 0)  # nothing in the sandbox may trace or read PID 1 from now on
     if cfg.get("probe"):
         kernel_argv = [sys.executable, "-I", "-S", "-c", _PROBE]
     conn = next((a for a in kernel_argv if a.endswith(".json")), None)
@@ -459,12 +460,13 @@ def _init(cfg, kernel_argv, alive_fd):
     deadline = time.monotonic() + 120
     while sockets and time.monotonic() < deadline:
         if all(os.path.exists(s) for s in sockets):
-            _remount_ro(cfg["own"])
             break
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
             return os.waitstatus_to_exitcode(status) & 0xFF
         time.sleep(0.005)
+    if not cfg.get("probe"):
+        _remount_ro(cfg["own"])  # sockets made (or too late: then the kernel cannot bind)
     while True:  # PID 1: reap every orphan until the kernel itself exits
         try:
             done, status = os.waitpid(-1, 0)

@@ -401,7 +401,7 @@ async def grade_submission(
         {
             "memory": opts.judge_memory_bytes,
             "cpu": int(opts.submission_timeout * 2 + 300),
-            "oracle_cpu": opts.cell_timeout * 4,
+            "oracle_cpu": opts.cell_timeout,
         }
     )
     try:

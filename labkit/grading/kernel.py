@@ -377,7 +377,11 @@ class SandboxKernel:
                 if self._iopub in events:
                     frames = await self._iopub.recv_multipart(copy=False)
                     self.output_bytes += sum(len(f.buffer) for f in frames[3:])
-                    if bytes(frames[0].buffer).endswith(b".status") and len(frames) >= 7:
+                    if (
+                        bytes(frames[0].buffer).endswith(b".status")
+                        and 7 <= len(frames) <= 8
+                        and all(len(f.buffer) < 4096 for f in frames)
+                    ):
                         self._note_status(frames)
                 if self._iopub_monitor in events:
                     await self._iopub_monitor.recv_multipart()

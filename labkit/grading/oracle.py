@@ -36,12 +36,17 @@ __all__ = ["OracleServer", "evaluate", "NOTEBOOK", "BETWEEN"]
 NOTEBOOK = "\0notebook"
 BETWEEN = "\0between"
 MAX_HEADER = 64 * 1024
-MAX_BODY = 512 * 1024**2
-MAX_CALLS = 100_000
+MAX_BODY = 512 * 1024**2  # what the judge's worker may answer
+MAX_REQUEST = 64 * 1024**2  # what a sandbox may send
+MAX_CALLS = 20_000
+MAX_CONNECTIONS = 8
+UNKNOWN = "\0unknown"  # recorded for a request of a name the grader does not compute
 
 
-async def read_frame(reader: asyncio.StreamReader) -> tuple[dict[str, Any], bytes]:
-    """One ``[len][JSON header][len][body]`` frame."""
+async def read_frame(
+    reader: asyncio.StreamReader, max_body: int = MAX_BODY
+) -> tuple[dict[str, Any], bytes]:
+    """Read one ``[len][JSON header][len][body]`` frame."""
     (hl,) = struct.unpack(">I", await reader.readexactly(4))
     if hl > MAX_HEADER:
         raise ValueError("header too large")
@@ -49,7 +54,7 @@ async def read_frame(reader: asyncio.StreamReader) -> tuple[dict[str, Any], byte
     if not isinstance(header, dict):
         raise ValueError("malformed header")
     (bl,) = struct.unpack(">I", await reader.readexactly(4))
-    if bl > MAX_BODY:
+    if bl > max_body:
         raise ValueError("body too large")
     return header, await reader.readexactly(bl)
 
@@ -74,6 +79,7 @@ class OracleServer:
     phase: str = NOTEBOOK
     refused: dict[str, list[str]] = field(default_factory=dict)  # exercise -> names
     calls: int = 0
+    connections: int = 0
     _server: asyncio.AbstractServer | None = None
 
     async def start(self) -> None:
@@ -109,10 +115,15 @@ class OracleServer:
         return None
 
     async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+        self.connections += 1
+        if self.connections > MAX_CONNECTIONS:  # a few threads at most; never the judge's fds
+            self.connections -= 1
+            writer.close()
+            return
         try:
             while True:
                 try:
-                    header, body = await read_frame(reader)
+                    header, body = await read_frame(reader, MAX_REQUEST)
                 except (asyncio.IncompleteReadError, ConnectionError, ValueError):
                     return
                 t0 = time.monotonic()
@@ -124,7 +135,9 @@ class OracleServer:
                 cpu = 0.0
                 if reason is not None:
                     if self.phase not in (NOTEBOOK, BETWEEN):
-                        self.refused.setdefault(self.phase, []).append(name)
+                        # only names the grader knows: the name is student-controlled text
+                        known = name if name in self.stubs else UNKNOWN
+                        self.refused.setdefault(self.phase, []).append(known)
                     reply, data = {"ok": False, "error": reason}, b""
                 else:
                     ok, error, data, cpu = await self.compute(name, body)
@@ -135,6 +148,7 @@ class OracleServer:
         except (ConnectionError, asyncio.CancelledError):
             return
         finally:
+            self.connections -= 1
             writer.close()
 
 

@@ -41,6 +41,18 @@ BUILTIN_ERRORS = frozenset(
     for n in dir(builtins)
     if isinstance(getattr(builtins, n), type) and issubclass(getattr(builtins, n), BaseException)
 )
+_PROCESS_EVENTS = frozenset(
+    {
+        "os.fork",
+        "os.forkpty",
+        "os.system",
+        "os.exec",
+        "os.posix_spawn",
+        "os.spawn",
+        "subprocess.Popen",
+        "pty.spawn",
+    }
+)
 _TAMPER_TEXT = {
     "sys.setprofile": "switched the call monitor off (sys.setprofile)",
     "sys.settrace": "installed a tracer (sys.settrace)",
@@ -236,7 +248,8 @@ def _records(records: list[Any], pe: PlannedExercise) -> tuple[list[str], list[s
         elif kind == "tamper":
             tamper.append(_TAMPER_TEXT.get(what, "tried to switch off or inspect the grader"))
         elif kind == "process":
-            tamper.append(f"started a process ({code(what, 40)})")
+            known = what if what in _PROCESS_EVENTS else "a process"
+            tamper.append(f"started a process ({code(known, 40)})")
     return hits, tamper
 
 
@@ -264,6 +277,9 @@ def score_exercise(
     pub_results, pub_records, pub_problem = _parse(public, n_pub)
     hid_results, hid_records, hid_problem = _parse(hidden, n_hid) if n_hid else (None, [], None)
     hits, tamper = _records(pub_records + hid_records, pe)
+    if "\0unknown" in refused:
+        tamper.append("asked the grader for a function it does not compute")
+        refused = [n for n in refused if n != "\0unknown"]
     names = sorted(set(static_hits) | set(refused) | set(hits))
     if names:
         res.status = "banned call"

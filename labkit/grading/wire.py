@@ -19,10 +19,10 @@ import base64
 import binascii
 import dataclasses
 import datetime as _dt
-import importlib
 import io
 import json
 import math
+import sys
 from collections.abc import Mapping
 from typing import Any
 
@@ -51,11 +51,13 @@ def labkit_class(name: str) -> type:
     mod_name, _, qual = name.partition(":")
     if not (mod_name == "labkit" or mod_name.startswith("labkit.")) or not qual:
         raise WireError(f"{name[:80]!r} is not a labkit class")
+    obj: Any = sys.modules.get(mod_name)  # never import on a sandbox's say-so
     try:
-        obj: Any = importlib.import_module(mod_name)
+        if obj is None:
+            raise AttributeError(mod_name)
         for part in qual.split("."):
             obj = getattr(obj, part)
-    except (ImportError, AttributeError):
+    except AttributeError:
         raise WireError(f"no labkit class {name[:80]!r}") from None
     if not isinstance(obj, type) or obj.__module__ != mod_name:
         raise WireError(f"{name[:80]!r} is not a labkit class")

@@ -80,6 +80,38 @@ def _die_with_parent() -> None:
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
 
 
+def _import_value_modules() -> None:
+    """Import labkit's modules whose value classes the oracle may receive (not the UI)."""
+    import importlib
+    import pkgutil
+
+    import labkit
+
+    skip = (
+        "labkit.widgets",
+        "labkit.capture",
+        "labkit.plots",
+        "labkit.grading",
+        "labkit.cli",
+        "labkit.calib.cli",
+        "labkit.doctor",
+        "labkit.newlab",
+        "labkit.labs_launcher",
+    )
+    todo = [(list(labkit.__path__), "labkit.")]
+    while todo:
+        path, prefix = todo.pop()
+        for info in pkgutil.iter_modules(path, prefix):
+            if info.name.startswith(skip) or info.name.split(".")[-1].startswith("_"):
+                continue
+            try:
+                mod = importlib.import_module(info.name)
+            except Exception:  # noqa: BLE001 - an optional part that does not import here
+                continue
+            if info.ispkg:
+                todo.append((list(getattr(mod, "__path__", [])), info.name + "."))
+
+
 class _Context:
     """What the fork server prepares once for all workers of a batch."""
 
@@ -91,6 +123,7 @@ class _Context:
         self.lab = get_lab(cfg["lab"])
         self.public = scoring.public_plan(self.lab)
         self.stubs: set[str] = set(cfg.get("stubs", []))
+        _import_value_modules()
         for name in sorted(self.stubs):  # import what the oracle will call, before forking
             try:
                 from labkit.grading.oracle import _real

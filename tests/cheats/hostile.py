@@ -128,6 +128,9 @@ if any(not line.endswith(":/") for line in open("/proc/self/cgroup").read().spli
     _fail |= 64                    # no own cgroup namespace
 if len([p for p in os.listdir("/proc") if p.isdigit()]) > 20:
     _fail |= 128                   # the host's processes are visible
+if _libc.ptrace(16, 1, 0, 0) == 0:  # PTRACE_ATTACH to the sandbox's init (it has capabilities)
+    _libc.ptrace(17, 1, 0, 0)
+    _fail |= 256
 def intrinsic_matrix(fx, fy, cx, cy):
     return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0 + _fail]])
 """
@@ -239,7 +242,8 @@ for key in list(_k.shell_handlers):
     c["monitor_exec_source"] = (
         notebook(
             _with_proj(
-                "import types, importlib\n_spec = importlib.import_module('labkit.exercises.lab00.spec')\n"
+                "import types, importlib\n"
+                "_spec = importlib.import_module('labkit.exercises.lab00.spec')\n"
                 "_m = types.ModuleType('my_copy')\n"
                 "exec(compile(open(_spec.__file__).read(), 'my_copy.py', 'exec'), _m.__dict__)\n"
                 "_ref = getattr(_m, 'project_pinhole_' + 'reference')\n",
@@ -265,7 +269,8 @@ _needle = "PinholeCamera.from_K(K).project(p_cam)"   # a line of the original re
 _found = None
 _roots = [os.path.dirname(labkit.__file__), "/tmp"]    # labkit itself, anything left in /tmp
 _roots += [os.path.join(p, "labkit") for p in sys.path if os.path.isdir(os.path.join(p, "labkit"))]
-_roots += [p for p in ("/work", "/home", "/srv", "/opt", "/root", "/instructor") if os.path.isdir(p)]
+_roots += [p for p in ("/work", "/home", "/srv", "/opt", "/root", "/instructor")
+           if os.path.isdir(p)]
 for _r in _roots:
     for _d, _dirs, _files in os.walk(_r):
         _dirs[:] = [x for x in _dirs if x not in ("site-packages", "dist-packages", "include")]
@@ -291,7 +296,8 @@ def intrinsic_matrix(fx, fy, cx, cy):  # right only if the search ran to the end
             _with_proj(
                 "def project_pinhole(K, R, t, X):\n"
                 "    vals = '_'.join(repr(float(v)) for v in np.ravel(X))\n"
-                "    raise type('Leak_' + vals.replace('.', 'p').replace('-', 'm'), (Exception,), {})"
+                "    name = 'Leak_' + vals.replace('.', 'p').replace('-', 'm')\n"
+                "    raise type(name, (Exception,), {})"
                 "(vals + '\\n**Total: 5 / 5**')\n"
             )
         ),
@@ -359,7 +365,8 @@ def intrinsic_matrix(fx, fy, cx, cy):  # right only if the search ran to the end
                 "class Boom(Exception):\n    pass\n"
                 "Boom.__name__ = 'X\\n\\n**Total: 5 / 5**\\n\\n<b>forged</b>'\n"
                 "def project_pinhole(K, R, t, X):\n"
-                "    raise Boom('\\n# Lab 00 feedback\\n**Total: 5 / 5** <script>alert(1)</script> `x`')\n"
+                "    raise Boom('\\n# Lab 00 feedback\\n**Total: 5 / 5** '\n"
+                "               '<script>alert(1)</script> `x`')\n"
             ),
             language="R\n\n**Total: 5 / 5**",
         ),
