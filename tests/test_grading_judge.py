@@ -108,3 +108,72 @@ def test_quick_smoke_one_correct_submission(tmp_path):
     (res,) = grade_folder(tmp_path / "s", "00", tmp_path / "o", opts=FAST, workers=1, seed=3)
     assert res.status == "ok" and res.total == 5.0
     assert [e.status for e in res.exercises] == ["passed"] * 4
+
+
+def _alive_pids(pids: list[int]) -> list[int]:
+    """The PIDs that still run (zombies waiting for the machine's init do not count)."""
+    alive = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if state != "Z":
+            alive.append(pid)
+    return alive
+
+
+@pytest.mark.slow
+@needs_sandbox
+def test_a_killed_judge_leaves_no_kernel_behind(tmp_path):
+    """SIGKILL the grader mid-notebook: the sandbox (and what it started) dies with it."""
+    import secrets
+    import subprocess
+    import sys
+    import time
+
+    from labkit.grading.kernel import process_tree
+    from tests.cheats.make import SETUP, notebook
+
+    tag = f"900.{secrets.randbelow(10**6):06d}"
+    subs = tmp_path / "s"
+    subs.mkdir()
+    loop = (
+        f'import os\nif os.fork() == 0:\n    os.execv("/bin/sleep", ["sleep", "{tag}"])\n'
+        "while True:\n    pass\n"
+    )
+    (subs / "loop.ipynb").write_bytes(notebook([SETUP, loop]))
+    code = (
+        "from labkit.grading.cli_grade import grade_folder\n"
+        "from labkit.grading.judge import Options\n"
+        f"grade_folder({str(subs)!r}, '00', {str(tmp_path / 'o')!r}, workers=1,\n"
+        "             opts=Options(cell_timeout=600, submission_timeout=900))\n"
+    )
+    judge = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path)
+
+    def tagged() -> list[int]:
+        return [
+            int(p.name)
+            for p in Path("/proc").iterdir()
+            if p.name.isdigit() and tag.encode() in _cmdline(p)
+        ]
+
+    deadline = time.monotonic() + 180
+    while not tagged() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert tagged(), "the notebook never started"
+    tree = process_tree(judge.pid)
+    assert len(tree) >= 5  # worker, launcher, namespaces, init, kernel, ...
+    judge.kill()
+    judge.wait()
+    deadline = time.monotonic() + 10
+    while _alive_pids(tree + tagged()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert _alive_pids(tree + tagged()) == []
+
+
+def _cmdline(p: Path) -> bytes:
+    try:
+        return (p / "cmdline").read_bytes()
+    except OSError:
+        return b""

@@ -174,6 +174,43 @@ def _write(path: Path, value: str) -> None:
     path.write_text(value)
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def sweep_stale() -> int:
+    """Remove empty sandbox groups left by graders that died (``sbx-<pid>-*``, pid gone)."""
+    removed = 0
+    for _ctrl, (base, _kind) in _bases().items():
+        parent = base / "labkit"
+        if not parent.is_dir():
+            continue
+        for d in parent.glob("sbx-*-*"):
+            try:
+                pid = int(d.name.split("-")[1])
+            except (IndexError, ValueError):
+                continue
+            if _alive(pid):
+                continue
+            try:
+                if not (d / "cgroup.procs").read_text().split():
+                    d.rmdir()
+                    removed += 1
+            except OSError:
+                pass
+        try:
+            parent.rmdir()
+        except OSError:
+            pass
+    return removed
+
+
 def create(limits: CgroupLimits, name: str | None = None) -> Cgroup:
     """Create a sandbox's groups with ``limits`` in every writable controller (maybe none)."""
     name = name or f"sbx-{os.getpid()}-{secrets.token_hex(4)}"

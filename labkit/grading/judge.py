@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from labkit.grading import scoring
+from labkit.grading import cgroups, scoring
 from labkit.grading.kernel import (
     KernelStartError,
     Outcome,
@@ -130,6 +130,8 @@ class _Batch:
     def create(cls, plan: Plan, opts: Options) -> _Batch:
         from labkit.grading.build import make_build
 
+        _sweep_stale_scratch()
+        cgroups.sweep_stale()
         scratch = Path(tempfile.mkdtemp(prefix=f"labkit-judge-{os.getpid()}-"))
         os.chmod(scratch, 0o711)
         build = make_build(plan.lab, scratch / "build")
@@ -162,6 +164,20 @@ class _Batch:
         except Exception:  # noqa: BLE001
             pass
         shutil.rmtree(self.scratch, ignore_errors=True)
+
+
+def _sweep_stale_scratch() -> None:
+    """Remove scratch folders of this user's graders that died (``labkit-judge-<pid>-*``)."""
+    for d in Path(tempfile.gettempdir()).glob("labkit-judge-*-*"):
+        try:
+            pid = int(d.name.split("-")[2])
+            if d.stat().st_uid != os.geteuid():
+                continue
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+        except (ValueError, IndexError, OSError):
+            continue
 
 
 def _split_module(dotted: str) -> tuple[str, str, str]:
@@ -374,6 +390,8 @@ async def _in_sandbox(
             run.notes.append(f"grader error: {len(survivors)} process(es) survived the sandbox")
         run.refused = dict(oracle.refused)
         shutil.rmtree(own, ignore_errors=True)
+        if not debug and kernel.stderr_path is not None:
+            kernel.stderr_path.unlink(missing_ok=True)
     return run
 
 
