@@ -58,12 +58,15 @@ def _enc(x, depth=0):
     if isinstance(x, _dt.timedelta):
         return {"t": "timedelta", "v": [x.days, x.seconds, x.microseconds]}
     if isinstance(x, _np.ndarray) or (isinstance(x, _np.generic) and not isinstance(x, str)):
-        arr = _np.asarray(x)
+        arr = _np.ascontiguousarray(_np.asarray(x))
         if arr.dtype.hasobject or arr.dtype.kind not in "biufUSMm":
             raise TypeError(f"an array of dtype {arr.dtype}")
-        buf = io.BytesIO()
-        _np.save(buf, _np.ascontiguousarray(arr), allow_pickle=False)
-        return {"t": "nd", "npy": base64.b64encode(buf.getvalue()).decode("ascii")}
+        return {
+            "t": "ndr",
+            "d": arr.dtype.str,
+            "s": list(arr.shape),
+            "b": base64.b64encode(arr.tobytes()).decode("ascii"),
+        }
     if isinstance(x, type) and x.__module__.startswith("labkit"):
         return {"t": "cls", "c": f"{x.__module__}:{x.__qualname__}"}
     t = type(x)
@@ -99,6 +102,9 @@ def _dec(x):
         return {k: _dec(v) for k, v in x["v"].items()}
     if t == "nd":
         return _np.load(io.BytesIO(base64.b64decode(x["npy"])), allow_pickle=False)
+    if t == "ndr":
+        raw = base64.b64decode(x["b"])
+        return _np.frombuffer(raw, dtype=_np.dtype(x["d"])).reshape(x["s"]).copy()
     if t in ("datetime", "date", "time"):
         return getattr(_dt, t).fromisoformat(x["v"])
     if t == "timedelta":

@@ -28,6 +28,8 @@ import json
 import os
 import secrets
 import shutil
+import socket
+import struct
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -43,7 +45,7 @@ from labkit.grading.kernel import (
     harness_prelude,
     new_msg_type,
 )
-from labkit.grading.oracle import BETWEEN, NOTEBOOK, OracleServer
+from labkit.grading.oracle import BETWEEN
 from labkit.grading.results import CaseResult, ExerciseResult, SubmissionResult
 from labkit.grading.sandbox import Limits, labkit_copies
 from labkit.grading.submissions import MAX_NOTEBOOK_BYTES, find_submissions
@@ -135,9 +137,9 @@ class _Batch:
         scratch = Path(tempfile.mkdtemp(prefix=f"labkit-judge-{os.getpid()}-"))
         os.chmod(scratch, 0o711)
         build = make_build(plan.lab, scratch / "build")
-        stubs = {name: s.exercises for name, s in build.stubs.items()}
+        stubs = {name: sorted(s.exercises) for name, s in build.stubs.items()}
         overlays = [(str(build.package), copy) for copy in labkit_copies()]
-        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": sorted(stubs)})
+        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs})
         pool.start()
         entries = []
         for ex in plan.lab.exercises:  # outside labkit: only the monitor (a deterrent)
@@ -236,8 +238,8 @@ class _Run:
     notes: list[str] = field(default_factory=list)
     fallback: str = "not graded"
     replies: dict[str, dict[str, Any]] = field(default_factory=dict)
-    refused: dict[str, list[str]] = field(default_factory=dict)
     own_seconds: float = 0.0
+    cell_times: list[tuple[int, float, float]] = field(default_factory=list)
 
 
 async def _run_notebook(
@@ -251,8 +253,12 @@ async def _run_notebook(
             run.fallback = "timeout"
             run.notes.append(f"the notebook exceeded the {opts.submission_timeout:g} s limit")
             return False
+        t_wall = time.monotonic()
         out = await kernel.run_cell(source, min(opts.cell_timeout, left))
         run.own_seconds += out.own_seconds
+        run.cell_times.append(
+            (index + 1, round(out.own_seconds, 2), round(time.monotonic() - t_wall, 2))
+        )
         if out.status == "died":
             run.notes.append(f"the kernel died in code cell {index + 1}")
             run.fallback = "kernel died"
@@ -280,9 +286,14 @@ async def _run_notebook(
     return True
 
 
+async def _set_phase(worker: SubmissionWorker, phase: str) -> None:
+    """Tell the submission's oracle what is being graded (before the kernel hears of it)."""
+    await worker.request({"op": "phase", "phase": phase}, wall=120)
+
+
 async def _call_exercises(
     kernel: SandboxKernel,
-    oracle: OracleServer,
+    worker: SubmissionWorker,
     msg_type: str,
     payloads: dict[str, dict[str, Any]],
     plan: Plan,
@@ -301,11 +312,11 @@ async def _call_exercises(
                 return
             nonce = secrets.token_hex(16)
             content = {"name": ex.name, "kind": p["kind"], "payload": p[phase], "nonce": nonce}
-            oracle.phase = ex.name
+            await _set_phase(worker, ex.name)
             try:
                 out: Outcome = await kernel.call(msg_type, content, opts.exercise_timeout)
             finally:
-                oracle.phase = BETWEEN
+                await _set_phase(worker, BETWEEN)
             run.own_seconds += out.own_seconds
             text = None
             if out.reply is not None:
@@ -332,11 +343,19 @@ async def _in_sandbox(
     cells: list[list[Any]],
     payloads: dict[str, dict[str, Any]],
     worker: SubmissionWorker,
+    own: Path,
+    credit: Path,
 ) -> _Run:
     """Start the kernel, run the notebook, call the exercises; always end the kernel."""
     opts, run = batch.opts, _Run()
-    own = Path(tempfile.mkdtemp(prefix="sbx-", dir=batch.scratch))
     debug = os.environ.get("LABKIT_JUDGE_DEBUG")
+
+    def waited() -> float:  # seconds the kernel waited for the oracle, net of its CPU there
+        try:
+            return float(struct.unpack("<d", credit.read_bytes()[:8])[0])
+        except (OSError, struct.error):
+            return 0.0
+
     kernel = SandboxKernel(
         own=own,
         limits=opts.limits,
@@ -350,24 +369,10 @@ async def _in_sandbox(
         stderr_path=(Path(debug) / f"{own.name}.stderr")
         if debug
         else batch.scratch / f"{own.name}.err",
+        credit=waited,
     )
-
-    async def compute(name: str, body: bytes) -> tuple[bool, str, bytes, float]:
-        try:
-            h, data = await worker.request({"op": "oracle", "fn": name}, body)
-        except WorkerError as exc:
-            return False, f"`{name}` could not be computed ({exc})", b"", 0.0
-        return bool(h.get("ok")), str(h.get("error", "")), data, float(h.get("cpu", 0.0))
-
-    def credit(seconds: float) -> None:
-        if kernel.clock is not None:
-            kernel.clock.credit += seconds
-
-    oracle = OracleServer(own / "oracle.sock", batch.stubs, compute, credit)
     try:
-        await oracle.start()
         await kernel.start()
-        oracle.phase = NOTEBOOK
         msg_type = new_msg_type()
         prelude = await kernel.run_cell(
             harness_prelude(msg_type, batch.monitor_entries), opts.startup_timeout
@@ -377,22 +382,41 @@ async def _in_sandbox(
             run.notes.append("the grading kernel did not start")
             return run
         if await _run_notebook(kernel, cells, opts, run):
-            oracle.phase = BETWEEN
-            await _call_exercises(kernel, oracle, msg_type, payloads, batch.plan, opts, run)
+            await _set_phase(worker, BETWEEN)
+            await _call_exercises(kernel, worker, msg_type, payloads, batch.plan, opts, run)
     except KernelStartError as exc:
         run.fallback = "grader error"
         run.notes.append(f"grader error: {exc}")
     finally:
-        oracle.phase = BETWEEN
         survivors = await kernel.close()
-        await oracle.close()
+        try:
+            await _set_phase(worker, BETWEEN)
+        except WorkerError:
+            pass
         if survivors:
             run.notes.append(f"grader error: {len(survivors)} process(es) survived the sandbox")
-        run.refused = dict(oracle.refused)
-        shutil.rmtree(own, ignore_errors=True)
         if not debug and kernel.stderr_path is not None:
             kernel.stderr_path.unlink(missing_ok=True)
+        if debug:
+            (Path(debug) / f"{own.name}.timing").write_text(
+                json.dumps(
+                    {"own": run.own_seconds, "oracle_wait": waited(), "cells": run.cell_times}
+                )
+            )
     return run
+
+
+def _oracle_endpoint(scratch: Path) -> tuple[Path, socket.socket, Path]:
+    """Make a submission's own folder, the oracle's listening socket in it, its credit file."""
+    own = Path(tempfile.mkdtemp(prefix="sbx-", dir=scratch))
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(str(own / "oracle.sock"))
+    listener.listen(16)
+    # writable by anyone, reachable only by the sandbox (only it may enter ``own``)
+    os.chmod(own / "oracle.sock", 0o666)
+    credit = scratch / f"{own.name}.credit"
+    credit.write_bytes(struct.pack("<d", 0.0))
+    return own, listener, credit
 
 
 async def grade_submission(
@@ -415,13 +439,19 @@ async def grade_submission(
             ["no notebook found in the student's folder"],
             _STATUS_MESSAGE["no notebook"],
         )
-    worker = await batch.pool.spawn(
-        {
-            "memory": opts.judge_memory_bytes,
-            "cpu": int(opts.submission_timeout * 2 + 300),
-            "oracle_cpu": opts.cell_timeout,
-        }
-    )
+    own, listener, credit = _oracle_endpoint(batch.scratch)
+    try:
+        worker = await batch.pool.spawn(
+            {
+                "memory": opts.judge_memory_bytes,
+                "cpu": int(opts.submission_timeout * 2 + 300),
+                "oracle_cpu": opts.cell_timeout,
+                "credit": str(credit),
+            },
+            listener,
+        )
+    finally:
+        listener.close()
     try:
         try:
             prep, body = await worker.request(
@@ -480,15 +510,12 @@ async def grade_submission(
             sandboxed=opts.secure,
         )
         res.notes += list(prep.get("notes", []))
-        run = await _in_sandbox(batch, data["cells"], data["payloads"], worker)
+        run = await _in_sandbox(batch, data["cells"], data["payloads"], worker, own, credit)
         res.notes += run.notes
-        refused = run.refused
         try:
             _h, scored = await worker.request(
                 {"op": "score"},
-                json.dumps(
-                    {"replies": run.replies, "refused": refused, "fallback": run.fallback}
-                ).encode(),
+                json.dumps({"replies": run.replies, "fallback": run.fallback}).encode(),
             )
             res.exercises = [
                 ExerciseResult(**{**e, "cases": [CaseResult(**c) for c in e["cases"]]})
@@ -526,6 +553,8 @@ async def grade_submission(
         return res
     finally:
         await worker.close()
+        shutil.rmtree(own, ignore_errors=True)
+        credit.unlink(missing_ok=True)
 
 
 async def grade_batch(

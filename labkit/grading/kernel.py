@@ -83,14 +83,15 @@ class OwnClock:
     CPU. Without it: CPU time (user + system) of the process.
     """
 
-    def __init__(self, pid: int) -> None:
+    def __init__(self, pid: int, credit: Callable[[], float] = lambda: 0.0) -> None:
         self.pid = pid
+        self.credit_of = credit  # seconds spent waiting for the judge (not the kernel's own)
         self.schedstat = Path(f"/proc/{pid}/schedstat")
         self.has_schedstat = self._wait() is not None
         self.t0 = time.monotonic()
         self.w0 = self._wait() or 0
         self.c0 = self._cpu()
-        self.credit = 0.0  # seconds to subtract (waiting for the judge)
+        self.credit0 = credit()
 
     def _wait(self) -> int | None:
         try:
@@ -108,12 +109,13 @@ class OwnClock:
 
     def now(self) -> float:
         """Own seconds so far."""
+        credit = self.credit_of() - self.credit0
         if self.has_schedstat:
             w = self._wait()
             if w is None:
-                return time.monotonic() - self.t0 - self.credit
-            return time.monotonic() - self.t0 - (w - self.w0) / 1e9 - self.credit
-        return self._cpu() - self.c0 - 0.0
+                return time.monotonic() - self.t0 - credit
+            return time.monotonic() - self.t0 - (w - self.w0) / 1e9 - credit
+        return self._cpu() - self.c0
 
     def wall(self) -> float:
         """Wall seconds so far."""
@@ -196,6 +198,7 @@ class SandboxKernel:
     oracle_path: Path | None = None
     max_output_bytes: int = 2 * 1024**2
     stderr_path: Path | None = None
+    credit: Callable[[], float] = lambda: 0.0
     # set while running
     proc: asyncio.subprocess.Process | None = None
     kc: Any = None
@@ -290,7 +293,7 @@ class SandboxKernel:
         self.kernel_pid = self._find_kernel_pid()
         if self.kernel_pid is None:
             raise KernelStartError("the kernel's process was not found")
-        self.clock = OwnClock(self.kernel_pid)
+        self.clock = OwnClock(self.kernel_pid, self.credit)
 
     def _launch_error(self) -> str:
         text = ""
@@ -527,7 +530,3 @@ def harness_prelude(msg_type: str, entries: list[tuple[str, str]]) -> str:
 def new_msg_type() -> str:
     """Return a fresh, unguessable message type for one kernel's graded calls."""
     return f"labkit_call_{secrets.token_hex(12)}_request"
-
-
-# Keep the name the judge's oracle server uses to credit waiting time to the kernel.
-CreditFn = Callable[[float], None]

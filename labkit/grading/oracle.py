@@ -2,18 +2,18 @@
 
 Inside the sandbox, the grading build's stubs (:mod:`labkit.grading._oracle_client`)
 send ``(qualified name, plain-data arguments)`` over a Unix socket in the submission's
-own folder. :class:`OracleServer` (in the judge, one per submission) decides by the
-phase the judge is in, which it alone knows:
+own folder, served by that submission's judge worker (:mod:`labkit.grading.worker`), which
+:func:`decide` s by the phase the judge tells it before each graded call:
 
 - while the notebook runs: answer (the scaffolding gets its values from the judge);
 - while exercise E is graded: refuse E's reference and banned names and record the
   attempt (the exercise scores 0 as a banned call), answer anything else;
 - between graded calls: refuse everything.
 
-The value is computed by :func:`evaluate` in the submission's judge worker (its own
-time and memory limits), with the real labkit, on arguments decoded by
-:func:`labkit.grading.wire.decode` (no pickle). The time the kernel spends waiting is
-credited back to its own-time clock and the worker's CPU time charged instead.
+The value is computed by :func:`evaluate` in the worker (its own time and memory limits),
+with the real labkit, on arguments decoded by :func:`labkit.grading.wire.decode` (no
+pickle). The time the kernel spends waiting is credited back to its own-time clock and the
+worker's CPU time charged instead (through a small shared counter the judge reads).
 """
 
 from __future__ import annotations
@@ -21,17 +21,13 @@ from __future__ import annotations
 import asyncio
 import importlib
 import json
-import os
 import struct
-import time
-from collections.abc import Awaitable, Callable
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Container
 from typing import Any
 
 from labkit.grading import wire
 
-__all__ = ["OracleServer", "evaluate", "NOTEBOOK", "BETWEEN"]
+__all__ = ["decide", "evaluate", "frame", "read_frame", "NOTEBOOK", "BETWEEN", "UNKNOWN"]
 
 NOTEBOOK = "\0notebook"
 BETWEEN = "\0between"
@@ -65,98 +61,41 @@ def frame(header: dict[str, Any], body: bytes = b"") -> bytes:
     return struct.pack(">I", len(h)) + h + struct.pack(">I", len(body)) + body
 
 
-Compute = Callable[[str, bytes], Awaitable[tuple[bool, str, bytes, float]]]
+def decide(
+    stubs: dict[str, frozenset[str]] | dict[str, set[str]], phase: str, name: str
+) -> str | None:
+    """Why ``name`` is refused in ``phase``, or None if the judge may compute it.
 
-
-@dataclass
-class OracleServer:
-    """One submission's oracle endpoint (see the module docstring)."""
-
-    path: Path
-    stubs: dict[str, frozenset[str]]  # qualified name -> exercises it is banned in
-    compute: Compute
-    credit: Callable[[float], None] = lambda s: None
-    phase: str = NOTEBOOK
-    refused: dict[str, list[str]] = field(default_factory=dict)  # exercise -> names
-    calls: int = 0
-    connections: int = 0
-    _server: asyncio.AbstractServer | None = None
-
-    async def start(self) -> None:
-        """Listen on :attr:`path`.
-
-        The socket is writable by anyone; only the sandbox can reach it (it lies in the
-        submission's own folder, which only the sandbox's user may enter).
-        """
-        self._server = await asyncio.start_unix_server(self._serve, path=str(self.path))
-        os.chmod(self.path, 0o666)
-
-    async def close(self) -> None:
-        """Stop answering."""
-        self.phase = BETWEEN
-        if self._server is not None:
-            self._server.close()
-            try:
-                await asyncio.wait_for(self._server.wait_closed(), 2)
-            except (asyncio.TimeoutError, Exception):  # noqa: BLE001 - closing anyway
-                pass
-
-    def decide(self, name: str) -> str | None:
-        """Why ``name`` is refused right now, or None if it may be computed."""
-        if name not in self.stubs:
-            return f"`{name[:120]}` is not something the grader computes"
-        if self.phase == BETWEEN:
-            return f"`{name}` is not available while the notebook is being graded"
-        if self.phase != NOTEBOOK and self.phase in self.stubs[name]:
-            return (
-                f"`{name}` is not available while `{self.phase}` is graded: it is that "
-                "exercise's reference solution or a banned shortcut"
-            )
-        return None
-
-    async def _serve(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
-        self.connections += 1
-        if self.connections > MAX_CONNECTIONS:  # a few threads at most; never the judge's fds
-            self.connections -= 1
-            writer.close()
-            return
-        try:
-            while True:
-                try:
-                    header, body = await read_frame(reader, MAX_REQUEST)
-                except (asyncio.IncompleteReadError, ConnectionError, ValueError):
-                    return
-                t0 = time.monotonic()
-                name = str(header.get("fn", ""))
-                self.calls += 1
-                reason = self.decide(name)
-                if reason is None and self.calls > MAX_CALLS:
-                    reason = f"more than {MAX_CALLS} calls of the grader's functions"
-                cpu = 0.0
-                if reason is not None:
-                    if self.phase not in (NOTEBOOK, BETWEEN):
-                        # only names the grader knows: the name is student-controlled text
-                        known = name if name in self.stubs else UNKNOWN
-                        self.refused.setdefault(self.phase, []).append(known)
-                    reply, data = {"ok": False, "error": reason}, b""
-                else:
-                    ok, error, data, cpu = await self.compute(name, body)
-                    reply = {"ok": ok, "error": error}
-                writer.write(frame(reply, data))
-                await writer.drain()
-                self.credit(max(0.0, time.monotonic() - t0 - cpu))
-        except (ConnectionError, asyncio.CancelledError):
-            return
-        finally:
-            self.connections -= 1
-            writer.close()
+    ``stubs`` maps each removed function to the exercises it is banned in; ``phase`` is
+    :data:`NOTEBOOK`, :data:`BETWEEN` or the name of the exercise being graded.
+    """
+    if name not in stubs:
+        return "this is not something the grader computes"
+    if phase == BETWEEN:
+        return f"`{name}` is not available while the notebook is being graded"
+    if phase != NOTEBOOK and phase in stubs[name]:
+        return (
+            f"`{name}` is not available while `{phase}` is graded: it is that "
+            "exercise's reference solution or a banned shortcut"
+        )
+    return None
 
 
 # ------------------------------------------------------------------------- worker side
 
 
+_REAL: dict[str, tuple[Any, str]] = {}
+
+
 def _real(name: str) -> tuple[Any, str]:
     """Return the real labkit object behind a stub's qualified name, and how to call it."""
+    if name in _REAL:
+        return _REAL[name]
+    _REAL[name] = found = _find_real(name)
+    return found
+
+
+def _find_real(name: str) -> tuple[Any, str]:
     parts = name.split(".")
     for i in range(len(parts) - 1, 0, -1):
         try:
@@ -189,7 +128,7 @@ def _call(raw: Any, suffix: str, args: tuple[Any, ...], kwargs: dict[str, Any]) 
     return raw(*args, **kwargs)
 
 
-def evaluate(name: str, body: bytes, allowed: set[str]) -> tuple[bool, str, bytes]:
+def evaluate(name: str, body: bytes, allowed: Container[str]) -> tuple[bool, str, bytes]:
     """Compute a stub's real value for the sandbox (in the judge worker)."""
     if name not in allowed:
         return False, f"`{name[:120]}` is not something the grader computes", b""

@@ -22,6 +22,7 @@ import datetime as _dt
 import io
 import json
 import math
+import re
 import sys
 from collections.abc import Mapping
 from typing import Any
@@ -105,6 +106,14 @@ def encode(x: Any, *, objects: bool = False, _depth: int = 0) -> dict[str, Any]:
         kinds = _OBJECT_KINDS if objects else "biuf"
         if x.dtype.hasobject or x.dtype.kind not in kinds:
             raise TypeError(f"arrays of dtype {x.dtype} cannot be sent")
+        if objects:  # the oracle's fast form: dtype, shape, raw bytes (no header to parse)
+            arr = np.ascontiguousarray(x)
+            return {
+                "t": "ndr",
+                "d": arr.dtype.str,
+                "s": list(arr.shape),
+                "b": base64.b64encode(arr.tobytes()).decode("ascii"),
+            }
         buf = io.BytesIO()
         np.save(buf, np.ascontiguousarray(x), allow_pickle=False)
         return {"t": "nd", "npy": base64.b64encode(buf.getvalue()).decode("ascii")}
@@ -154,6 +163,37 @@ def _check_npy(raw: bytes, budget: list[int], kinds: str = "biuf") -> np.ndarray
     return np.array(arr, copy=True)
 
 
+_DTYPE = re.compile(r"^[<>|=][biufUSMm]\d{1,3}(\[[a-zA-Z]{1,3}\])?$")
+
+
+def _raw_array(node: dict[str, Any], budget: list[int]) -> np.ndarray:
+    """Decode an ``ndr`` node: checked dtype and shape, then exactly that many bytes."""
+    d, shape, b = node.get("d"), node.get("s"), node.get("b")
+    if not (isinstance(d, str) and _DTYPE.match(d) and isinstance(b, str)):
+        raise WireError("malformed array")
+    if not (isinstance(shape, list) and len(shape) <= 8):
+        raise WireError("malformed array shape")
+    if not all(type(n) is int and 0 <= n for n in shape):
+        raise WireError("malformed array shape")
+    try:
+        dtype = np.dtype(d)
+    except TypeError:
+        raise WireError("malformed array dtype") from None
+    size = math.prod(shape)
+    budget[0] -= size
+    if budget[0] < 0:
+        raise WireError("too many elements")
+    if len(b) > 4 * (size * dtype.itemsize + 2) // 3 + 4:
+        raise WireError("the array's data does not match its shape")
+    try:
+        raw = base64.b64decode(b, validate=True)
+    except (ValueError, binascii.Error):
+        raise WireError("unreadable array (bad base64)") from None
+    if len(raw) != size * dtype.itemsize:
+        raise WireError("the array's data does not match its shape")
+    return np.frombuffer(raw, dtype=dtype).reshape(shape).copy()
+
+
 def decode(
     node: Any, *, objects: bool = False, _depth: int = 0, _budget: list[int] | None = None
 ) -> Any:
@@ -193,6 +233,8 @@ def decode(
         except (ValueError, binascii.Error):
             raise WireError("unreadable array (bad base64)") from None
         return _check_npy(raw, budget, _OBJECT_KINDS if objects else "biuf")
+    if objects and t == "ndr":
+        return _raw_array(node, budget)
     if objects and t in ("datetime", "date", "time") and type(v) is str and len(v) < 64:
         try:
             return getattr(_dt, t).fromisoformat(v)

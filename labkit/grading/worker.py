@@ -24,6 +24,7 @@ import hashlib
 import json
 import os
 import resource
+import selectors
 import signal
 import socket
 import struct
@@ -122,7 +123,9 @@ class _Context:
         self.cfg = cfg
         self.lab = get_lab(cfg["lab"])
         self.public = scoring.public_plan(self.lab)
-        self.stubs: set[str] = set(cfg.get("stubs", []))
+        self.stubs: dict[str, frozenset[str]] = {
+            name: frozenset(exs) for name, exs in cfg.get("stubs", {}).items()
+        }
         _import_value_modules()
         for name in sorted(self.stubs):  # import what the oracle will call, before forking
             try:
@@ -135,10 +138,13 @@ class _Context:
             from IPython.core.inputtransformer2 import TransformerManager  # noqa: F401
         except ImportError:
             pass
-        # the submission's own state, filled by "prepare"
+        # the submission's own state, filled by "prepare" and the oracle
         self.planned: list[Any] = []
         self.static: dict[str, list[str]] = {}
         self.near: dict[str, list[str]] = {}
+        self.phase = "\0notebook"
+        self.refused: dict[str, list[str]] = {}
+        self.calls = 0
 
 
 def _notebook_cells(data: bytes) -> tuple[list[str] | None, list[str]]:
@@ -235,7 +241,7 @@ def _score(ctx: _Context, body: bytes) -> tuple[dict[str, Any], bytes]:
     from labkit.grading import scoring
 
     data = json.loads(body)
-    replies, refused = data["replies"], data["refused"]
+    replies = data["replies"]
     fallback = str(data["fallback"])
     out = []
     for pe in ctx.planned:
@@ -252,7 +258,7 @@ def _score(ctx: _Context, body: bytes) -> tuple[dict[str, Any], bytes]:
             rep(r.get("public")),
             rep(r.get("hidden")),
             static_hits=ctx.static.get(name, []),
-            refused=sorted(set(refused.get(name, []))),
+            refused=sorted(set(ctx.refused.get(name, []))),
             fallback=fallback,
             near=ctx.near.get(name, []),
         )
@@ -260,61 +266,201 @@ def _score(ctx: _Context, body: bytes) -> tuple[dict[str, Any], bytes]:
     return {"ok": True}, json.dumps(out).encode()
 
 
-def _oracle(ctx: _Context, h: dict[str, Any], body: bytes) -> tuple[dict[str, Any], bytes]:
-    from labkit.grading.oracle import evaluate
-
-    ok, error, data = evaluate(str(h.get("fn", "")), body, ctx.stubs)
-    return {"ok": ok, "error": error}, data
-
-
 def _on_prof(signum: int, frame: Any) -> None:
     raise _OpLimit
 
 
-def _serve_submission(sock: socket.socket, ctx: _Context, limits: dict[str, Any]) -> None:
-    """Serve one submission: one request at a time, each within its CPU budget."""
+class _Credit:
+    """The seconds the kernel spent waiting for the oracle, minus the CPU they cost here.
+
+    Written to a small file the judge reads whenever it looks at the kernel's own time.
+    """
+
+    def __init__(self, path: str | None) -> None:
+        self.total = 0.0
+        self.fd = os.open(path, os.O_WRONLY | os.O_CLOEXEC) if path else None
+
+    def add(self, seconds: float) -> None:
+        self.total += max(0.0, seconds)
+        if self.fd is not None:
+            os.pwrite(self.fd, struct.pack("<d", self.total), 0)
+
+
+class _Oracle:
+    """The sandbox's oracle connections, served without blocking the judge's requests."""
+
+    def __init__(self, ctx: _Context, budget: float, credit: _Credit) -> None:
+        self.ctx, self.budget, self.credit = ctx, budget, credit
+        self.buffers: dict[socket.socket, bytearray] = {}
+
+    def accept(self, listener: socket.socket, sel: selectors.BaseSelector) -> None:
+        try:
+            conn, _ = listener.accept()
+        except OSError:
+            return
+        from labkit.grading.oracle import MAX_CONNECTIONS
+
+        if len(self.buffers) >= MAX_CONNECTIONS:
+            conn.close()
+            return
+        conn.setblocking(False)
+        self.buffers[conn] = bytearray()
+        sel.register(conn, selectors.EVENT_READ, "oracle")
+
+    def drop(self, conn: socket.socket, sel: selectors.BaseSelector) -> None:
+        self.buffers.pop(conn, None)
+        try:
+            sel.unregister(conn)
+        except (KeyError, ValueError):
+            pass
+        conn.close()
+
+    def readable(self, conn: socket.socket, sel: selectors.BaseSelector) -> None:
+        from labkit.grading.oracle import MAX_HEADER, MAX_REQUEST
+
+        try:
+            data = conn.recv(1 << 20)
+        except BlockingIOError:
+            return
+        except OSError:
+            data = b""
+        if not data:
+            self.drop(conn, sel)
+            return
+        buf = self.buffers[conn]
+        buf += data
+        while len(buf) >= 4:
+            (hl,) = struct.unpack(">I", buf[:4])
+            if hl > MAX_HEADER or len(buf) > 8 + MAX_HEADER + MAX_REQUEST:
+                self.drop(conn, sel)
+                return
+            if len(buf) < 8 + hl:
+                return
+            (bl,) = struct.unpack(">I", buf[4 + hl : 8 + hl])
+            if bl > MAX_REQUEST:
+                self.drop(conn, sel)
+                return
+            if len(buf) < 8 + hl + bl:
+                return
+            try:
+                header = json.loads(bytes(buf[4 : 4 + hl]))
+            except ValueError:
+                self.drop(conn, sel)
+                return
+            body = bytes(buf[8 + hl : 8 + hl + bl])
+            del buf[: 8 + hl + bl]
+            reply = self.answer(header if isinstance(header, dict) else {}, body)
+            try:
+                conn.setblocking(True)
+                conn.settimeout(60)
+                conn.sendall(reply)
+                conn.setblocking(False)
+            except OSError:
+                self.drop(conn, sel)
+                return
+
+    def answer(self, header: dict[str, Any], body: bytes) -> bytes:
+        from labkit.grading.oracle import MAX_CALLS, UNKNOWN, decide, evaluate
+
+        t0, c0 = time.monotonic(), _cpu()
+        ctx = self.ctx
+        name = str(header.get("fn", ""))
+        ctx.calls += 1
+        reason = decide(ctx.stubs, ctx.phase, name)
+        if reason is None and ctx.calls > MAX_CALLS:
+            reason = f"more than {MAX_CALLS} calls of the grader's functions"
+        if reason is not None:
+            if not ctx.phase.startswith("\0"):
+                # only names the grader knows: the name is student-controlled text
+                ctx.refused.setdefault(ctx.phase, []).append(name if name in ctx.stubs else UNKNOWN)
+            out = frame({"ok": False, "error": reason})
+        else:
+            signal.setitimer(signal.ITIMER_PROF, self.budget)
+            try:
+                ok, error, data = evaluate(name, body, ctx.stubs)
+            except _OpLimit:
+                ok, error, data = False, f"`{name}` took longer than the grader allows", b""
+            except MemoryError:
+                ok, error, data = False, f"`{name}` needed more memory than the grader has", b""
+            finally:
+                signal.setitimer(signal.ITIMER_PROF, 0)
+            out = frame({"ok": ok, "error": error}, data)
+        self.credit.add((time.monotonic() - t0) - (_cpu() - c0))
+        return out
+
+
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def _judge_request(
+    ctx: _Context, header: dict[str, Any], body: bytes, budgets: dict[str, float]
+) -> bytes:
+    """Answer one request of the judge (prepare, phase, score) within its CPU budget."""
+    op = header.get("op")
+    c0 = _cpu()
+    signal.setitimer(signal.ITIMER_PROF, budgets.get(str(op), 60.0))
+    try:
+        if op == "prepare":
+            rh, rb = _prepare(ctx, header)
+        elif op == "phase":
+            ctx.phase = str(header["phase"])
+            rh, rb = {"ok": True}, b""
+        elif op == "score":
+            rh, rb = _score(ctx, body)
+        else:
+            rh, rb = {"ok": False, "error": f"unknown request {op!r}"}, b""
+    except _OpLimit:
+        rh, rb = {"ok": False, "error": "limit", "limit": "time"}, b""
+    except MemoryError:
+        rh, rb = {"ok": False, "error": "limit", "limit": "memory"}, b""
+    except RecursionError:
+        rh, rb = {"ok": False, "error": "limit", "limit": "depth"}, b""
+    except Exception as exc:  # noqa: BLE001 - reported to the judge as this request's failure
+        rh, rb = {"ok": False, "error": f"{type(exc).__name__}: {str(exc)[:300]}"}, b""
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
+    rh["cpu"] = _cpu() - c0
+    return frame(rh, rb)
+
+
+def _serve_submission(
+    sock: socket.socket, ctx: _Context, limits: dict[str, Any], listener: socket.socket | None
+) -> None:
+    """Serve one submission: the judge's requests, and the sandbox's oracle calls."""
     _die_with_parent()
     resource.setrlimit(resource.RLIMIT_AS, (int(limits["memory"]),) * 2)
     cpu = int(limits["cpu"])
     resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 10))
     sys.setrecursionlimit(200_000)
     signal.signal(signal.SIGPROF, _on_prof)
-    budgets = {"prepare": 120.0, "score": 120.0, "oracle": float(limits.get("oracle_cpu", 120))}
+    budgets = {"prepare": 120.0, "score": 120.0, "phase": 10.0}
+    oracle = _Oracle(ctx, float(limits.get("oracle_cpu", 30)), _Credit(limits.get("credit")))
+    sel = selectors.DefaultSelector()
+    sel.register(sock, selectors.EVENT_READ, "judge")
+    if listener is not None:
+        listener.setblocking(False)
+        sel.register(listener, selectors.EVENT_READ, "listen")
     while True:
-        try:
-            header, body = _recv_frame(sock)
-        except (EOFError, OSError):
-            return
-        op = header.get("op")
-        if op == "exit":
-            return
-        t0 = resource.getrusage(resource.RUSAGE_SELF)
-        signal.setitimer(signal.ITIMER_PROF, budgets.get(str(op), 60.0))
-        try:
-            if op == "prepare":
-                rh, rb = _prepare(ctx, header)
-            elif op == "score":
-                rh, rb = _score(ctx, body)
-            elif op == "oracle":
-                rh, rb = _oracle(ctx, header, body)
+        for key, _mask in sel.select():
+            if key.data == "judge":
+                try:
+                    header, body = _recv_frame(sock)
+                except (EOFError, OSError):
+                    return
+                if header.get("op") == "exit":
+                    return
+                try:
+                    sock.sendall(_judge_request(ctx, header, body, budgets))
+                except OSError:
+                    return
+            elif key.data == "listen" and listener is not None:
+                oracle.accept(listener, sel)
             else:
-                rh, rb = {"ok": False, "error": f"unknown request {op!r}"}, b""
-        except _OpLimit:
-            rh, rb = {"ok": False, "error": "limit", "limit": "time"}, b""
-        except MemoryError:
-            rh, rb = {"ok": False, "error": "limit", "limit": "memory"}, b""
-        except RecursionError:
-            rh, rb = {"ok": False, "error": "limit", "limit": "depth"}, b""
-        except Exception as exc:  # noqa: BLE001 - reported to the judge as this request's failure
-            rh, rb = {"ok": False, "error": f"{type(exc).__name__}: {str(exc)[:300]}"}, b""
-        finally:
-            signal.setitimer(signal.ITIMER_PROF, 0)
-        t1 = resource.getrusage(resource.RUSAGE_SELF)
-        rh["cpu"] = (t1.ru_utime + t1.ru_stime) - (t0.ru_utime + t0.ru_stime)
-        try:
-            sock.sendall(frame(rh, rb))
-        except OSError:
-            return
+                conn = key.fileobj
+                assert isinstance(conn, socket.socket)
+                oracle.readable(conn, sel)
 
 
 def _fork_server(cfg_path: str, control_fd: int) -> None:
@@ -329,8 +475,10 @@ def _fork_server(cfg_path: str, control_fd: int) -> None:
     signal.signal(signal.SIGCHLD, signal.SIG_DFL)
     while True:
         try:
-            header, _body = _recv_frame(control)
-        except (EOFError, OSError):
+            msg, fds, _flags, _addr = socket.recv_fds(control, 1 << 16, 1)
+        except OSError:
+            return
+        if not msg:
             return
         while True:  # reap finished workers
             try:
@@ -339,18 +487,23 @@ def _fork_server(cfg_path: str, control_fd: int) -> None:
                 break
             if done == 0:
                 break
+        (hl,) = struct.unpack(">I", msg[:4])
+        header = json.loads(msg[4 : 4 + hl])
         if header.get("op") == "exit":
             return
+        listener = socket.socket(fileno=fds[0]) if fds else None
         a, b = socket.socketpair()
         pid = os.fork()
         if pid == 0:
             try:
                 control.close()
                 a.close()
-                _serve_submission(b, ctx, header.get("limits", {}))
+                _serve_submission(b, ctx, header.get("limits", {}), listener)
             finally:
                 os._exit(0)
         b.close()
+        if listener is not None:
+            listener.close()
         socket.send_fds(control, [frame({"ok": True, "pid": pid})], [a.fileno()])
         a.close()
 
@@ -460,10 +613,16 @@ class WorkerPool:
         if not header.get("ready"):
             raise WorkerError("the judge's worker process did not start")
 
-    def _spawn_blocking(self, limits: dict[str, Any]) -> tuple[int, socket.socket]:
+    def _spawn_blocking(
+        self, limits: dict[str, Any], listener: socket.socket | None
+    ) -> tuple[int, socket.socket]:
         assert self.control is not None
         with self._lock:
-            self.control.sendall(frame({"op": "spawn", "limits": limits}))
+            socket.send_fds(
+                self.control,
+                [frame({"op": "spawn", "limits": limits})],
+                [listener.fileno()] if listener is not None else [],
+            )
             msg, fds, _flags, _addr = socket.recv_fds(self.control, 65536, 1)
         (hl,) = struct.unpack(">I", msg[:4])
         header = json.loads(msg[4 : 4 + hl])
@@ -471,10 +630,12 @@ class WorkerPool:
             raise WorkerError("no worker socket received")
         return int(header["pid"]), socket.socket(fileno=fds[0])
 
-    async def spawn(self, limits: dict[str, Any]) -> SubmissionWorker:
-        """Return a fresh worker for one submission."""
+    async def spawn(
+        self, limits: dict[str, Any], listener: socket.socket | None = None
+    ) -> SubmissionWorker:
+        """Return a fresh worker for one submission (serving the oracle on ``listener``)."""
         loop = asyncio.get_running_loop()
-        pid, sock = await loop.run_in_executor(None, self._spawn_blocking, limits)
+        pid, sock = await loop.run_in_executor(None, self._spawn_blocking, limits, listener)
         w = SubmissionWorker(pid, sock)
         await w.open()
         return w
@@ -483,7 +644,7 @@ class WorkerPool:
         """Stop the fork server (its workers die with it)."""
         if self.control is not None:
             try:
-                self.control.sendall(frame({"op": "exit"}))
+                socket.send_fds(self.control, [frame({"op": "exit"})], [])
             except OSError:
                 pass
             self.control.close()
