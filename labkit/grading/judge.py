@@ -76,7 +76,7 @@ class Options:
     cell_timeout: float = 30.0
     exercise_timeout: float = 30.0
     submission_timeout: float = 300.0
-    startup_timeout: float = 60.0
+    startup_timeout: float = 120.0
     max_output_bytes: int = 2 * 1024**2
     limits: Limits = Limits()
     judge_memory_bytes: int = 3 * 1024**3
@@ -571,8 +571,8 @@ async def grade_batch(
     ``on_done`` is called as each submission finishes (to write its results at once).
     ``root`` is the submissions folder: no path component below it may be a link.
     """
-    loop = asyncio.get_running_loop()
-    batch = await loop.run_in_executor(None, _Batch.create, plan, opts)
+    # In this (the main) thread: the fork server dies with the thread that started it.
+    batch = _Batch.create(plan, opts)
     sem = asyncio.Semaphore(max(1, workers))
 
     async def one(student: str, path: Path | None) -> SubmissionResult:

@@ -306,14 +306,17 @@ def score_exercise(
             "0 points: the function did not return within the time limit (an endless loop?)."
         )
         return res
-    if public is None or public.status in ("died", "skipped") or public.text is None:
+    first = public if n_pub else hidden  # an exercise may have hidden cases only
+    if n_pub == 0:
+        pub_results = []
+    if first is None or first.status in ("died", "skipped") or first.text is None:
         res.status = fallback if fallback != "not graded" else "no result"
         res.message = _FALLBACK.get(fallback, f"0 points: {fallback}.")
         if res.status == "no result":
             res.message = "0 points: the grader received no usable result for this exercise."
         return res
     if pub_results is None or (
-        n_hid and (hid_results is None and hidden is not None and hidden.text)
+        n_hid and hid_results is None and hidden is not None and hidden.text is not None
     ):
         res.status = "no result"
         res.message = "0 points: the grader received no usable result for this exercise" + (
