@@ -2,7 +2,9 @@
 
 Each subcommand lives with the code it drives and registers itself here by name in
 :data:`SUBCOMMANDS` as ``"name": "module:function"``; the module must define
-``add_arguments(parser)`` and the function ``run(args) -> int``. Modules are imported
+``add_arguments(parser)`` and the function ``run(args) -> int``. A module may name
+sub-subcommands in its own ``SUBCOMMANDS`` dict (``labkit grade merge``), dispatched the
+same way when the second word matches one. Modules are imported
 only when their subcommand runs, so ``labkit --help`` is instant.
 """
 
@@ -64,6 +66,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"labkit {name}: not available in this version of labkit", file=sys.stderr)
             return 2
         raise
+    nested: dict[str, tuple[str, str]] = getattr(module, "SUBCOMMANDS", {})
+    if len(argv) > 1 and argv[1] in nested:  # e.g. `labkit grade merge ...`
+        module_name, help_text = nested[argv[1]]
+        module = importlib.import_module(module_name)
+        name, argv = f"{name} {argv[1]}", argv[1:]
     sub = argparse.ArgumentParser(prog=f"labkit {name}", description=help_text)
     module.add_arguments(sub)
     args = sub.parse_args(argv[1:])

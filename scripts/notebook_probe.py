@@ -49,7 +49,9 @@ def _await_chain(coro) -> list[str]:
         if frame is None:
             out.append(repr(coro)[:300])
             break
-        out.append(f"{frame.f_code.co_name} ({Path(frame.f_code.co_filename).name}:{frame.f_lineno})")
+        out.append(
+            f"{frame.f_code.co_name} ({Path(frame.f_code.co_filename).name}:{frame.f_lineno})"
+        )
         coro = getattr(coro, "cr_await", None) or getattr(coro, "gi_yieldfrom", None)
     return out
 
@@ -113,7 +115,9 @@ async def _diagnose(client, log: dict) -> dict:
         except Exception:  # noqa: BLE001 - queue.Empty
             continue
         pid = m["parent_header"].get("msg_id")
-        replies.append((round(time.monotonic() - t0, 3), m["msg_type"], pid == msg_id, pid == info_id))
+        replies.append(
+            (round(time.monotonic() - t0, 3), m["msg_type"], pid == msg_id, pid == info_id)
+        )
         if pid == info_id:
             break
     diag["shell_replies_after_kernel_info"] = replies
@@ -126,7 +130,7 @@ async def _one_run(
     import nbformat
     from jupyter_client import AsyncKernelManager
     from nbclient import NotebookClient
-    
+
     from labkit.grading.release import read_master
 
     nb = read_master(path) if path.suffix == ".py" else nbformat.read(path, as_version=4)

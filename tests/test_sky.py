@@ -306,8 +306,11 @@ def test_sky_chart_widget(monkeypatch):
     )
     assert isinstance(box, widgets.VBox) and MAIN_WIDGET_CLASS in box._dom_classes
     sliders = [c for c in box.children if isinstance(c, widgets.FloatSlider)]
-    out = box.children[-1]
-    assert len(sliders) == 6 and isinstance(out, widgets.Output)
-    assert len(calls) == 1
+    chart = box.children[-1]
+    # an Image widget, not an Output: nothing flows back to the kernel (see sky_chart's Notes)
+    assert len(sliders) == 6 and isinstance(chart, widgets.Image)
+    assert len(calls) == 1 and chart.value[:8] == b"\x89PNG\r\n\x1a\n"
+    first = chart.value
     sliders[3].value = 150.0  # focal length: the chart redraws with the new lens
     assert len(calls) == 2 and calls[-1].f == 150.0 and calls[-1].cx == cam.cx
+    assert chart.value != first

@@ -21,8 +21,22 @@ from labkit.grading.judge import (
     make_plan,
 )
 from labkit.grading.sandbox import Limits, probe
+from labkit.grading.shards import Journal, Shard, entry_names, parse_shard, select_shard
 
 __all__ = ["add_arguments", "run", "grade_folder", "spec_fingerprint", "options_from_args"]
+
+#: ``labkit grade merge ...`` and ``labkit grade export ...`` (see :mod:`labkit.cli`)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "merge": ("labkit.grading.shards", "merge the folders of `labkit grade --shard K/N` runs"),
+    "export": ("labkit.grading.export", "write a grading folder's gradebook for Canvas or Moodle"),
+}
+
+
+def _shard_arg(text: str) -> Shard:
+    try:
+        return parse_shard(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(f"--shard {text}: ")) from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -76,7 +90,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="seed of the hidden cases (default: the one recorded in OUT, else a fresh one)",
     )
+    parser.add_argument(
+        "--shard",
+        type=_shard_arg,
+        default=None,
+        metavar="K/N",
+        help="grade only slice K of N (1 <= K <= N; needs --seed), into its own --out; "
+        "combine the slices with `labkit grade merge DIR... --out OUT`",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.epilog = (
+        "Also: `labkit grade merge DIR... --out OUT` (combine --shard folders) and "
+        "`labkit grade export OUT --format canvas|moodle --out FILE` (gradebook for an LMS)."
+    )
 
 
 def spec_fingerprint(lab: Any) -> str:
@@ -122,9 +148,14 @@ def grade_folder(
     seed: int | None = None,
     opts: Options | None = None,
     progress: bool = False,
+    shard: Shard | None = None,
 ) -> list[SubmissionResult]:
-    """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function)."""
+    """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function).
+
+    With ``shard``, only that slice of the submissions (:mod:`labkit.grading.shards`).
+    """
     from labkit.exercises import get_lab
+    from labkit.grading import similarity
     from labkit.grading.feedback import load_manifest, write_outputs
 
     lab = get_lab(lab_number)
@@ -134,12 +165,18 @@ def grade_folder(
     same_spec = manifest.get("lab") == lab.number and manifest.get("fingerprint") == fp
     if seed is None:
         seed = (
-            int(manifest["seed"]) if same_spec and "seed" in manifest else secrets.randbelow(2**31)
+            int(manifest["seed"])
+            if same_spec and "seed" in manifest
+            else Journal.seed_in(out, lab.number, fp) or secrets.randbelow(2**31)
         )
     opts = opts or Options(secure=secure)
     items = find_submissions(Path(submissions))
     _check_unique_ids(items)
+    entries = entry_names(Path(submissions), items)
+    items = select_shard(items, shard)
     previous = manifest.get("submissions", {}) if same_spec and manifest.get("seed") == seed else {}
+    journal = Journal(out, lab=lab.number, seed=seed, fingerprint=fp)
+    previous = {**previous, **journal.load()}  # results of a run that died before the end
     reused: dict[str, SubmissionResult] = {}
     todo = []
     for student, path in items:
@@ -166,7 +203,7 @@ def grade_folder(
                 plan,
                 opts,
                 workers=workers or default_workers(),
-                on_done=(lambda r: bar.update(1)) if bar else None,
+                on_done=lambda r: (journal.record(r), bar.update(1) if bar else None),
             )
         )
         if todo
@@ -187,8 +224,12 @@ def grade_folder(
             "sandbox": "on" if opts.secure else "OFF (--insecure)",
             "regraded": len(results),
             "reused": len(reused),
+            "entries": {s: entries[s] for s, _ in items},
+            **({"shard": str(shard)} if shard else {}),
         },
     )
+    similarity.write_for_batch(out, lab, items)  # never changes a score
+    journal.clear()
     return ordered
 
 
@@ -209,7 +250,36 @@ def run(args: argparse.Namespace) -> int:
     secure = _sandbox_decision(args.insecure)
     if secure is None:
         return 3
-    results = grade_folder(
+    _stop_on_sigterm()
+    try:
+        results = _grade(args, secure)
+    except KeyboardInterrupt:
+        kept = Journal(args.out, lab="", seed=0, fingerprint="").pending()
+        print(
+            f"labkit grade: interrupted; {kept} graded submission(s) are kept in "
+            f"{args.out / '.journal'}: run the same command again to grade only the rest",
+            file=sys.stderr,
+        )
+        return 130
+    _print_summary(results, lab.number, args.submissions, args.out)
+    return 0
+
+
+def _stop_on_sigterm() -> None:
+    """Make SIGTERM (a batch engine's preemption or time limit) stop like Ctrl-C.
+
+    The kernels are then shut down and the journal keeps what was graded; a SIGKILL gives
+    no such chance.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
+def _grade(args: argparse.Namespace, secure: bool) -> list[SubmissionResult]:
+    return grade_folder(
         args.submissions,
         args.lab,
         args.out,
@@ -219,9 +289,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         opts=options_from_args(args, secure=secure),
         progress=not args.no_progress,
+        shard=getattr(args, "shard", None),
     )
-    _print_summary(results, lab.number, args.submissions, args.out)
-    return 0
 
 
 def _check_request(args: argparse.Namespace) -> str | None:
@@ -380,6 +449,11 @@ def _check_options(args: argparse.Namespace) -> str | None:
             return f"{flag} must be positive, got {value:g}"
     if args.memory < 0.25:
         return f"--memory is in GiB; {args.memory:g} GiB is too little for a Python kernel"
+    if getattr(args, "shard", None) is not None and args.seed is None:
+        return (
+            f"--shard {args.shard} needs --seed: every shard of a batch must use the same "
+            "hidden-case seed (pick any whole number, e.g. --seed 2026, and give it to all)"
+        )
     return None
 
 

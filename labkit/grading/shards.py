@@ -165,6 +165,24 @@ class Journal:
                 found[res["student"]] = res
         return found
 
+    @staticmethod
+    def seed_in(out: Path, lab: str, fingerprint: str) -> int | None:
+        """The seed of a run of ``lab`` that died in ``out`` before writing its outputs."""
+        folder = Path(out) / JOURNAL
+        for f in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+            try:
+                entry = json.loads(f.read_text())
+            except (OSError, ValueError):
+                continue
+            if (
+                isinstance(entry, dict)
+                and entry.get("lab") == lab
+                and entry.get("fingerprint") == fingerprint
+                and isinstance(entry.get("seed"), int)
+            ):
+                return int(entry["seed"])
+        return None
+
     def pending(self) -> int:
         """How many journaled results wait to be written into the outputs."""
         return len(list(self.folder.glob("*.json"))) if self.folder.is_dir() else 0

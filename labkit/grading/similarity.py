@@ -546,7 +546,9 @@ def _exercise_names(lab: Any) -> list[str]:
     return [ex.name for ex in lab.exercises if getattr(ex, "kind", "function") == "function"]
 
 
-def collect_sources(items: Sequence[tuple[str, Path | None]], lab: Any) -> dict[str, dict[str, str]]:
+def collect_sources(
+    items: Sequence[tuple[str, Path | None]], lab: Any
+) -> dict[str, dict[str, str]]:
     """Student -> exercise -> code, read statically from each notebook."""
     names = _exercise_names(lab)
     out: dict[str, dict[str, str]] = {}
@@ -576,13 +578,13 @@ def write_report(out: Path, lab: Any, sources: dict[str, dict[str, str]]) -> lis
         matches += find_matches(name, codes, references.get(name))
     atomic_write(out / SOURCES, json.dumps(sources, indent=1, sort_keys=True) + "\n")
     atomic_write(out / CSV_NAME, _csv(matches))
-    atomic_write(out / HTML_NAME, _html(lab.number, lab.title, matches, sources, references, counts))
+    atomic_write(
+        out / HTML_NAME, _html(lab.number, lab.title, matches, sources, references, counts)
+    )
     return matches
 
 
-def write_for_batch(
-    out: Path, lab: Any, items: Sequence[tuple[str, Path | None]]
-) -> list[Match]:
+def write_for_batch(out: Path, lab: Any, items: Sequence[tuple[str, Path | None]]) -> list[Match]:
     """The ``labkit grade`` hook: read the submissions' code and write the report."""
     return write_report(out, lab, collect_sources(items, lab))
 

@@ -131,12 +131,20 @@ def sky_chart(
     -------
     ipywidgets.VBox
         Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: six sliders and an
-        ``Output`` holding the chart as an inline PNG.
+        ``ipywidgets.Image`` holding the chart as a PNG.
+
+    Notes
+    -----
+    The chart is an ``Image`` widget whose value is replaced, not a figure displayed into an
+    ``Output`` widget: a headless client (nbclient, as in CI, ``labkit check`` and
+    ``nbconvert --execute``) mirrors every ``Output`` capture back to the kernel on the
+    shell channel while it waits there for the cell's reply, and under load that reply was
+    sometimes never noticed, so the cell hung until its timeout (``scripts/notebook_probe.py``
+    catches it in the act). An ``Image`` only sends from kernel to client.
     """
     import dataclasses
 
     import ipywidgets as widgets
-    from IPython.display import Image, display
 
     R0 = np.asarray(R_cam_ref, dtype=np.float64)
     style = {"description_width": "9em"}
@@ -160,12 +168,12 @@ def sky_chart(
     s_f = slider("f (px)", float(camera.f), 0.7 * camera.f, 1.3 * camera.f, 0.5)
     s_cx = slider("cx (px)", float(camera.cx), camera.cx - 40, camera.cx + 40, 0.5)
     s_cy = slider("cy (px)", float(camera.cy), camera.cy - 40, camera.cy + 40, 0.5)
-    out = widgets.Output()
+    chart = widgets.Image(format="png")
 
     def redraw(_change: Any = None) -> None:
         R = _posture(R0, s_roll.value, s_tx.value, s_ty.value)
         cam = dataclasses.replace(camera, f=s_f.value, cx=s_cx.value, cy=s_cy.value)
-        png = _png(
+        chart.value = _png(
             draw_sky_chart(
                 detected,
                 directions,
@@ -178,14 +186,11 @@ def sky_chart(
                 max_magnitude=max_magnitude,
             )
         )
-        with out:
-            out.clear_output(wait=True)
-            display(Image(data=png, format="png"))
 
     sliders = (s_roll, s_tx, s_ty, s_f, s_cx, s_cy)
     for s in sliders:
         s.observe(redraw, names="value")
     redraw()
-    box = widgets.VBox([*sliders, out])
+    box = widgets.VBox([*sliders, chart])
     box.add_class(MAIN_WIDGET_CLASS)
     return box
