@@ -112,3 +112,52 @@ def _(quick: bool) -> dict:
         "throughput_per_min_2_workers": 60 * n / parallel_wall,
         "mean_score": statistics.mean(r.total for r in results),
     }
+
+
+def _load() -> str:
+    """The machine's load average and the CPUs, recorded with every grading figure."""
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.1f} (1 min) / {five:.1f} (5 min) on {os.cpu_count()} CPUs"
+
+
+def _grade_lab(
+    number: str, subs: dict[str, Path], *, mode: bool, secure: bool
+) -> tuple[list[float], list[float]]:
+    from labkit.exercises import get_lab
+    from labkit.grading.judge import Options, grade_batch, make_plan
+
+    plan = make_plan(get_lab(number), 1)
+    opts = Options(secure=secure, grading_mode=mode)
+    items = list(subs.items())
+    results = asyncio.run(grade_batch(items, plan, opts, workers=1))
+    return [r.seconds for r in results], [r.total for r in results]
+
+
+@benchmark("grade_every_lab")
+def _(quick: bool) -> dict:
+    """Median grading time per submission, per lab: grading mode on, off, and bare nbclient.
+
+    The submissions are the 2026 ones of ``tests/fixtures/legacy_2026`` (a solved master, an
+    untouched student notebook, a half-solved one per lab), graded one at a time, so the
+    graded and the bare nbclient times are comparable. ``ratio`` is the median graded time
+    over the median bare nbclient time of the same notebooks.
+    """
+    from labkit.grading.sandbox import probe
+
+    root = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "legacy_2026"
+    secure = probe().ok
+    out: dict[str, object] = {"sandbox": "on" if secure else "off", "load_at_start": _load()}
+    for lab_dir in sorted(root.glob("lab[0-9][0-9]")):
+        number = lab_dir.name[3:]
+        subs = {p.stem: p for p in sorted(lab_dir.glob("*.ipynb"))}
+        fast, scores_fast = _grade_lab(number, subs, mode=True, secure=secure)
+        bare = [_bare_seconds(p, 1) for p in subs.values()]
+        out[f"lab{number}_median_s"] = statistics.median(fast)
+        out[f"lab{number}_bare_nbclient_median_s"] = statistics.median(bare)
+        out[f"lab{number}_ratio_vs_bare"] = statistics.median(fast) / statistics.median(bare)
+        if not quick:
+            full, scores_full = _grade_lab(number, subs, mode=False, secure=secure)
+            out[f"lab{number}_median_s_grading_mode_off"] = statistics.median(full)
+            out[f"lab{number}_same_scores_both_modes"] = scores_fast == scores_full
+    out["load_at_end"] = _load()
+    return out

@@ -40,7 +40,7 @@ from typing import Any
 import nbformat
 import numpy as np
 
-from labkit.grading import static_scan, wire
+from labkit.grading import grading_mode, static_scan, wire
 from labkit.grading.sandbox import Limits, kernel_command
 from labkit.grading.spec import Case, Exercise, Lab, Outcome
 
@@ -136,6 +136,8 @@ class Options:
     startup_timeout: float = 60.0
     max_output_bytes: int = 2 * 1024**2
     limits: Limits = Limits()
+    #: run only the cells graded exercises depend on, render no figure (grading_mode.py)
+    grading_mode: bool = True
 
 
 # ------------------------------------------------------------------------- the plan
@@ -249,6 +251,7 @@ def _kernel_env(own: Path, secure: bool) -> dict[str, str]:
         "MPLCONFIGDIR": f"{home}/.mpl",
         "IPYTHONDIR": f"{home}/.ipython",
         "LABKIT_GRADED": "1",
+        grading_mode.ENV: "1",
         "OPENBLAS_NUM_THREADS": "1",
         "OMP_NUM_THREADS": "1",
         "MKL_NUM_THREADS": "1",
@@ -602,7 +605,12 @@ async def grade_submission(
         refs = static_scan.closure_names(defs, pe.exercise.name)
         static_hits[pe.exercise.name] = static_scan.banned_uses(refs, pe.tokens)
     try:
-        replies, fallback, kernel_notes = await _run_kernel(cells, plan, opts, context, scratch)
+        run_cells = (
+            grading_mode.plan_cells(cells, [pe.exercise.name for pe in plan.exercises])
+            if opts.grading_mode
+            else cells
+        )
+        replies, fallback, kernel_notes = await _run_kernel(run_cells, plan, opts, context, scratch)
     except Exception as exc:  # noqa: BLE001 - a grader-side failure: this submission only
         replies, fallback, kernel_notes = (
             {},
