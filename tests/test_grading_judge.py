@@ -206,7 +206,10 @@ def test_statuses_and_messages_are_clear(cheat_batch):
     assert any("shell command" in n for n in r["shell_cells"].notes)
     assert any("cell limit" in n for n in r["infinite_loop"].notes)
     assert ex["slow_exercise"]["project_pinhole"].status == "timeout"
-    assert any("MB of output" in n for n in r["stdout_flood"].notes)
+    # grading mode (grading_mode.py) skips the flood: its cell feeds no exercise; the output
+    # cap on a cell that does run is tested in tests/test_grading_mode.py
+    assert not any("MB of output" in n for n in r["stdout_flood"].notes)
+    assert r["stdout_flood"].total == 3.0
     assert "not plain data" in " ".join(
         c.message for c in ex["lying_values"]["intrinsic_matrix"].cases
     )

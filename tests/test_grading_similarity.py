@@ -138,7 +138,8 @@ def test_honest_independent_solutions_are_not_listed():
 
 
 @pytest.mark.parametrize(
-    "lab, name", [("04", "radec_to_enu"), ("01", "decompose_projection_matrix"), ("01", "glsdc_step")]
+    "lab, name",
+    [("04", "radec_to_enu"), ("01", "decompose_projection_matrix"), ("01", "glsdc_step")],
 )
 def test_a_disguised_copy_of_the_reference_is_found(lab, name):
     ex = _ex(lab, name)
