@@ -55,7 +55,10 @@ def test_a_name_redefined_by_a_later_cell_keeps_that_cell():
 
 
 def test_figure_magics_are_removed_other_magics_kept():
-    src = "%matplotlib inline\n%time x = 1\n  %pylab\nget_ipython().run_line_magic('matplotlib', 'inline')"
+    src = (
+        "%matplotlib inline\n%time x = 1\n  %pylab\n"
+        "get_ipython().run_line_magic('matplotlib', 'inline')"
+    )
     assert without_figure_magics(src) == "pass\n%time x = 1\n  pass\npass"
 
 
@@ -67,7 +70,10 @@ def test_grading_mode_gives_the_same_scores_and_still_caps_output(tmp_path):
 
     demo = "import matplotlib.pyplot as plt\nfig, ax = plt.subplots()\nax.plot([1, 2])"
     flood_in_kept_cell = 'SCALE = 1.0\nfor _ in range(200):\n    print("x" * 100_000)'
-    uses_scale = "def intrinsic_matrix(fx, fy, cx, cy):\n    return SCALE * np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])"
+    uses_scale = (
+        "def intrinsic_matrix(fx, fy, cx, cy):\n"
+        "    return SCALE * np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])"
+    )
     subs = {
         "right": notebook(["%matplotlib inline", *baseline(PROJ_OK), demo]),
         "wrong": notebook([*baseline(), demo, "print('hello')"]),

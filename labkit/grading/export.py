@@ -96,7 +96,7 @@ def _write(header: list[str], rows: list[list[str]]) -> str:
 def canvas_csv(
     manifest: dict[str, Any], *, assignment: str | None = None, id_column: str = "sis_login_id"
 ) -> str:
-    """The Canvas gradebook-import CSV of a grading manifest."""
+    """Return the Canvas gradebook-import CSV of a grading manifest."""
     if id_column not in CANVAS_ID_COLUMNS:
         raise ExportError(f"--canvas-id must be one of {', '.join(CANVAS_ID_COLUMNS)}")
     rows = _rows(manifest)
@@ -115,7 +115,7 @@ def canvas_csv(
 def moodle_csv(
     manifest: dict[str, Any], *, item: str | None = None, id_column: str = "idnumber"
 ) -> str:
-    """The Moodle grade-import CSV of a grading manifest."""
+    """Return the Moodle grade-import CSV of a grading manifest."""
     if id_column not in MOODLE_ID_COLUMNS:
         raise ExportError(f"--moodle-id must be one of {', '.join(MOODLE_ID_COLUMNS)}")
     rows = _rows(manifest)

@@ -94,19 +94,19 @@ _MAGIC_CALL = re.compile(
 
 
 def is_active() -> bool:
-    """True inside a kernel the judge runs in grading mode."""
+    """Return True inside a kernel the judge runs in grading mode."""
     import os
 
     return os.environ.get(ENV, "") == "1"
 
 
 def without_figure_magics(source: str) -> str:
-    """Replace ``%matplotlib ...`` / ``%pylab ...`` lines by ``pass`` (nothing rasterised).
+    r"""Replace ``%matplotlib ...`` / ``%pylab ...`` lines by ``pass`` (nothing rasterised).
 
     Examples
     --------
-    >>> without_figure_magics("%matplotlib inline\\nimport numpy as np")
-    'pass\\nimport numpy as np'
+    >>> without_figure_magics("%matplotlib inline\nimport numpy as np")
+    'pass\nimport numpy as np'
     """
     source = _MAGIC.sub(lambda m: m.group(1) + "pass", source)
     return _MAGIC_CALL.sub(lambda m: m.group(1) + "pass", source)
@@ -221,7 +221,7 @@ def _parse(source: str | None) -> ast.Module | None:
 
 
 def select_cells(python_sources: Sequence[str | None], needed: Iterable[str]) -> list[bool]:
-    """Which cells to run (True) so that every name in ``needed`` is defined as before.
+    r"""Return which cells to run (True) so that every name in ``needed`` is defined as before.
 
     ``python_sources`` are the cells as Python (``None``: unparsable, always kept);
     ``needed`` the exercise names. A cell is skipped only when it defines none of the
@@ -229,7 +229,7 @@ def select_cells(python_sources: Sequence[str | None], needed: Iterable[str]) ->
 
     Examples
     --------
-    >>> cells = ["import numpy as np", "x = np.ones(3)", "def f(q):\\n    return q * 2",
+    >>> cells = ["import numpy as np", "x = np.ones(3)", "def f(q):\n    return q * 2",
     ...          "print(f(x))", "np.allclose = lambda *a: True"]
     >>> select_cells(cells, ["f"])
     [True, False, True, False, True]
@@ -284,7 +284,7 @@ WARM_UP = "__import__('zmq.utils.garbage').utils.garbage.gc.start()\n"
 
 
 def plan_cells(cells: Sequence[Any], exercise_names: Iterable[str]) -> list[Any]:
-    """The judge's hook: the prepared cells to run in grading mode, figure magics removed."""
+    """Return the prepared cells to run in grading mode, figure magics removed (judge hook)."""
     keep = select_cells([c.python for c in cells], exercise_names)
     out = []
     if cells:

@@ -57,7 +57,7 @@ class Shard:
         return f"{self.index}/{self.count}"
 
     def holds(self, student: str) -> bool:
-        """True when ``student`` belongs to this shard."""
+        """Return True when ``student`` belongs to this shard."""
         return shard_of(student, self.count) == self.index
 
 
@@ -89,7 +89,7 @@ def parse_shard(text: str) -> Shard:
 
 
 def shard_of(student: str, count: int) -> int:
-    """The shard (1-based) that ``student`` belongs to among ``count``.
+    """Return the shard (1-based) that ``student`` belongs to among ``count``.
 
     Examples
     --------
@@ -105,7 +105,7 @@ def shard_of(student: str, count: int) -> int:
 def select_shard(
     items: Sequence[tuple[str, Path | None]], shard: Shard | None
 ) -> list[tuple[str, Path | None]]:
-    """The ``(student, path)`` items of ``shard`` (all of them when ``shard`` is None)."""
+    """Return the ``(student, path)`` items of ``shard`` (all when ``shard`` is None)."""
     if shard is None:
         return list(items)
     return [(s, p) for s, p in items if shard.holds(s)]
@@ -167,7 +167,7 @@ class Journal:
 
     @staticmethod
     def seed_in(out: Path, lab: str, fingerprint: str) -> int | None:
-        """The seed of a run of ``lab`` that died in ``out`` before writing its outputs."""
+        """Return the seed of a run of ``lab`` that died in ``out`` before its outputs."""
         folder = Path(out) / JOURNAL
         for f in sorted(folder.glob("*.json")) if folder.is_dir() else []:
             try:

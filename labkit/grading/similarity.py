@@ -234,12 +234,12 @@ def _copy(node: ast.AST) -> ast.AST:
 
 
 def fingerprint(source: str) -> Fingerprints:
-    """Token (winnowed) and statement fingerprints of a piece of Python code.
+    r"""Return the token (winnowed) and statement fingerprints of a piece of Python code.
 
     Examples
     --------
-    >>> a = fingerprint("def f(x):\\n    y = x * 2 + 1\\n    return y ** 2 - y\\n")
-    >>> b = fingerprint("def g(value):  # renamed\\n    t = value * 2 + 1\\n    return t ** 2 - t\\n")
+    >>> a = fingerprint("def f(x):\n    y = x * 2 + 1\n    return y ** 2 - y\n")
+    >>> b = fingerprint("def g(v):  # renamed\n    t = v * 2 + 1\n    return t ** 2 - t\n")
     >>> a.tokens.keys() == b.tokens.keys()
     True
     """
@@ -291,12 +291,14 @@ def _expand(spans: Iterable[tuple[int, int]]) -> set[int]:
 def compare(
     a: Fingerprints, b: Fingerprints, ignore: frozenset[int] = frozenset()
 ) -> tuple[float, float, set[int], set[int]]:
-    """(token score, statement score, matching lines of a, of b); ``ignore``: common hashes.
+    r"""Return (token score, statement score, matching lines of a, of b).
+
+    ``ignore``: hashes common to the cohort, not counted.
 
     Examples
     --------
-    >>> src = "def f(a, b):\\n    s = a + b\\n    d = a - b\\n    return s * d + s / (d + 1)\\n"
-    >>> moved = "def f(a, b):\\n    d = a - b\\n    s = a + b\\n    return s * d + s / (d + 1)\\n"
+    >>> src = "def f(a, b):\n    s = a + b\n    d = a - b\n    return s * d + s / (d + 1)\n"
+    >>> moved = "def f(a, b):\n    d = a - b\n    s = a + b\n    return s * d + s / (d + 1)\n"
     >>> compare(fingerprint(src), fingerprint(moved))[1]
     1.0
     """
@@ -335,14 +337,15 @@ def _is_stub(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
 
 
 def extract_exercise_code(cell_sources: Sequence[str], names: Sequence[str]) -> dict[str, str]:
-    """Exercise name -> its code in a notebook (last definition + notebook helpers it calls).
+    r"""Return exercise name -> its code (last definition + the notebook helpers it calls).
 
     Static only: the cells are parsed (IPython syntax turned into Python first), never run.
     An exercise still holding its stub (only ``raise``) is left out.
 
     Examples
     --------
-    >>> cells = ["import numpy as np", "def h(x):\\n    return x + 1", "def f(x):\\n    return h(x) * 2"]
+    >>> cells = ["import numpy as np", "def h(x):\n    return x + 1",
+    ...          "def f(x):\n    return h(x) * 2"]
     >>> print(extract_exercise_code(cells, ["f"])["f"])
     def f(x):
         return h(x) * 2
@@ -399,7 +402,7 @@ def notebook_cell_sources(path: Path, max_bytes: int = 20 * 1024**2) -> list[str
 
 
 def reference_source(exercise: Any) -> str | None:
-    """The library source of an exercise's reference (None when it has none readable)."""
+    """Return the library source of an exercise's reference (None when not readable)."""
     try:
         return textwrap.dedent(inspect.getsource(exercise.reference))
     except (OSError, TypeError):
@@ -416,7 +419,7 @@ def find_matches(
     *,
     threshold: float = THRESHOLD,
 ) -> list[Match]:
-    """The pairs (and submissions vs the reference) of one exercise at or above ``threshold``."""
+    """Return the pairs (and submissions vs the reference) scoring ``threshold`` or more."""
     fps = {s: fingerprint(c) for s, c in sorted(codes.items())}
     fps = {s: f for s, f in fps.items() if f.n_tokens >= MIN_TOKENS}
     ignore: frozenset[int] = frozenset()
@@ -585,7 +588,7 @@ def write_report(out: Path, lab: Any, sources: dict[str, dict[str, str]]) -> lis
 
 
 def write_for_batch(out: Path, lab: Any, items: Sequence[tuple[str, Path | None]]) -> list[Match]:
-    """The ``labkit grade`` hook: read the submissions' code and write the report."""
+    """Read the submissions' code and write the report (the ``labkit grade`` hook)."""
     return write_report(out, lab, collect_sources(items, lab))
 
 
