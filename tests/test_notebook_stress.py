@@ -35,6 +35,8 @@ BUDGET = float(os.environ.get("LABKIT_STRESS_CELL_BUDGET", "60"))
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.skipif(RUNS < 1, reason="opt-in: set LABKIT_STRESS_RUNS (e.g. 10)"),
+    # two kernels at a time; a loaded run of a master takes up to about a minute
+    pytest.mark.timeout(max(600, 60 * RUNS * len(MASTERS))),
 ]
 
 

@@ -62,7 +62,8 @@ def _rows(manifest: dict[str, Any]) -> list[dict[str, Any]]:
     subs = manifest.get("submissions")
     if not isinstance(subs, dict):
         raise ExportError("grading.json holds no submissions")
-    entries = manifest.get("entries") if isinstance(manifest.get("entries"), dict) else {}
+    raw = manifest.get("entries")
+    entries: dict[str, Any] = raw if isinstance(raw, dict) else {}
     rows = []
     for student, r in subs.items():
         exs = r.get("exercises", []) if isinstance(r, dict) else []

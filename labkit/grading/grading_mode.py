@@ -130,9 +130,9 @@ class _Cell:
         if tree is None:
             return
         bound: set[str] = set()
-        for node in tree.body:
-            self._top(node)
-            self.reads |= _free_reads(node) - bound
+        for stmt in tree.body:
+            self._top(stmt)
+            self.reads |= _free_reads(stmt) - bound
             bound |= self.defines
         for node in ast.walk(tree):
             self._check(node)
