@@ -213,7 +213,10 @@ def test_statuses_and_messages_are_clear(cheat_batch):
     assert "not plain data" in " ".join(
         c.message for c in ex["lying_values"]["intrinsic_matrix"].cases
     )
-    assert any("MemoryError" in n for n in r["memory_bomb"].notes)
+    # the bomb's cell feeds no exercise: grading mode skips it (the memory limit on a cell
+    # that does run is tested in tests/test_grading_mode.py)
+    assert not any("MemoryError" in n for n in r["memory_bomb"].notes)
+    assert r["memory_bomb"].total == 3.0
 
 
 @pytest.mark.slow

@@ -74,7 +74,12 @@ def test_grading_mode_gives_the_same_scores_and_still_caps_output(tmp_path):
         "def intrinsic_matrix(fx, fy, cx, cy):\n"
         "    return SCALE * np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])"
     )
+    bomb_in_kept_cell = "OFFSET = 0.0\nx = bytearray(3 * 1024**3)"
+    uses_offset = (
+        "def to_homogeneous_points(p):\n    return np.hstack([p, np.ones((len(p), 1))]) + OFFSET"
+    )
     subs = {
+        "bomb": notebook([*baseline(PROJ_OK), bomb_in_kept_cell, uses_offset]),
         "right": notebook(["%matplotlib inline", *baseline(PROJ_OK), demo]),
         "wrong": notebook([*baseline(), demo, "print('hello')"]),
         "flood": notebook([*baseline(PROJ_OK), flood_in_kept_cell, uses_scale]),
@@ -97,3 +102,4 @@ def test_grading_mode_gives_the_same_scores_and_still_caps_output(tmp_path):
         ], name
     assert on["right"].total == 5 and on["wrong"].total == 3 and on["flood"].total == 5
     assert any("MB of output" in n for n in on["flood"].notes)
+    assert any("MemoryError" in n for n in on["bomb"].notes) and on["bomb"].total == 5

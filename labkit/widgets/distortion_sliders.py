@@ -66,7 +66,6 @@ def distortion_sliders(
         status line and an ``Output`` holding the figure.
     """
     import ipywidgets as widgets
-    from IPython.display import Image, display
 
     style = {"description_width": "3em"}
     lay = widgets.Layout(width="24em")
@@ -92,7 +91,12 @@ def distortion_sliders(
         "k3": slider("k3", k3, -0.3, 0.3, 0.01, ".2f"),
     }
     status = widgets.HTML()
+    # The figure is an Image widget shown inside the Output once; updates replace its bytes
+    # (as in zhang_views): capturing display() into the Output on every update made
+    # headless nbclient runs hang now and then (see labkit/widgets/sky_chart.py, Notes).
+    figure = widgets.Image(format="png")
     out = widgets.Output()
+    out.append_display_data(figure)
 
     def redraw(_change: Any = None) -> None:
         v = {n: s.value for n, s in sl.items()}
@@ -100,9 +104,7 @@ def distortion_sliders(
         status.value = "k1 %.2f, k2 %.2f, p1 %.4f, p2 %.4f, k3 %.2f" % tuple(
             v[n] for n in ("k1", "k2", "p1", "p2", "k3")
         )
-        with out:
-            out.clear_output(wait=True)
-            display(Image(data=png, format="png"))
+        figure.value = png
 
     for s in sl.values():
         s.observe(redraw, names="value")

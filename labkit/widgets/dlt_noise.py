@@ -54,9 +54,10 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
         Attributes ``noise``, ``normalize``, ``offset`` (the controls), ``output`` and
         ``readout`` for tests; ``update()`` redraws.
     """
+    import io
+
     import ipywidgets as w
     import matplotlib.pyplot as plt
-    from IPython.display import display
 
     noise = w.FloatLogSlider(
         value=0.3,
@@ -79,7 +80,12 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
         tooltip="distance of the world origin from the rig",
     )
     readout = w.HTML()
+    # The figure is an Image widget shown inside the Output once; updates replace its bytes
+    # (as in zhang_views): capturing display() into the Output on every update made
+    # headless nbclient runs hang now and then (see labkit/widgets/sky_chart.py, Notes).
+    figure = w.Image(format="png")
     output = w.Output()
+    output.append_display_data(figure)
     # one figure for the widget's lifetime, redrawn in place (closed so inline does not show it)
     fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=72)
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.14, top=0.91)
@@ -102,12 +108,12 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
         )
         ax.clear()
         plot_dlt_noise_study(study, ax, highlight=s, noise_marker=float(noise.value))
-        with output:
-            output.clear_output(wait=True)
-            ax.set_title(
-                f"DLT, {camera} camera, world origin {offset.value} mm from the rig", fontsize=9
-            )
-            display(fig)
+        ax.set_title(
+            f"DLT, {camera} camera, world origin {offset.value} mm from the rig", fontsize=9
+        )
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        figure.value = buf.getvalue()
 
     for c in (noise, normalize, offset):
         c.observe(update, names="value")

@@ -126,7 +126,6 @@ def pinhole_explorer(*, focal_px: float = 500.0, cam_x: float = 0.0, cam_z: floa
         the three sliders and an ``Output`` holding the figure as an inline PNG.
     """
     import ipywidgets as widgets
-    from IPython.display import Image, display
 
     style = {"description_width": "9em"}
     layout = widgets.Layout(width="28em")
@@ -163,13 +162,15 @@ def pinhole_explorer(*, focal_px: float = 500.0, cam_x: float = 0.0, cam_z: floa
         layout=layout,
         continuous_update=False,
     )
+    # The figure is an Image widget shown inside the Output once; updates replace its bytes
+    # (as in zhang_views): capturing display() into the Output on every update made
+    # headless nbclient runs hang now and then (see labkit/widgets/sky_chart.py, Notes).
+    figure = widgets.Image(format="png")
     out = widgets.Output()
+    out.append_display_data(figure)
 
     def redraw(_change: Any = None) -> None:
-        png = _png(draw_pinhole_view(f_slider.value, x_slider.value, z_slider.value))
-        with out:
-            out.clear_output(wait=True)
-            display(Image(data=png, format="png"))
+        figure.value = _png(draw_pinhole_view(f_slider.value, x_slider.value, z_slider.value))
 
     for s in (f_slider, x_slider, z_slider):
         s.observe(redraw, names="value")
