@@ -1,4 +1,4 @@
-"""Lab 03 (distortion and calibration error): the measuring tools, graded one by one.
+"""Lab 03 (distortion and calibration error): the specification of the measuring tools.
 
 1. ``distort_normalized`` - the Brown-Conrady model, forwards.
 2. ``undistort_normalized`` - its inverse, by fixed-point iteration.
@@ -10,7 +10,8 @@
 8. ``flag_outlier_views`` - the median/MAD outlier test.
 
 References are thin wrappers around :mod:`labkit.diagnostics` and :mod:`labkit.models`
-taking plain arrays (``K``, ``dist`` = ``k1 k2 p1 p2 k3``, ``rvec``, ``tvec``).
+taking plain arrays (``K``, ``dist`` = ``k1 k2 p1 p2 k3``, ``rvec``, ``tvec``). The seeded
+cameras and views of the cases are :mod:`labkit.exercises.lab03.scene`.
 """
 
 from __future__ import annotations
@@ -27,9 +28,15 @@ from labkit.diagnostics.errors import (
     undistorted_pixel_residuals,
 )
 from labkit.diagnostics.views import per_view_stats, robust_outlier_flags
-from labkit.geometry import R_from_euler, RigidTransform
-from labkit.grading.spec import Case, Exercise, Lab
-from labkit.models import BrownConrady, PinholeCamera
+from labkit.exercises.lab03.scene import (
+    camera_from_arrays,
+    make_distortion,
+    make_error_case,
+    make_intrinsics,
+)
+from labkit.geometry import RigidTransform
+from labkit.labformat import Case, Exercise, Lab
+from labkit.models import BrownConrady
 
 __all__ = [
     "LAB",
@@ -41,7 +48,6 @@ __all__ = [
     "per_view_rms_reference",
     "flag_outlier_views_reference",
     "cross_validation_difference_reference",
-    "make_error_case",
 ]
 
 _NO_DISTORT = (
@@ -60,17 +66,11 @@ _NO_UNDISTORT = (
 )
 
 
-def _camera(K: ArrayLike, dist: ArrayLike) -> PinholeCamera:
-    return PinholeCamera.from_K(
-        np.asarray(K, dtype=float), dist_coeffs=np.asarray(dist, dtype=float)
-    )
-
-
 # ------------------------------------------------------------------------------- references
 
 
 def distort_normalized_reference(x_n: ArrayLike, dist: ArrayLike) -> NDArray[np.float64]:
-    """Reference for ``distort_normalized``: ``(N, 2)`` undistorted -> distorted normalised.
+    """Compute ``distort_normalized`` (reference): undistorted -> distorted, ``(N, 2)``.
 
     Examples
     --------
@@ -81,7 +81,7 @@ def distort_normalized_reference(x_n: ArrayLike, dist: ArrayLike) -> NDArray[np.
 
 
 def undistort_normalized_reference(x_d: ArrayLike, dist: ArrayLike) -> NDArray[np.float64]:
-    """Reference for ``undistort_normalized``: the inverse of :func:`distort_normalized_reference`.
+    """Compute ``undistort_normalized`` (reference): the inverse of the above.
 
     Examples
     --------
@@ -92,28 +92,28 @@ def undistort_normalized_reference(x_d: ArrayLike, dist: ArrayLike) -> NDArray[n
 
 
 def distorted_pixel_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
-    """Reference for ``distorted_pixel_errors``: observed minus projected pixels, ``(N, 2)``."""
+    """Compute ``distorted_pixel_errors`` (reference): observed minus projected, ``(N, 2)``."""
     return distorted_pixel_residuals(
-        _camera(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
+        camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def undistorted_pixel_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
-    """Reference for ``undistorted_pixel_errors``: ideal observed minus ideal projected pixels."""
+    """Compute ``undistorted_pixel_errors`` (reference): ideal observed minus ideal projected."""
     return undistorted_pixel_residuals(
-        _camera(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
+        camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def object_space_errors_reference(K, dist, rvec, tvec, board, q) -> NDArray[np.float64]:
-    """Reference for ``object_space_errors``: back-projected minus true board (X, Y)."""
+    """Compute ``object_space_errors`` (reference): back-projected minus true board (X, Y)."""
     return object_space_residuals(
-        _camera(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
+        camera_from_arrays(K, dist), board, q, RigidTransform.from_rvec_tvec(rvec, tvec)
     )
 
 
 def per_view_rms_reference(residuals: Sequence[ArrayLike]) -> NDArray[np.float64]:
-    """Reference for ``per_view_rms``: ``sqrt(mean ||e||^2)`` of each view.
+    """Compute ``per_view_rms`` (reference): ``sqrt(mean ||e||^2)`` of each view.
 
     Examples
     --------
@@ -124,7 +124,7 @@ def per_view_rms_reference(residuals: Sequence[ArrayLike]) -> NDArray[np.float64
 
 
 def flag_outlier_views_reference(values: ArrayLike, threshold: float = 3.5) -> NDArray[np.bool_]:
-    """Reference for ``flag_outlier_views``: robust z-score above ``threshold``.
+    """Compute ``flag_outlier_views`` (reference): robust z-score above ``threshold``.
 
     Examples
     --------
@@ -135,67 +135,10 @@ def flag_outlier_views_reference(values: ArrayLike, threshold: float = 3.5) -> N
 
 
 def cross_validation_difference_reference(K_a, dist_a, K_b, dist_b, q) -> NDArray[np.float64]:
-    """Reference for ``cross_validation_difference``: ``project_B(unproject_A(q)) - q``."""
-    a, b = _camera(K_a, dist_a), _camera(K_b, dist_b)
+    """Compute ``cross_validation_difference`` (reference): ``project_B(unproject_A(q)) - q``."""
+    a, b = camera_from_arrays(K_a, dist_a), camera_from_arrays(K_b, dist_b)
     qq = np.asarray(q, dtype=float)
     return b.project(a.unproject(qq)) - qq
-
-
-# ------------------------------------------------------------------------------- scenes
-
-
-def _random_dist(rng: np.random.Generator, strength: float = 1.0) -> NDArray[np.float64]:
-    return (
-        np.array(
-            [
-                rng.uniform(-0.35, 0.1),
-                rng.uniform(-0.05, 0.12),
-                rng.normal(scale=1e-3),
-                rng.normal(scale=1e-3),
-                rng.uniform(-0.02, 0.02),
-            ]
-        )
-        * strength
-    )
-
-
-def _random_K(rng: np.random.Generator) -> NDArray[np.float64]:
-    f = rng.uniform(450, 900)
-    return np.array(
-        [
-            [f, 0.0, rng.uniform(300, 340)],
-            [0.0, f * rng.uniform(0.98, 1.02), rng.uniform(220, 260)],
-            [0.0, 0.0, 1.0],
-        ]
-    )
-
-
-def make_error_case(
-    rng: np.random.Generator, *, noise_px: float = 0.3, n: tuple[int, int] = (7, 5)
-):
-    """A seeded view: ``K, dist, rvec, tvec, board (N, 3), q (N, 2)`` with noisy, distorted pixels.
-
-    Examples
-    --------
-    >>> K, dist, rvec, tvec, board, q = make_error_case(np.random.default_rng(0))
-    >>> board.shape, q.shape
-    ((35, 3), (35, 2))
-    """
-    K, dist = _random_K(rng), _random_dist(rng)
-    cols, rows = n
-    X, Y = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
-    s = 30.0
-    board = np.column_stack([X.ravel() * s, Y.ravel() * s, np.zeros(cols * rows)])
-    R = R_from_euler("xyz", rng.uniform(-30, 30, 3), degrees=True)
-    centre = board.mean(axis=0)
-    t = -R @ centre + np.array(
-        [rng.uniform(-20, 20), rng.uniform(-20, 20), K[0, 0] * 0.45 + rng.uniform(0, 80)]
-    )
-    T = RigidTransform(R, t)
-    q = _camera(K, dist).project(board, T_cam_world=T)
-    if noise_px:
-        q = q + rng.normal(scale=noise_px, size=q.shape)
-    return K, dist, T.rvec, T.t, board, q
 
 
 def _points(rng: np.random.Generator, n: int, r: float) -> NDArray[np.float64]:
@@ -224,7 +167,7 @@ def _dist_public():
 
 
 def _dist_hidden(rng: np.random.Generator):
-    return [Case(args=(_points(rng, 30, 0.6), _random_dist(rng))) for _ in range(3)]
+    return [Case(args=(_points(rng, 30, 0.6), make_distortion(rng))) for _ in range(3)]
 
 
 def _undist_case(rng: np.random.Generator, dist: NDArray[np.float64], r: float) -> Case:
@@ -250,7 +193,7 @@ def _undist_public():
 
 
 def _undist_hidden(rng: np.random.Generator):
-    return [_undist_case(rng, _random_dist(rng), 0.55) for _ in range(3)]
+    return [_undist_case(rng, make_distortion(rng), 0.55) for _ in range(3)]
 
 
 def _err_public():
@@ -330,7 +273,7 @@ def _flag_hidden(rng: np.random.Generator):
 
 
 def _cv_case(rng: np.random.Generator, scale: float) -> Case:
-    K_a, d_a = _random_K(rng), _random_dist(rng, 0.8)
+    K_a, d_a = make_intrinsics(rng), make_distortion(rng, 0.8)
     K_b = K_a + np.array([[1, 0, 1], [0, 1, 1], [0, 0, 0]]) * rng.normal(scale=scale, size=(3, 3))
     d_b = d_a + rng.normal(scale=[5e-3, 2e-2, 1e-4, 1e-4, 2e-2]) * scale
     q = np.column_stack([rng.uniform(0, 639, 30), rng.uniform(0, 479, 30)])
@@ -378,11 +321,17 @@ LAB = Lab(
             atol=1e-12,
             banned=_NO_DISTORT,
             hints=(
-                "x, y = x_n[:, 0], x_n[:, 1]; r2 = x**2 + y**2; radial = 1 + k1 r2 + k2 r2^2 + k3 r2^3.",
-                "x_d = x radial + 2 p1 x y + p2 (r2 + 2 x^2);  y_d = y radial + p1 (r2 + 2 y^2) + 2 p2 x y.",
-                "The order of dist is OpenCV's: k1, k2, p1, p2, k3 = dist. Return np.column_stack([x_d, y_d]).",
+                "x, y = x_n[:, 0], x_n[:, 1]; r2 = x**2 + y**2; radial = 1 + k1 r2 + k2 r2^2 + k3 "
+                "r2^3.",
+                "x_d = x radial + 2 p1 x y + p2 (r2 + 2 x^2);  y_d = y radial + p1 (r2 + 2 y^2) + "
+                "2 p2 x y.",
+                "The order of dist is OpenCV's: k1, k2, p1, p2, k3 = dist. Return "
+                "np.column_stack([x_d, y_d]).",
             ),
-            why="Every tool (OpenCV, Bouguet, MATLAB) uses this model; you cannot judge errors without it.",
+            why=(
+                "Every tool (OpenCV, Bouguet, MATLAB) uses this model; you cannot judge errors "
+                "without it."
+            ),
         ),
         Exercise(
             name="undistort_normalized",
@@ -395,14 +344,17 @@ LAB = Lab(
             atol=1e-9,
             banned=_NO_UNDISTORT + ("labkit.diagnostics.undistort_maps.undistort_pixels",),
             hints=(
-                "There is no closed form. Start with x = x_d and improve it: distortion is small, so "
-                "x is close to x_d.",
-                "Write x_d = x radial(x) + tangential(x). Solve for x: x = (x_d - tangential(x)) / radial(x), "
-                "evaluated at the current x.",
-                "Repeat that update 50-100 times (or until the change is below 1e-14); this is what "
-                "cv2.undistortPoints does, with only 5 iterations by default.",
+                "There is no closed form. Start with x = x_d and improve it: distortion is small, "
+                "so x is close to x_d.",
+                "Write x_d = x radial(x) + tangential(x). Solve for x: x = (x_d - tangential(x)) "
+                "/ radial(x), evaluated at the current x.",
+                "Repeat that update 50-100 times (or until the change is below 1e-14); this is "
+                "what cv2.undistortPoints does, with only 5 iterations by default.",
             ),
-            why="Undistorted (ideal) coordinates are where a perfect pinhole camera would have seen the point.",
+            why=(
+                "Undistorted (ideal) coordinates are where a perfect pinhole camera would have "
+                "seen the point."
+            ),
         ),
         Exercise(
             name="distorted_pixel_errors",
@@ -415,8 +367,10 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Board to camera: p = board @ R.T + tvec with R = labkit.geometry.R_from_rvec(rvec).",
-                "x_n = p[:, :2] / p[:, 2:]; x_d = distort_normalized(x_n, dist); pixels = x_d @ K[:2, :2].T + K[:2, 2].",
+                "Board to camera: p = board @ R.T + tvec with R = "
+                "labkit.geometry.R_from_rvec(rvec).",
+                "x_n = p[:, :2] / p[:, 2:]; x_d = distort_normalized(x_n, dist); pixels = x_d @ "
+                "K[:2, :2].T + K[:2, 2].",
                 "Return q - pixels (observed minus predicted), shape (N, 2).",
             ),
             why="This is the error every tool reports; the next two show what it hides.",
@@ -432,9 +386,10 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Observed side: x_d = (q - [cx, cy]) / [fx, fy] (zero skew), x = undistort_normalized(x_d, dist), "
-                "ideal observed pixels = K applied to x.",
-                "Predicted side: the pinhole projection without distortion, K applied to p[:, :2] / p[:, 2:].",
+                "Observed side: x_d = (q - [cx, cy]) / [fx, fy] (zero skew), x = "
+                "undistort_normalized(x_d, dist), ideal observed pixels = K applied to x.",
+                "Predicted side: the pinhole projection without distortion, K applied to p[:, :2] "
+                "/ p[:, 2:].",
                 "Return ideal observed - ideal predicted, shape (N, 2).",
             ),
             why="Weng's and Zhang's way of comparing: both sides moved to the ideal pinhole image.",
@@ -450,12 +405,17 @@ LAB = Lab(
             atol=1e-7,
             banned=_ERR_BANNED,
             hints=(
-                "Ray of each observed pixel in the camera frame: d = (x, 1) with x the undistorted normalised point.",
-                "The board plane in the camera frame has normal n = R[:, 2] and contains tvec: s = (n @ tvec) / (d @ n), "
-                "the ray meets it at s d.",
-                "Back to the board frame: (s d - tvec) @ R; return its first two columns minus board[:, :2].",
+                "Ray of each observed pixel in the camera frame: d = (x, 1) with x the "
+                "undistorted normalised point.",
+                "The board plane in the camera frame has normal n = R[:, 2] and contains tvec: s "
+                "= (n @ tvec) / (d @ n), the ray meets it at s d.",
+                "Back to the board frame: (s d - tvec) @ R; return its first two columns minus "
+                "board[:, :2].",
             ),
-            why="An error in millimetres on the target is what a robot or a measurement cares about.",
+            why=(
+                "An error in millimetres on the target is what a robot or a measurement cares "
+                "about."
+            ),
         ),
         Exercise(
             name="per_view_rms",
@@ -469,7 +429,8 @@ LAB = Lab(
             banned=("labkit.diagnostics.views.per_view_stats",),
             hints=(
                 "For one view e of shape (N, 2): sqrt(mean(e[:, 0]**2 + e[:, 1]**2)).",
-                "Not per coordinate: divide the sum of squared lengths by N, not by 2N (OpenCV's definition).",
+                "Not per coordinate: divide the sum of squared lengths by N, not by 2N (OpenCV's "
+                "definition).",
                 "Return np.array([... for e in residuals]).",
             ),
             why="One overall RMS hides a bad view; per-view errors show it.",
@@ -485,12 +446,15 @@ LAB = Lab(
             atol=1e-7,
             banned=("labkit.diagnostics.crossval.projection_difference_map",),
             hints=(
-                "Camera A's ray at pixel q: x_d = K_a^-1 q, then x = undistort_normalized(x_d, dist_a).",
+                "Camera A's ray at pixel q: x_d = K_a^-1 q, then x = undistort_normalized(x_d, "
+                "dist_a).",
                 "Camera B images that ray at K_b distort_normalized(x, dist_b).",
                 "Return (that pixel) - q, shape (N, 2).",
             ),
-            why="Two calibrations from different views should agree within their uncertainty; where they do not, "
-            "neither can be trusted.",
+            why=(
+                "Two calibrations from different views should agree within their uncertainty; "
+                "where they do not, neither can be trusted."
+            ),
         ),
         Exercise(
             name="flag_outlier_views",
@@ -502,11 +466,16 @@ LAB = Lab(
             banned=("labkit.diagnostics.views.robust_outlier_flags",),
             hints=(
                 "med = np.median(values); mad = np.median(np.abs(values - med)).",
-                "Robust z-score z = 0.6745 (values - med) / mad; flag z > threshold (one-sided: only too-large errors).",
-                "If mad == 0 use the mean absolute deviation times sqrt(pi / 2) instead of mad / 0.6745 "
-                "(z = (values - med) / (mean|values - med| sqrt(pi/2))); if that is 0 too, flag nothing.",
+                "Robust z-score z = 0.6745 (values - med) / mad; flag z > threshold (one-sided: "
+                "only too-large errors).",
+                "If mad == 0 use the mean absolute deviation times sqrt(pi / 2) instead of mad / "
+                "0.6745 (z = (values - med) / (mean|values - med| sqrt(pi/2))); if that is 0 too, "
+                "flag nothing.",
             ),
-            why="Mean and standard deviation are dragged by the outlier itself; the median and MAD are not.",
+            why=(
+                "Mean and standard deviation are dragged by the outlier itself; the median and MAD "
+                "are not."
+            ),
         ),
     ),
 )
