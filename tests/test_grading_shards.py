@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 
 from labkit.grading.shards import (
-    Journal,
     MergeError,
     Shard,
     merge_folders,
@@ -49,22 +48,6 @@ def test_shards_partition_any_set_of_students_stably():
     before = {s: shard_of(s, 5) for s in students}
     assert {s: shard_of(s, 5) for s in [*students, "late"] if s != "late"} == before
     assert select_shard(items, None) == items
-
-
-def test_journal_keeps_only_results_of_the_same_batch(tmp_path):
-    from labkit.grading.judge import SubmissionResult
-
-    j = Journal(tmp_path, lab="00", seed=5, fingerprint="abc")
-    r = SubmissionResult("alice", "/x/alice.ipynb", "f00", "00", 5)
-    j.record(r)
-    assert set(j.load()) == {"alice"} and j.pending() == 1
-    assert Journal.seed_in(tmp_path, "00", "abc") == 5
-    assert Journal(tmp_path, lab="00", seed=6, fingerprint="abc").load() == {}
-    assert Journal(tmp_path, lab="00", seed=5, fingerprint="new").load() == {}
-    (tmp_path / ".journal" / "torn.json").write_text('{"lab": "00", "se')  # a crash mid-write
-    assert set(j.load()) == {"alice"}
-    j.clear()
-    assert j.pending() == 0 and not (tmp_path / ".journal").exists()
 
 
 def _submissions(folder: Path) -> None:
@@ -161,11 +144,16 @@ def test_a_killed_run_resumes_and_grades_only_what_is_missing(tmp_path):
     cmd = ["grade", str(subs), "--lab", "00", "--out", str(out), "--seed", "3",
            "--shard", "1/1", "--workers", "1", "--no-progress", *insecure]  # fmt: skip
     proc = _labkit(*cmd)
-    journal = out / ".journal"
+    manifest = out / "grading.json"
+
+    def graded() -> int:
+        try:
+            return len(json.loads(manifest.read_text())["submissions"])
+        except (OSError, ValueError, KeyError):
+            return 0
+
     deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and proc.poll() is None:
-        if journal.is_dir() and len(list(journal.glob("*.json"))) >= 2:
-            break
+    while time.monotonic() < deadline and proc.poll() is None and graded() < 2:
         time.sleep(0.05)
     assert proc.poll() is None, f"the run ended before it could be killed: {proc.communicate()}"
     kernels = _descendants(proc.pid)
@@ -176,8 +164,8 @@ def test_a_killed_run_resumes_and_grades_only_what_is_missing(tmp_path):
     while any(map(_alive, kernels)) and time.monotonic() < end:
         time.sleep(0.2)
     assert not [p for p in kernels if _alive(p)], "kernels left behind"
-    done = len(list(journal.glob("*.json")))
-    assert done >= 2 and not (out / "gradebook.csv").exists()
+    done = graded()
+    assert 2 <= done < 7 and json.loads(manifest.read_text())["complete"] is False
     with pytest.raises(MergeError, match="did not finish"):
         merge_folders([out], tmp_path / "m")
     again = _labkit(*cmd)
@@ -185,7 +173,7 @@ def test_a_killed_run_resumes_and_grades_only_what_is_missing(tmp_path):
     assert again.returncode == 0, stderr
     manifest = json.loads((out / "grading.json").read_text())
     assert manifest["reused"] == done and manifest["regraded"] == 7 - done
-    assert not journal.exists()
+    assert manifest["complete"] is True
     assert f"graded {7 - done}, unchanged and kept {done}" in stdout
     gradebook = (out / "gradebook.csv").read_text().splitlines()
     assert gradebook[0].startswith("student,") and len(gradebook) == 8

@@ -11,20 +11,18 @@ folder, and a student handed in late lands in the shard it always would have.
 finished) and writes one gradebook, feedback set, Gradescope output and similarity report,
 identical to a single run of ``labkit grade`` with the same ``--seed``.
 
-While a run grades, each finished submission is journaled atomically in
-``DIR/.journal/`` (one JSON file per student). If the run dies (a killed job, a
-preempted node, a power cut), running the same command again reuses every journaled
-result whose notebook is unchanged and grades only the rest; the journal is removed once
-the outputs are written.
+``labkit grade`` writes each submission's result as soon as it is graded (its feedback,
+and the gradebook and ``grading.json`` so far, marked ``"complete": false``). If a run
+dies (a killed job, a preempted node), running the same command again keeps every result
+whose notebook is unchanged and grades only the rest; ``merge`` refuses a shard that has
+not completed.
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
-import json
 import re
-import shutil
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,14 +34,11 @@ __all__ = [
     "parse_shard",
     "shard_of",
     "select_shard",
-    "Journal",
     "MergeError",
     "merge_folders",
     "add_arguments",
     "run",
 ]
-
-JOURNAL = ".journal"
 
 
 @dataclass(frozen=True)
@@ -123,75 +118,6 @@ def entry_names(submissions: Path, items: Sequence[tuple[str, Path | None]]) -> 
     return out
 
 
-# ------------------------------------------------------------------------- journal
-
-
-class Journal:
-    """Finished submissions of a run in progress, one atomically written file each."""
-
-    def __init__(self, out: Path, *, lab: str, seed: int, fingerprint: str) -> None:
-        self.folder = Path(out) / JOURNAL
-        self.key = {"lab": lab, "seed": int(seed), "fingerprint": fingerprint}
-
-    def _file(self, student: str) -> Path:
-        from labkit.grading.feedback import safe_name
-
-        tag = hashlib.sha256(student.encode("utf-8", "surrogateescape")).hexdigest()[:12]
-        return self.folder / f"{safe_name(student)[:60]}-{tag}.json"
-
-    def record(self, result: Any) -> None:
-        """Journal one finished :class:`~labkit.grading.judge.SubmissionResult`."""
-        from labkit.grading.feedback import atomic_write
-
-        atomic_write(
-            self._file(result.student),
-            json.dumps({**self.key, "result": result.to_dict()}, sort_keys=True),
-        )
-
-    def load(self) -> dict[str, dict[str, Any]]:
-        """Journaled results of this lab, seed and fingerprint, by student (as dicts)."""
-        found: dict[str, dict[str, Any]] = {}
-        if not self.folder.is_dir():
-            return found
-        for f in sorted(self.folder.glob("*.json")):
-            try:
-                entry = json.loads(f.read_text())
-            except (OSError, ValueError):
-                continue  # a torn or foreign file: that submission is graded again
-            if not isinstance(entry, dict) or any(entry.get(k) != v for k, v in self.key.items()):
-                continue
-            res = entry.get("result")
-            if isinstance(res, dict) and isinstance(res.get("student"), str):
-                found[res["student"]] = res
-        return found
-
-    @staticmethod
-    def seed_in(out: Path, lab: str, fingerprint: str) -> int | None:
-        """Return the seed of a run of ``lab`` that died in ``out`` before its outputs."""
-        folder = Path(out) / JOURNAL
-        for f in sorted(folder.glob("*.json")) if folder.is_dir() else []:
-            try:
-                entry = json.loads(f.read_text())
-            except (OSError, ValueError):
-                continue
-            if (
-                isinstance(entry, dict)
-                and entry.get("lab") == lab
-                and entry.get("fingerprint") == fingerprint
-                and isinstance(entry.get("seed"), int)
-            ):
-                return int(entry["seed"])
-        return None
-
-    def pending(self) -> int:
-        """How many journaled results wait to be written into the outputs."""
-        return len(list(self.folder.glob("*.json"))) if self.folder.is_dir() else 0
-
-    def clear(self) -> None:
-        """Remove the journal (after the outputs are written)."""
-        shutil.rmtree(self.folder, ignore_errors=True)
-
-
 # ------------------------------------------------------------------------- merge
 
 
@@ -215,16 +141,11 @@ def merge_folders(folders: Sequence[Path], out: Path) -> list[Any]:
             raise MergeError(f"--out {out} is one of the shard folders; merge into a new folder")
         m = load_manifest(f)
         if not m:
-            if Path(f, JOURNAL).is_dir():
-                raise MergeError(
-                    f"{f}: this shard did not finish (only its journal is there); run its "
-                    "`labkit grade ... --shard` command again: it resumes where it stopped"
-                )
             raise MergeError(f"{f}: no grading.json; is this a `labkit grade --shard` folder?")
-        if Journal(f, lab="", seed=0, fingerprint="").pending():
+        if m.get("complete") is False:
             raise MergeError(
-                f"{f}: this shard was interrupted after its last complete run (a journal is "
-                "left); run its `labkit grade ... --shard` command again to finish it"
+                f"{f}: this shard did not finish; run its `labkit grade ... --shard` command "
+                "again: it keeps what was graded and grades only the rest"
             )
         manifests.append(m)
     first = manifests[0]
@@ -287,6 +208,7 @@ def merge_folders(folders: Sequence[Path], out: Path) -> list[Any]:
             "reused": sum(int(m.get("reused", 0)) for m in manifests),
             "entries": {r.student: e for e, r in results},
             "merged_from": [str(s) if s else "all" for s in shards],
+            "complete": True,
         },
     )
     from labkit.grading import similarity
