@@ -80,6 +80,8 @@ class Options:
     max_output_bytes: int = 2 * 1024**2
     limits: Limits = Limits()
     judge_memory_bytes: int = 3 * 1024**3
+    #: run only the cells graded exercises depend on, render no figure (grading_mode.py)
+    grading_mode: bool = True
 
 
 @dataclass(frozen=True)
@@ -463,6 +465,7 @@ async def grade_submission(
                     "batch_seed": plan.seed,
                     "max_bytes": MAX_NOTEBOOK_BYTES,
                     "public_only": plan.public_only,
+                    "grading_mode": opts.grading_mode,
                 }
             )
         except WorkerError as exc:
