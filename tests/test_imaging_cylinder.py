@@ -11,7 +11,7 @@ from labkit.imaging.cylinder import (
     cylinder_map,
     directions_from_cylinder,
     fisheye_from_cylinder,
-    fisheye_from_cylinder_seed,
+    fisheye_from_cylinder_as_printed,
     levelling_rotation,
     levelling_rotation_from_down,
     pinhole_map,
@@ -49,7 +49,7 @@ def test_eqs_1_to_4_equal_the_equidistant_projection_up_to_80_degrees(rng, f):
     )
     # the printed form (atan of a quotient) is right in this range too
     np.testing.assert_allclose(
-        fisheye_from_cylinder_seed(q, f, 480.5, 321.25), want, rtol=0, atol=EXACT_PX
+        fisheye_from_cylinder_as_printed(q, f, 480.5, 321.25), want, rtol=0, atol=EXACT_PX
     )
 
 
@@ -76,13 +76,13 @@ def test_atan2_form_stays_right_beyond_90_degrees_where_the_printed_form_fails(r
     want = Equidistant(f, 0.0, 0.0).project(v)
     got = fisheye_from_cylinder(q, f)
     np.testing.assert_allclose(got, want, atol=1e-8)
-    seed = fisheye_from_cylinder_seed(q, f)
-    r_seed, r_true = np.hypot(*seed[beyond].T), np.hypot(*want[beyond].T)
+    printed = fisheye_from_cylinder_as_printed(q, f)
+    r_printed, r_true = np.hypot(*printed[beyond].T), np.hypot(*want[beyond].T)
     # atan(rho / cos) = theta - pi: mirrored through the centre, at radius f (pi - theta)
-    np.testing.assert_allclose(r_seed, 2 * np.pi * f / 2 - r_true, rtol=1e-9)
-    assert np.all(np.sum(seed[beyond] * want[beyond], axis=1) < 0)  # the opposite side
+    np.testing.assert_allclose(r_printed, 2 * np.pi * f / 2 - r_true, rtol=1e-9)
+    assert np.all(np.sum(printed[beyond] * want[beyond], axis=1) < 0)  # the opposite side
     front = v[:, 2] > 0
-    np.testing.assert_allclose(seed[front], want[front], atol=1e-8)
+    np.testing.assert_allclose(printed[front], want[front], atol=1e-8)
 
 
 def test_directions_and_cylinder_coordinates_round_trip(rng):

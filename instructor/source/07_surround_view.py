@@ -60,6 +60,7 @@ import time
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 import labkit
 from labkit.calib import affine
@@ -85,16 +86,17 @@ plt.rcParams.update(LABKIT_RC)  # every text at 10 pt or more
 # %%
 cams = scene.load_surround_frames()
 front = cams[0]
-fig, axes = plt.subplots(1, 3, figsize=(10, 2.6))
+fig, axes = plt.subplots(1, 3, figsize=(10, 2.9), layout="constrained")
 axes[0].imshow(front.image)
-label_image_axes(axes[0], "front camera, as captured (about 190 deg)")
+label_image_axes(axes[0], "as captured (about 190°)")
 for ax, fov in zip(axes[1:], (100, 160), strict=True):
     f_pin = 250.0 / np.tan(np.radians(fov / 2))  # a 500 px wide virtual pinhole view
     m = cylinder.pinhole_map(
         front.camera, (500, 330), f_pin, R_cam_level=front.R_cam_level, image_size=front.image_size
     )
     ax.imshow(lut.remap(front.image, m))
-    label_image_axes(ax, f"undistorted to a pinhole, {fov} deg wide")
+    label_image_axes(ax, f"pinhole, {fov}° wide", ylabel=None)
+fig.suptitle("the front camera, undistorted to a pinhole view")
 plt.show()
 
 theta_deg = np.linspace(0.0, 100.0, 401)
@@ -151,7 +153,7 @@ print(f"a 160 deg pinhole view spends {100 * share:.0f} % of each half-width on 
 # **Exercise 1.** Write `cylinder_to_fisheye(q_cyl, f, cx, cy)`: `(N, 2)` cylinder
 # coordinates (pixels, relative to the cylinder image's centre) to `(N, 2)` fisheye pixels
 # $(c_x + x_f, c_y + y_f)$. On the optical axis $\rho = 0$ and $\lambda = \theta/\rho$ has
-# the limit 1.
+# the limit 1: divide only where $\rho > 0$ (dividing by 0 makes NumPy warn).
 
 
 # %%
@@ -174,7 +176,7 @@ labkit.check("cylinder_to_fisheye")
 # The printed Eq. 3 against `atan2`, along the horizon of a 190° equidistant camera
 # ($f = 150$ px): beyond ±90° the printed form folds back to the other side of the image.
 # (It agrees with `Equidistant.project` and with `cv2.fisheye.projectPoints` with zero
-# distortion to $10^{-9}$ px up to 90°; the tests check both.)
+# distortion to $10^{-9}$ px up to 90°; labkit's own test suite checks both.)
 
 # %%
 az = np.linspace(-170.0, 170.0, 341)
@@ -182,7 +184,10 @@ horizon = np.column_stack([150.0 * np.radians(az), np.zeros_like(az)])
 fig, ax = plt.subplots(figsize=(6.5, 3.6))
 ax.plot(az, cylinder.fisheye_from_cylinder(horizon, 150.0)[:, 0], label="atan2 (right)")
 ax.plot(
-    az, cylinder.fisheye_from_cylinder_seed(horizon, 150.0)[:, 0], "--", label="Eq. 3 as printed"
+    az,
+    cylinder.fisheye_from_cylinder_as_printed(horizon, 150.0)[:, 0],
+    "--",
+    label="Eq. 3 as printed",
 )
 ax.axvspan(-170, -90, color="0.9")
 ax.axvspan(90, 170, color="0.9")
@@ -209,7 +214,10 @@ if labkit.ready("cylinder_to_fisheye"):
 # the remap tables `(map_x, map_y)`, each `(height, width)`, of a `width × height` cylinder
 # image of radius $f$ for an equidistant camera ($r = f\theta$) with principal point
 # $(c_x, c_y)$: pixel (row $i$, column $j$) has $x_q = j - (\text{width} - 1)/2$,
-# $y_q = i - (\text{height} - 1)/2$; rotate its ray into the camera, then project it.
+# $y_q = i - (\text{height} - 1)/2$; rotate its ray into the camera, $v = R_{cam\,level}\,d$,
+# then project it equidistantly: $\theta = \operatorname{atan2}(\sqrt{v_x^2 + v_y^2}, v_z)$
+# (the angle from the optical axis), $\varphi = \operatorname{atan2}(v_y, v_x)$,
+# $(\text{map}_x, \text{map}_y) = (c_x + f\theta\cos\varphi,\ c_y + f\theta\sin\varphi)$.
 
 
 # %%
@@ -258,13 +266,16 @@ if labkit.ready("equidistant_cylinder_map"):
 # camera (the upstream project's bird's-eye calibration): it maps the undistorted image onto
 # the floor. Lab 02's plane-pose decomposition of a homography gives the floor's orientation
 # in the camera, hence gravity ($-$ the floor's normal, pointing down), hence
-# $R_{cam\,level}$ (`cylinder.levelling_rotation_from_down`):
+# $R_{cam\,level}$ (`cylinder.levelling_rotation_from_down`). The same decomposition gives
+# each camera's height above the floor, in the bird's-eye view's pixels (the homography's
+# unit, not metres):
 
 # %%
-print(f"{'camera':>7} {'pitch (deg)':>11} {'roll (deg)':>10} {'height (bird px)':>17}")
+height_head = "height (bird's-eye px)"
+print(f"{'camera':>7} {'pitch (deg)':>11} {'roll (deg)':>10} {height_head:>22}")
 for c in cams:
-    print(f"{c.name:>7} {c.pitch_deg:11.1f} {c.roll_deg:10.1f} {c.height:17.0f}")
-fig, axes = plt.subplots(1, 2, figsize=(10, 2.4))
+    print(f"{c.name:>7} {c.pitch_deg:11.1f} {c.roll_deg:10.1f} {c.height:22.0f}")
+fig, axes = plt.subplots(1, 2, figsize=(10, 2.7), layout="constrained")
 right = cams[1]
 for ax, R, what in ((axes[0], np.eye(3), "not levelled"), (axes[1], right.R_cam_level, "levelled")):
     m = cylinder.cylinder_map(
@@ -276,7 +287,8 @@ for ax, R, what in ((axes[0], np.eye(3), "not levelled"), (axes[1], right.R_cam_
         image_size=right.image_size,
     )
     ax.imshow(lut.remap(right.image, m))
-    label_image_axes(ax, f"right camera (pitched 48 deg) on the cylinder, {what}")
+    label_image_axes(ax, what)
+fig.suptitle(f"the right camera (pitched {right.pitch_deg:.0f}°) on the cylinder")
 plt.show()
 
 # %% [markdown]
@@ -371,7 +383,7 @@ labkit.check("ransac_affine_samples")
 # %% [markdown]
 # Eight wrong matches per overlap and 0.3 px of noise: your RANSAC against the library's
 # (`affine.ransac_affine`) and OpenCV's `cv2.estimateAffine2D` (which refines on its
-# consensus set by Levenberg–Marquardt; the tests check they agree to $10^{-5}$).
+# consensus set by Levenberg–Marquardt; labkit's test suite checks they agree to $10^{-5}$).
 
 # %%
 noisy = scene.cylinder_matches(rig, lab_scene, f, noise_px=0.3, outliers=8, rng=7)
@@ -468,12 +480,15 @@ labkit.check("ring_residuals")
 adjusted = rings.align_ring(tilted)
 x_chain = rings.ring_params(chained, W_chain)
 e_chain = rings.ring_residuals(x_chain, tilted)
-sizes = np.cumsum([len(p) for p, _ in tilted])[:-1]
-rms_chain = [np.sqrt((e**2).sum(axis=1).mean()) for e in np.split(e_chain, sizes)]
+ends = np.cumsum([len(p) for p, _ in tilted])[:-1]  # where each pair's residuals end
+rms_chain = [np.sqrt((e**2).sum(axis=1).mean()) for e in np.split(e_chain, ends)]
 fig, ax = plt.subplots(figsize=(6.5, 3.4))
 k = np.arange(rig.n)
-ax.bar(k - 0.2, rms_chain, 0.4, label=f"chained (drift {drift:+.1f} px)")
-ax.bar(k + 0.2, adjusted.per_pair_rms, 0.4, label="ring alignment (drift 0)")
+bars_chain = ax.bar(k - 0.2, rms_chain, 0.4, label=f"chained (drift {drift:+.1f} px)")
+bars_ring = ax.bar(k + 0.2, adjusted.per_pair_rms, 0.4, label="ring alignment (drift 0)")
+for bars in (bars_chain, bars_ring):  # the values on the bars: the small ones are unreadable
+    ax.bar_label(bars, [f"{v:.2f}" if v < 10 else f"{v:.1f}" for v in bars.datavalues], padding=2)
+ax.set_ylim(0, 1.15 * max(max(rms_chain), max(adjusted.per_pair_rms)))
 ax.set_xticks(k, [f"{i}-{(i + 1) % rig.n}" for i in k])
 ax.set_xlabel("overlap (cameras)")
 ax.set_ylabel("seam error on the boards, RMS (px)")
@@ -584,10 +599,11 @@ v0, v1 = valid[0][:, cols], valid[1][:, cols]
 if labkit.ready("feather_blend"):
     mine = feather_blend(L0, L1, v0, v1)
     swapped = blend.feather_blend(L1, L0, v1, v0)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 2.5))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 2.8), layout="constrained")
     for ax, img, what in ((axes[0], mine, "your blend"), (axes[1], swapped, "images swapped")):
         ax.imshow(np.clip(img, 0, 255).astype(np.uint8))
-        label_image_axes(ax, f"cameras 0 and 1, azimuth -20 to 110 deg: {what}")
+        label_image_axes(ax, what)
+    fig.suptitle("the seam of cameras 0 and 1, azimuth -20° to 110°")
     plt.show()
     ramp = feather_blend(np.zeros(v0.shape), np.ones(v0.shape), v0, v1)  # the right weight
     both = v0 & v1
@@ -649,7 +665,7 @@ labkit.check("polar_map")
 # Your tables wrap the feathered strip (an angle of 0 points right, so camera 0, at the
 # strip's middle column, looks left); the library's circular view turns it to look up. With
 # bilinear interpolation your table is `cv2.warpPolar(..., WARP_INVERSE_MAP)` of the
-# transposed strip (checked in the tests, to OpenCV's 1/32-pixel rounding).
+# transposed strip (labkit's test suite checks this, to OpenCV's 1/32-pixel rounding).
 
 # %%
 feathered = strip_view.render(images_gain)
@@ -722,7 +738,7 @@ labkit.check("compose_maps")
 # %% [markdown]
 # Composing the circular view's table with camera 1's strip table gives camera 1's table
 # straight from its fisheye image. The library composes the chain analytically instead (ray
-# by ray, no intermediate raster); the two agree to a few hundredths of a pixel.
+# by ray, no intermediate raster); the two agree to about a thousandth of a pixel.
 
 # %%
 if labkit.ready("compose_maps", "polar_map"):
@@ -770,6 +786,8 @@ for radius in (0.2, 0.4, 0.8):
     ax.plot(walls, err, "o-", label=f"cameras {radius} m from the centre")
 ax.axvline(3.0, color="0.5", ls=":")
 ax.set_xscale("log")
+ax.set_xticks(walls, [f"{w:g}" for w in walls])
+ax.xaxis.set_minor_formatter(NullFormatter())
 ax.set_xlabel("distance of the walls (m); boards at 3 m (dotted)")
 ax.set_ylabel("seam error on the walls, RMS (px)")
 ax.set_title("an affine map aligns one distance only")
@@ -854,7 +872,7 @@ plt.show()
 f_real = 180.0  # cylinder radius of the real strips (pixels per radian)
 models = [c.camera for c in cams]
 R_real = [c.R_cam_level for c in cams]
-sizes = [c.image_size for c in cams]
+real_sizes = [c.image_size for c in cams]
 frames = [c.image for c in cams]
 floor_px = scene.load_floor_matches()
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
@@ -887,12 +905,15 @@ geom_aff = surround.strip_geometry(
     f_real, ring_affine.period, elevation_deg=(30.0, -65.0), height=246
 )
 strip_aff = surround.build_strip_view(
-    models, R_real, ring_affine.affines, geom_aff, image_sizes=sizes
+    models, R_real, ring_affine.affines, geom_aff, image_sizes=real_sizes
 )
 fig, ax = plt.subplots(figsize=(10, 2.5))
 ax.imshow(strip_aff.render(frames), extent=(-180, 180, geom_aff.height, 0), aspect="auto")
 label_image_axes(
-    ax, "real strip with the full affine maps (ring-aligned)", xlabel="azimuth (deg)", ylabel="row"
+    ax,
+    "real strip with the full affine maps (ring-aligned)",
+    xlabel="azimuth (deg)",
+    ylabel="row (px)",
 )
 plt.show()
 
@@ -933,9 +954,10 @@ for k in range(4):
     )
 
 # %% [markdown]
-# The strip and the photometric seam errors: mean absolute difference of neighbours'
-# images where both see the floor and the rest (misregistration and exposure together), and
-# the step a hard seam leaves against the feathered ramp.
+# The strip and the photometric seam errors, in grey levels (0–255): the mean absolute
+# difference of neighbours' images where both see the floor and the rest (misregistration
+# and exposure together), and the step a hard seam leaves against the feathered ramp (grey
+# levels per pixel, as in section 5).
 
 # %%
 views = {}
@@ -944,8 +966,12 @@ for label, A_set, W_set in (
     ("ring", list(ring_real.affines), ring_real.period),
 ):
     g_ = surround.strip_geometry(f_real, W_set, elevation_deg=(30.0, -65.0), height=300)
-    views[label] = (g_, surround.build_strip_view(models, R_real, A_set, g_, image_sizes=sizes))
+    views[label] = (
+        g_,
+        surround.build_strip_view(models, R_real, A_set, g_, image_sizes=real_sizes),
+    )
 geom_real = views["ring"][0]
+print("grey levels; steps in grey levels per pixel")
 print(f"{'seam':>12} {'|I_k - I_k+1| chained':>21} {'ring':>6} {'step hard':>10} {'feathered':>10}")
 photo = {}
 for label, (_geom, view) in views.items():
@@ -983,7 +1009,7 @@ for ax, view, what in (
         ax,
         f"real strip, translation maps, ring-aligned, {what}",
         xlabel="azimuth (deg)",
-        ylabel="row",
+        ylabel="row (px)",
     )
 plt.tight_layout()
 plt.show()
@@ -996,7 +1022,7 @@ circular_real = surround.build_circular_view(
     geom_real,
     size=(800, 800),
     r_inner=80.0,
-    image_sizes=sizes,
+    image_sizes=real_sizes,
     strip_weights=ring_view.weights,
 )
 fig, ax = plt.subplots(figsize=(6.5, 6.5))
@@ -1009,8 +1035,7 @@ plt.show()
 # (`surround.SurroundView`: one fixed-point `cv2.remap` per camera over the box its weight
 # covers, times the weights) against the same chain as separate OpenCV calls per frame
 # (`surround.OpenCVChain`: remap to each cylinder image, `warpAffine` into the strip, the
-# weights, `warpPolar`), both on one core, to the 800×800 circular view
-# (`benchmarks/bench_surround.py` records the figures).
+# weights, `warpPolar`), both on one core, to the 800×800 circular view.
 
 # %%
 cv2.setNumThreads(1)
@@ -1021,7 +1046,7 @@ chain = surround.OpenCVChain(
     geom_real,
     size=(800, 800),
     r_inner=80.0,
-    image_sizes=sizes,
+    image_sizes=real_sizes,
     strip_weights=ring_view.weights,
     half_width_deg=110.0,
 )
@@ -1072,7 +1097,10 @@ print("(one core of a shared machine: the figures vary with its load)")
 #   enough to bend the far horizon between neighbours, section 8).
 
 # %%
-print({c.name: round(float(np.degrees(c.camera.max_theta)), 1) for c in cams})
+for c in cams:
+    fold = float(np.degrees(c.camera.max_theta))
+    where = "no fold before 180°" if fold >= 179.9 else f"folds {fold:.0f}° from its axis"
+    print(f"{c.name:>5} camera's lens model: {where}")
 
 # %% [markdown]
 # ## 10. Explore
@@ -1096,8 +1124,8 @@ surround_view_explorer()
 # beyond 90°), levelled pitched cameras, registered neighbours by least squares and RANSAC,
 # closed the ring without drift by adjusting all maps at once on labkit's estimator engine,
 # feathered the overlaps (in the right order), wrapped the strip into a circular view, and
-# composed the whole chain into one table per camera, several times faster than the chain of
-# OpenCV calls and well above the paper's 5 frames per second. On a real car the method
+# composed the whole chain into one table per camera, two to three times faster than the chain
+# of OpenCV calls and well above the paper's 5 frames per second. On a real car the method
 # works at the depth it was registered for and nowhere else: the affine model cannot remove
 # parallax, and the paper's assumption of cameras on one vertical axis is what keeps its
 # robot's seams small.

@@ -606,10 +606,11 @@ class ReadyNotice:
     def _text(self) -> str:
         parts = self._parts()
         needs = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
-        first = self.missing[0][0]
+        checks = " and ".join(f"`labkit.check({n!r})`" for n, _t, _w in self.missing)
+        verb = "passes" if len(self.missing) == 1 else "both pass" if len(parts) == 2 else "pass"
         return (
             f"Skipped: this cell needs {needs}. The rest of the notebook still runs; come back "
-            f"to this cell when `labkit.check({first!r})` passes."
+            f"to this cell when {checks} {verb}."
         )
 
     def __str__(self) -> str:

@@ -159,7 +159,7 @@ def start_page_notebook(numbers: Sequence[str]) -> Any:
         _cell(
             "markdown",
             "## A read-only copy\n\nEvery lab is also rendered with its figures as a static "
-            "web page (built by `python scripts/build_site.py`), for reading before you install "
+            "web page (ask your course for its address), for reading before you install "
             "anything. The solutions are not in it.",
             len(cells),
         )

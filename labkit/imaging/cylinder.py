@@ -30,8 +30,8 @@ to it. Eq. 3 as printed uses :math:`\tan^{-1}` of a quotient: beyond 90 degrees 
 (:math:`\cos(x_q/f) < 0`, which a 190 degree fisheye sees) it returns
 :math:`\theta - \pi`, a point mirrored through the image centre.
 :func:`fisheye_from_cylinder` uses :math:`\operatorname{atan2}(\rho, \cos(x_q/f))`, right
-for every direction; :func:`fisheye_from_cylinder_seed` keeps the printed form to show the
-failure.
+for every direction; :func:`fisheye_from_cylinder_as_printed` keeps the printed form to show
+the failure.
 
 :func:`cylinder_map` builds the same map for any :class:`~labkit.models.CameraModel`
 (pinhole, the radial fisheyes, Kannala-Brandt) through its ``project``, with a levelling
@@ -59,7 +59,7 @@ __all__ = [
     "cylinder_from_directions",
     "cylinder_from_pixels",
     "fisheye_from_cylinder",
-    "fisheye_from_cylinder_seed",
+    "fisheye_from_cylinder_as_printed",
     "levelling_rotation",
     "levelling_rotation_from_down",
     "cylinder_map",
@@ -267,7 +267,7 @@ def fisheye_from_cylinder(
     return np.column_stack([cx + f * lam * np.sin(a), cy + lam * q[:, 1]])
 
 
-def fisheye_from_cylinder_seed(
+def fisheye_from_cylinder_as_printed(
     q_cyl: ArrayLike, f: float, cx: float = 0.0, cy: float = 0.0
 ) -> NDArray[np.float64]:
     r"""Eqs. 1-4 exactly as printed (Eq. 3 with :math:`\tan^{-1}` of a quotient).
@@ -279,7 +279,7 @@ def fisheye_from_cylinder_seed(
     Examples
     --------
     >>> q = [[100.0 * np.radians(120.0), 0.0]]          # 120 deg to the right
-    >>> fisheye_from_cylinder_seed(q, 100.0).round(3)   # lands 60 deg to the LEFT
+    >>> fisheye_from_cylinder_as_printed(q, 100.0).round(3)  # lands 60 deg to the LEFT
     array([[-104.72,    0.  ]])
     >>> fisheye_from_cylinder(q, 100.0).round(3)
     array([[209.44,   0.  ]])

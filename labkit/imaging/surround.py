@@ -24,7 +24,7 @@ repeats the first. Rows run from ``y_top`` to ``y_bottom`` in cylinder coordinat
 
 Overlap geometry (:func:`overlap_deg`, :func:`coverage`): far away, neighbours 360/n degrees
 apart with a field of view :math:`\phi` overlap by :math:`\phi - 360/n` degrees. With the
-seed's numbers: 135 degrees and four cameras give the 45 degrees it asks for, but the four
+paper's numbers: 135 degrees and four cameras give the 45 degrees it asks for, but the four
 123 degree lenses of its robot give only 33 degrees. Near the vehicle the cameras'
 separation shrinks the overlaps, and close enough leaves blind spots.
 """

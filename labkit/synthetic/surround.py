@@ -11,7 +11,7 @@ down by :math:`\beta_k`:
     p_{cam} = R_{cam\,rig}\,(p_{rig} - c_k).
 
 - :func:`make_ring_rig` ``n`` cameras evenly spaced on a ring (radius 0: a common centre,
-  the seed's "pure rotation" case), equidistant or Kannala-Brandt lenses with a field stop;
+  the paper's "pure rotation" case), equidistant or Kannala-Brandt lenses with a field stop;
 - :func:`make_car_rig` four pitched cameras on a car body (front bumper, mirrors, tailgate),
   like the real frames of lab 07;
 - :func:`make_surround_scene` a textured ground, a ring of walls at ``wall_distance`` and a

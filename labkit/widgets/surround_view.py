@@ -5,7 +5,7 @@ distance of the calibration boards (where the registration is exact) and of the 
 (what you look at), a pitch error of the levelling and a gain mismatch between cameras;
 check boxes switch feathering and the global (ring) adjustment. Every change re-renders the
 cameras, re-registers the overlaps on the boards, rebuilds the lookup tables and redraws the
-strip and the circular view, with the overlap, the seam errors on the walls and the drift
+strip and the circular view, with the overlap, the seam errors on the walls and the chained drift
 (:func:`simulate_surround` does the work, the widget draws it).
 """
 
@@ -186,7 +186,7 @@ def seam_errors(
     image_size: tuple[int, int] = (240, 160),
     f_strip: float = 48.0,
     noise_px: float = 0.1,
-    seed: int = 0,
+    rng: int = 0,
 ) -> SeamErrors:
     """Register the virtual ring on its boards and measure the seams, without rendering.
 
@@ -205,8 +205,9 @@ def seam_errors(
     )
     f = float(f_strip)
     R = rig.level_rotations(pitch_error_deg=pitch_error_deg)
-    rng = np.random.default_rng(seed)
-    px = overlap_matches(rig, board_corners(scene), noise_px=noise_px, rng=rng)
+    px = overlap_matches(
+        rig, board_corners(scene), noise_px=noise_px, rng=np.random.default_rng(rng)
+    )
     cyl = []
     for k, (p, q) in enumerate(px):
         nxt = (k + 1) % n
@@ -258,7 +259,7 @@ def simulate_surround(
     f_strip: float = 48.0,
     circular_size: int = 300,
     noise_px: float = 0.1,
-    seed: int = 0,
+    rng: int = 0,
 ) -> SurroundSimulation:
     """Render, register, stitch and measure one setting of the virtual ring.
 
@@ -284,8 +285,9 @@ def simulate_surround(
         Cylinder radius of the strip (pixels per radian).
     circular_size : int, keyword-only
     noise_px : float, keyword-only
-        Noise of the board corners' pixels (seeded).
-    seed : int, keyword-only
+        Noise of the board corners' pixels.
+    rng : int, keyword-only
+        Seed of the noise's random generator (the same number gives the same noise).
 
     Returns
     -------
@@ -320,7 +322,7 @@ def simulate_surround(
         image_size=image_size,
         f_strip=f_strip,
         noise_px=noise_px,
-        seed=seed,
+        rng=rng,
     )
     rig, scene, R = seams.rig, seams.scene, seams.R_cam_level
     affines, period, f = seams.affines, seams.period, float(f_strip)
@@ -374,14 +376,36 @@ def simulate_surround(
     )
 
 
+def _px(value: float, where: str, unseen: str) -> str:
+    """Format a seam error in pixels, or say that no two cameras see the points."""
+    return f"{value:.2f} px {where}" if np.isfinite(value) else unseen
+
+
+def _drift(sim: SurroundSimulation) -> str:
+    """Say the chained drift and whether the ring adjustment removes it."""
+    if not np.isfinite(sim.drift_px):
+        return "chained drift: not measured (an overlap holds no board)"
+    removed = (
+        "the ring adjustment removes it"
+        if sim.settings.get("global_adjustment", True)
+        else "ring adjustment off: it stays"
+    )
+    return f"chained drift {sim.drift_px:+.1f} px ({removed})"
+
+
 def _title(sim: SurroundSimulation) -> str:
     blind = f", blind {sim.blind_walls_deg:.0f} deg" if sim.blind_walls_deg > 0 else ""
-    drift = "n/a" if not np.isfinite(sim.drift_px) else f"{sim.drift_px:+.1f} px"
+    photometric = (
+        f"{sim.seam_photometric:.1f} grey levels in the overlaps"
+        if np.isfinite(sim.seam_photometric)
+        else "no overlaps"
+    )
     return (
         f"overlap {sim.overlap_far_deg:.0f} deg far, {sim.overlap_walls_deg:.0f} deg at the "
-        f"walls{blind}; chained drift {drift}\nseam error: {sim.seam_boards_px:.2f} px on the "
-        f"boards, {sim.seam_walls_px:.2f} px on the walls, {sim.seam_photometric:.1f} grey "
-        "levels in the overlaps"
+        f"walls{blind}; {_drift(sim)}\nseam error: "
+        f"{_px(sim.seam_boards_px, 'on the boards', 'none on the boards (not seen twice)')}, "
+        f"{_px(sim.seam_walls_px, 'on the walls', 'none on the walls (blind: not seen twice)')}, "
+        f"{photometric}"
     )
 
 
@@ -501,10 +525,10 @@ def surround_view_explorer(**overrides: Any) -> Any:
         "n_cameras": slider(widgets.IntSlider, "n_cameras", "number of cameras", 3, 8, 1),
         "radius": slider(widgets.FloatSlider, "radius", "ring radius (m)", 0.0, 1.5, 0.1),
         "board_distance": slider(
-            widgets.FloatSlider, "board_distance", "calibration plane (m)", 1.5, 10.0, 0.5
+            widgets.FloatSlider, "board_distance", "boards (calibration) at (m)", 1.5, 10.0, 0.5
         ),
         "wall_distance": slider(
-            widgets.FloatSlider, "wall_distance", "object distance (m)", 1.5, 20.0, 0.5
+            widgets.FloatSlider, "wall_distance", "walls at (m)", 1.5, 20.0, 0.5
         ),
         "pitch_error_deg": slider(
             widgets.FloatSlider, "pitch_error_deg", "pitch error (deg)", -5.0, 5.0, 0.5
@@ -519,8 +543,8 @@ def surround_view_explorer(**overrides: Any) -> Any:
     }
     reset = widgets.Button(description="reset", tooltip="back to the starting values")
     hint = widgets.HTML(
-        "<i>Try this:</i> set the object distance far from the calibration plane and watch "
-        "the wall seam error grow; then set the ring radius to 0."
+        "<i>Try this:</i> move the walls far from the boards and watch the seam error on the "
+        "walls grow; then set the ring radius to 0."
     )
     status = widgets.HTML()
     figure = widgets.Image(format="png")
@@ -539,9 +563,14 @@ def surround_view_explorer(**overrides: Any) -> Any:
             status.value = f"<b style='color:#b00'>cannot stitch:</b> {exc}"
             return
         note = "" if sim.registered else " (an overlap has no board: nominal yaws used)"
+        walls = _px(
+            sim.seam_walls_px,
+            "on the walls",
+            "none on the walls: no two cameras see them at this distance (blind)",
+        )
         status.value = (
             f"{vals['n_cameras']} cameras, overlap {sim.overlap_far_deg:.0f} deg; seam error "
-            f"on the walls {sim.seam_walls_px:.2f} px; drift {sim.drift_px:+.2f} px{note}"
+            f"{walls}; {_drift(sim)}{note}"
         )
         if state["fig"] is None:
             state["fig"] = draw_surround(sim)

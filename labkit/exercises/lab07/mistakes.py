@@ -226,6 +226,43 @@ def ransac_affine_samples__mask_after_refit(src, dst, samples, threshold):
     return A, mask  # the mask recomputed with the refitted map, not the consensus set
 
 
+def ransac_affine_samples__collinear_lstsq(src, dst, samples, threshold):
+    """Fit every sample with lstsq, collinear ones included (no skip)."""
+    import numpy as np
+
+    s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
+    best, best_mask = -1, None
+    for idx in np.asarray(samples):
+        X = np.column_stack([s[idx], np.ones(3)])
+        sol, *_ = np.linalg.lstsq(X, d[idx], rcond=None)  # "fits" collinear samples too
+        A = sol.T
+        mask = np.linalg.norm(d - (s @ A[:, :2].T + A[:, 2]), axis=1) <= threshold
+        if mask.sum() > best:
+            best, best_mask = int(mask.sum()), mask
+    X = np.column_stack([s[best_mask], np.ones(best)])
+    sol, *_ = np.linalg.lstsq(X, d[best_mask], rcond=None)
+    return sol.T, best_mask
+
+
+def ransac_affine_samples__indices(src, dst, samples, threshold):
+    """Return the inliers' indices instead of a boolean mask."""
+    import numpy as np
+
+    s, d = np.asarray(src, dtype=float), np.asarray(dst, dtype=float)
+    best, best_mask = -1, None
+    for idx in np.asarray(samples):
+        X = np.column_stack([s[idx], np.ones(3)])
+        if abs(np.linalg.det(X)) < 1e-9:
+            continue
+        A = np.linalg.solve(X, d[idx]).T
+        mask = np.linalg.norm(d - (s @ A[:, :2].T + A[:, 2]), axis=1) <= threshold
+        if mask.sum() > best:
+            best, best_mask = int(mask.sum()), mask
+    X = np.column_stack([s[best_mask], np.ones(best)])
+    sol, *_ = np.linalg.lstsq(X, d[best_mask], rcond=None)
+    return sol.T, np.flatnonzero(best_mask)  # indices, not a bool mask
+
+
 # --------------------------------------------------------------- 5 ring_residuals
 def ring_residuals__no_full_turn(params, matches):
     """Close the ring on ``A_0`` without the full turn ``W``."""
@@ -286,6 +323,21 @@ def ring_residuals__closing_pair_dropped(params, matches):
     return np.vstack(out)
 
 
+def ring_residuals__closing_minus_W(params, matches):
+    """Close the ring one turn to the left, ``[[1, 0, -W], [0, 1, 0]]``."""
+    import numpy as np
+
+    x = np.asarray(params, dtype=float)
+    n = len(matches)
+    A = [np.eye(2, 3)] + [x[6 * k : 6 * k + 6].reshape(2, 3) for k in range(n - 1)]
+    A.append(np.array([[1.0, 0.0, -x[-1]], [0.0, 1.0, 0.0]]))  # -W: one turn to the left
+    out = []
+    for k, (p, q) in enumerate(matches):
+        p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+        out.append((q @ A[k + 1][:, :2].T + A[k + 1][:, 2]) - (p @ A[k][:, :2].T + A[k][:, 2]))
+    return np.vstack(out)
+
+
 # --------------------------------------------------------------- 6 feather_blend
 def feather_blend__image_order(left, right, left_valid, right_valid):
     """Ramp the weights the wrong way (Eq. 6's images swapped)."""
@@ -315,6 +367,22 @@ def feather_blend__no_half_pixel(left, right, left_valid, right_valid):
         if cols.size:
             s, e = cols[0], cols[-1]
             w = (np.arange(s, e + 1) - s) / (e - s + 1)  # d_i from the first pixel's centre
+            out[r, s : e + 1] = w * R[r, s : e + 1] + (1 - w) * L[r, s : e + 1]
+    return out
+
+
+def feather_blend__ramp_zero_to_one(left, right, left_valid, right_valid):
+    """Ramp from exactly 0 to exactly 1 across the overlap, ``(x - s) / (n - 1)``."""
+    import numpy as np
+
+    L, R = np.asarray(left, dtype=float), np.asarray(right, dtype=float)
+    lv, rv = np.asarray(left_valid, bool), np.asarray(right_valid, bool)
+    out = np.where(lv, L, 0.0) + np.where(rv & ~lv, R, 0.0)
+    for r in range(L.shape[0]):
+        cols = np.flatnonzero(lv[r] & rv[r])
+        if cols.size:
+            s, e = cols[0], cols[-1]
+            w = (np.arange(s, e + 1) - s) / (e - s)  # 0 at the first pixel, 1 at the last
             out[r, s : e + 1] = w * R[r, s : e + 1] + (1 - w) * L[r, s : e + 1]
     return out
 
@@ -448,6 +516,56 @@ def compose_maps__rows_and_columns(outer_x, outer_y, inner_x, inner_y):
             + a * (1 - b) * m[x1, y0]
             + (1 - a) * b * m[x0, y1]
             + a * b * m[x1, y1]
+        )
+
+    return np.where(ok, sample(ix), -1.0), np.where(ok, sample(iy), -1.0)
+
+
+def compose_maps__strict_bounds(outer_x, outer_y, inner_x, inner_y):
+    """Use ``<`` instead of ``<=``: the last row and column count as outside."""
+    import numpy as np
+
+    ox, oy = np.asarray(outer_x, dtype=float), np.asarray(outer_y, dtype=float)
+    ix, iy = np.asarray(inner_x, dtype=float), np.asarray(inner_y, dtype=float)
+    h, w = ix.shape
+    ok = (ox >= 0) & (ox < w - 1) & (oy >= 0) & (oy < h - 1)  # x = w - 1 is inside
+    x, y = np.where(ok, ox, 0.0), np.where(ok, oy, 0.0)
+    x0 = np.minimum(np.floor(x).astype(int), w - 1)
+    y0 = np.minimum(np.floor(y).astype(int), h - 1)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    a, b = x - x0, y - y0
+
+    def sample(m):
+        return (
+            (1 - a) * (1 - b) * m[y0, x0]
+            + a * (1 - b) * m[y0, x1]
+            + (1 - a) * b * m[y1, x0]
+            + a * b * m[y1, x1]
+        )
+
+    return np.where(ok, sample(ix), -1.0), np.where(ok, sample(iy), -1.0)
+
+
+def compose_maps__shape_swapped(outer_x, outer_y, inner_x, inner_y):
+    """Read the inner maps' shape as ``(w, h)``: right only for square maps."""
+    import numpy as np
+
+    ox, oy = np.asarray(outer_x, dtype=float), np.asarray(outer_y, dtype=float)
+    ix, iy = np.asarray(inner_x, dtype=float), np.asarray(inner_y, dtype=float)
+    w, h = ix.shape  # the shape is (rows, columns) = (h, w)
+    ok = (ox >= 0) & (ox <= w - 1) & (oy >= 0) & (oy <= h - 1)
+    x, y = np.where(ok, ox, 0.0), np.where(ok, oy, 0.0)
+    x0 = np.minimum(np.floor(x).astype(int), w - 1)
+    y0 = np.minimum(np.floor(y).astype(int), h - 1)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    a, b = x - x0, y - y0
+
+    def sample(m):
+        return (
+            (1 - a) * (1 - b) * m[y0, x0]
+            + a * (1 - b) * m[y0, x1]
+            + (1 - a) * b * m[y1, x0]
+            + a * b * m[y1, x1]
         )
 
     return np.where(ok, sample(ix), -1.0), np.where(ok, sample(iy), -1.0)

@@ -209,7 +209,8 @@ _CATALOGUE: dict[str, tuple[Mistake, ...]] = {
             names=("optical axis",),
             explain=(
                 "On the optical axis rho = 0 and lambda = theta / rho is 0 / 0; its limit is 1 "
-                "(theta ~ rho there): np.where(rho > 0, theta / rho, 1.0)."
+                "(theta ~ rho there). Divide only where rho > 0: lam = np.ones_like(rho); "
+                "nz = rho > 0; lam[nz] = theta[nz] / rho[nz]."
             ),
         ),
         Mistake(
@@ -324,10 +325,27 @@ _CATALOGUE: dict[str, tuple[Mistake, ...]] = {
             names=("first",),
             explain=(
                 "Among samples with equally many inliers keep the first one (count > best, not >=):"
-                " the grader's samples have ties."
+                " a later sample with as many inliers must not replace it."
             ),
-            public=False,
-            note="only hidden cases hold ties whose consensus sets differ",
+        ),
+        Mistake(
+            "collinear_lstsq",
+            _m.ransac_affine_samples__collinear_lstsq,
+            names=("collinear",),
+            explain=(
+                "A sample of three collinear source points was not skipped: lstsq returns some "
+                "map through them, right along their line only, and it won. Skip a sample when "
+                "the determinant of [src[idx], 1] is ~0."
+            ),
+        ),
+        Mistake(
+            "indices",
+            _m.ransac_affine_samples__indices,
+            names=("boolean mask",),
+            explain=(
+                "The inliers came back as indices: return a boolean mask of length N, one "
+                "True/False per correspondence (mask, not np.flatnonzero(mask))."
+            ),
         ),
         Mistake(
             "mask_after_refit",
@@ -337,8 +355,6 @@ _CATALOGUE: dict[str, tuple[Mistake, ...]] = {
                 "Return the winning sample's consensus set (the inliers the refit used), not a mask"
                 " recomputed with the refitted map."
             ),
-            public=False,
-            note="differs only where a point crosses the threshold after the refit",
         ),
     ),
     "ring_residuals": (
@@ -365,8 +381,17 @@ _CATALOGUE: dict[str, tuple[Mistake, ...]] = {
             _m.ring_residuals__column_major,
             names=("row by row",),
             explain=(
-                "The six numbers of each map are a11 a12 a13 a21 a22 a23, row by row: "
-                "params[6k:6k+6].reshape(2, 3)."
+                "The six numbers of each map are a11 a12 a13 a21 a22 a23, row by row: A_k is "
+                "params[6(k - 1):6k].reshape(2, 3) (k = 1 .. n - 1)."
+            ),
+        ),
+        Mistake(
+            "closing_minus_W",
+            _m.ring_residuals__closing_minus_W,
+            names=("+W",),
+            explain=(
+                "The closing map goes the wrong way: camera 0 comes back one full turn to the "
+                "RIGHT, A_n = [[1, 0, +W], [0, 1, 0]], not -W."
             ),
         ),
         Mistake(
@@ -397,6 +422,16 @@ _CATALOGUE: dict[str, tuple[Mistake, ...]] = {
             explain=(
                 "Off by half a pixel: measure d from the overlap's border to the pixel's centre, d "
                 "= x - s + 1/2, so the n weights are symmetric, (x - s + 1/2) / n."
+            ),
+        ),
+        Mistake(
+            "ramp_zero_to_one",
+            _m.feather_blend__ramp_zero_to_one,
+            names=("pixel centres",),
+            explain=(
+                "Your ramp reaches exactly 0 and 1 at the overlap's end pixels, (x - s) / (n - 1):"
+                " take the weights at the pixel centres, w = (x - s + 1/2) / n, so no pixel of "
+                "the overlap is only one image."
             ),
         ),
         Mistake(
@@ -484,6 +519,24 @@ _CATALOGUE: dict[str, tuple[Mistake, ...]] = {
             ),
         ),
         Mistake(
+            "strict_bounds",
+            _m.compose_maps__strict_bounds,
+            names=("<=",),
+            explain=(
+                "Positions exactly on the last column or row (x = w - 1, y = h - 1) are inside "
+                "the inner maps: test 0 <= x <= w - 1 and 0 <= y <= h - 1 (<=, not <)."
+            ),
+        ),
+        Mistake(
+            "shape_swapped",
+            _m.compose_maps__shape_swapped,
+            names=("h, w = inner_x.shape",),
+            explain=(
+                "Width and height swapped: an array's shape is (rows, columns), so "
+                "h, w = inner_x.shape; right only for square inner maps."
+            ),
+        ),
+        Mistake(
             "no_outside",
             _m.compose_maps__no_outside,
             names=("-1",),
@@ -518,7 +571,8 @@ def _on_axis_sentence(got: Any, case: Case) -> str:
     if nan.any() and np.array_equal(nan, axis):
         return (
             "NaN exactly on the optical axis (rho = 0): lambda = theta / rho is 0 / 0 there; "
-            "its limit is 1, np.where(rho > 0, theta / rho, 1.0)."
+            "its limit is 1. Divide only where rho > 0 (no warning): lam = np.ones_like(rho); "
+            "nz = rho > 0; lam[nz] = theta[nz] / rho[nz]."
         )
     return ""
 
@@ -674,6 +728,25 @@ def _ties_case(rng: np.random.Generator) -> tuple[Any, ...]:
     return src, dst, samples, 1.0
 
 
+def _collinear_wins_case() -> tuple[Any, ...]:
+    """Eight matches on one line and six off it, moved differently.
+
+    The first sample holds three of the line's points: lstsq "fits" it (right along the
+    line only) and all eight line points agree with that map, more than the six of the
+    real motion. Skipped as it must be, the six win.
+    """
+    t = np.arange(8.0)
+    line = np.column_stack([10.0 * t - 30.0, 10.0 * t - 30.0])
+    rng = np.random.default_rng(79)
+    general = rng.uniform(-60.0, 60.0, (6, 2))
+    A_line = np.array([[1.02, 0.05, 40.0], [-0.03, 0.98, -7.0]])
+    A_true = np.array([[0.97, -0.04, 12.0], [0.06, 1.01, 25.0]])
+    src = np.vstack([line, general])
+    dst = np.vstack([apply_affine(A_line, line), apply_affine(A_true, general)])
+    samples = np.array([[0, 3, 7], [8, 9, 10], [11, 12, 13], [1, 8, 12]], dtype=np.int64)
+    return src, dst, samples, 1.0
+
+
 def _rs_public() -> Sequence[Case]:
     rng = np.random.default_rng(74)
     return (
@@ -683,6 +756,15 @@ def _rs_public() -> Sequence[Case]:
             "is collinear: skip it)",
         ),
         Case(args=_ransac_case(rng, 60, 25, 0.3, 80, 3.0), label="60 matches, 25 wrong"),
+        Case(
+            args=_ties_case(np.random.default_rng(78)),
+            label="two motions of 10 matches each: samples 0 and 1 tie (keep the first)",
+        ),
+        Case(
+            args=_collinear_wins_case(),
+            label="8 matches on a line, 6 off it; sample 0 is collinear (lstsq would 'fit' "
+            "it and win: skip it)",
+        ),
     )
 
 
@@ -807,6 +889,14 @@ def _compose_case(
     return ox, oy, inner_x, inner_y
 
 
+def _wide_compose_case() -> tuple[NDArray[np.float64], ...]:
+    """Inner maps of 3 rows and 5 columns; outer positions inside only because w = 5."""
+    jj, ii = np.meshgrid(np.arange(5.0), np.arange(3.0))
+    ox = np.array([[0.5, 3.5, 4.0], [1.25, 2.75, 4.5], [3.0, 0.0, -1.0]])
+    oy = np.array([[0.25, 1.5, 2.0], [1.75, 0.5, 1.0], [5.0, 1.0, -1.0]])
+    return ox, oy, 7.0 * jj - 2.0 * ii + 0.5 * jj * ii, 50.0 + jj + 11.0 * ii
+
+
 def _cm_public() -> Sequence[Case]:
     jj, ii = np.meshgrid(np.arange(3.0), np.arange(3.0))
     ox = np.array([[0.5, 1.25, 2.0], [0.0, 2.5, -1.0]])
@@ -818,6 +908,10 @@ def _cm_public() -> Sequence[Case]:
             label="affine 3 x 3 inner maps; one position outside, one without source (-1)",
         ),
         Case(args=_compose_case(rng, 8, 8, 7), label="8 x 8 smooth inner maps, 7 x 7 outer"),
+        Case(
+            args=_wide_compose_case(),
+            label="inner maps 3 rows x 5 columns (not square); positions up to x = 4, y = 2",
+        ),
     )
 
 
@@ -883,11 +977,12 @@ LAB = Lab(
                 "the ray (sin alpha, y_q / f, cos alpha).",
                 "theta, the angle from the optical axis, is np.arctan2(rho, np.cos(alpha)): "
                 "the arctan2 form stays right beyond 90 degrees, Eq. 3's tan^-1(rho / cos) "
-                "does not. lambda = theta / rho, with the limit 1 where rho = 0.",
+                "does not. lambda = theta / rho, with the limit 1 where rho = 0: lam = "
+                "np.ones_like(rho); nz = rho > 0; lam[nz] = theta[nz] / rho[nz].",
                 "x_f = f lambda sin(alpha), y_f = lambda y_q (Eqs. 1-2); return "
                 "np.column_stack([cx + x_f, cy + y_f]).",
             ),
-            banned=_FISHEYE_BANS + ("labkit.imaging.cylinder.fisheye_from_cylinder_seed",),
+            banned=_FISHEYE_BANS + ("labkit.imaging.cylinder.fisheye_from_cylinder_as_printed",),
             why="Every pixel of the cylinder image looks up its colour in the fisheye image "
             "through this map; a 190 degree lens makes the beyond-90-degree case real.",
         ),
