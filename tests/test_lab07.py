@@ -56,7 +56,7 @@ def test_lab_has_eight_exercises_with_the_issue_s_points():
 def test_every_exercise_has_a_catalogue_of_at_least_four_mistakes():
     # each mistake losing points and being named is tests/test_mistakes.py's job
     assert all(len(ex.mistakes) >= 4 for ex in LAB.exercises)
-    assert sum(len(ex.mistakes) for ex in LAB.exercises) == 33
+    assert sum(len(ex.mistakes) for ex in LAB.exercises) == 39
     for ex in LAB.exercises:
         for m in ex.mistakes:
             assert m.implementation.__name__ == f"{ex.name}__{m.name}"
