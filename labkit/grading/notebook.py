@@ -606,8 +606,9 @@ class ReadyNotice:
     def _text(self) -> str:
         parts = self._parts()
         needs = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
-        checks = " and ".join(f"`labkit.check({n!r})`" for n, _t, _w in self.missing)
-        verb = "passes" if len(self.missing) == 1 else "both pass" if len(parts) == 2 else "pass"
+        calls = [f"`labkit.check({n!r})`" for n, _t, _w in self.missing]
+        checks = calls[0] if len(calls) == 1 else ", ".join(calls[:-1]) + " and " + calls[-1]
+        verb = "passes" if len(calls) == 1 else "both pass" if len(calls) == 2 else "all pass"
         return (
             f"Skipped: this cell needs {needs}. The rest of the notebook still runs; come back "
             f"to this cell when {checks} {verb}."
