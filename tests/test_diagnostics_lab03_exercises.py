@@ -43,11 +43,11 @@ def test_hidden_cases_depend_on_the_seed_only():
     for ex in LAB.exercises:
         a = ex.hidden_cases(np.random.default_rng(9))
         b = ex.hidden_cases(np.random.default_rng(9))
-        for ca, cb in zip(a, b):
-            for x, y in zip(ca.args, cb.args):
+        for ca, cb in zip(a, b, strict=True):
+            for x, y in zip(ca.args, cb.args, strict=True):
                 xs = x if isinstance(x, list) else [x]
                 ys = y if isinstance(y, list) else [y]
-                for u, w in zip(xs, ys):
+                for u, w in zip(xs, ys, strict=True):
                     np.testing.assert_array_equal(u, w)
 
 

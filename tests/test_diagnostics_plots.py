@@ -1,4 +1,4 @@
-"""Tests of lab 03's figures (labkit.plots.distortion) and widget (labkit.widgets.distortion_sliders)."""
+"""Tests of lab 03's figures (labkit.plots.distortion) and widget (widgets.distortion_sliders)."""
 
 from __future__ import annotations
 

@@ -173,7 +173,8 @@ def _run_scan(args: argparse.Namespace) -> int:
     voltages = parse_range(args.voltages)
     positions = parse_range(args.positions) if args.positions else None
     with ExitStack() as stack:
-        stage = None
+        stage: Any = None  # a SimulatedStage, a ManualStage, or none
+        camera: Any
         meta: dict[str, Any] = {}
         if args.port == "sim" and args.source == "virtual":
             from labkit.capture.laser import VirtualScanner

@@ -28,7 +28,7 @@ import serial
 try:  # pyserial's POSIX backend lets termios.error (not an OSError) escape on a vanished tty
     import termios
 
-    _PORT_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError, termios.error)
+    _PORT_ERRORS: tuple[type[Exception], ...] = (serial.SerialException, OSError, termios.error)
 except ImportError:  # pragma: no cover - Windows
     _PORT_ERRORS = (serial.SerialException, OSError)
 
@@ -220,7 +220,7 @@ class GalvoController:
             self._ser: Any = serial.serial_for_url(
                 port, baudrate=baudrate, timeout=self.timeout_s, write_timeout=self.timeout_s
             )
-        except (*_PORT_ERRORS, ValueError) as exc:
+        except _PORT_ERRORS + (ValueError,) as exc:
             raise GalvoError(
                 f"cannot open galvo port {port!r}: {exc}. Check the cable, the port name "
                 "(`labkit doctor` lists serial ports) and that no other program holds it",

@@ -303,7 +303,7 @@ class CaptureSession:
             }
             if big:
                 bio = io.BytesIO()
-                np.savez(bio, **big)
+                np.savez(bio, **big)  # type: ignore[arg-type]  # numpy's stub types **kwds as bool
                 tname = f"frames/frame_{index:05d}.npz"
                 atomic_write_bytes(self.path / tname, bio.getvalue())
                 rec["truth_file"] = tname

@@ -141,7 +141,7 @@ class SimulatedGalvo:
             raise ValueError(f"expected `mode` 'pty' or 'socket', got {mode!r}")
         self.mode = mode
         self.latency_s = float(latency_s)
-        self.device = GalvoDeviceModel(v_range=tuple(float(v) for v in v_range))
+        self.device = GalvoDeviceModel(v_range=(float(v_range[0]), float(v_range[1])))
         self.received: list[bytes] = []
         self._faults: deque[str] = deque()
         self._lock = threading.Lock()

@@ -125,7 +125,7 @@ class _Batch:
     scratch: Path
     context: Any
     pool: WorkerPool
-    stubs: dict[str, frozenset[str]]
+    stubs: dict[str, list[str]]
     overlays: list[tuple[str, str]]
     build_root: str
     monitor_entries: list[tuple[str, str]] = field(default_factory=list)

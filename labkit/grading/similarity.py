@@ -213,7 +213,7 @@ def _statement_units(tree: ast.AST) -> Iterable[tuple[str, tuple[int, int], int]
             elif isinstance(node, (ast.For, ast.AsyncFor)):
                 head = ast.Tuple(elts=[node.target, node.iter], ctx=ast.Load())
             else:
-                head = node.test  # type: ignore[attr-defined]
+                head = node.test
             unit: ast.AST = head
             label = type(node).__name__
             lines = (node.lineno, node.lineno)
