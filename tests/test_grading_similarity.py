@@ -188,3 +188,20 @@ def test_report_lists_pairs_side_by_side_and_escapes_what_students_wrote(tmp_pat
     assert len(rows) == 1 and rows[0]["exercise"] == "star_residuals"
     assert float(rows[0]["score"]) >= 0.9
     assert (tmp_path / "similarity-sources.json").is_file()
+
+
+def test_links_fifos_and_devices_are_never_read(tmp_path):
+    """A FIFO opened for reading would block the batch; a link could read another's work."""
+    import os
+    from pathlib import Path
+
+    from labkit.grading.similarity import notebook_cell_sources
+
+    real = tmp_path / "real.ipynb"
+    real.write_text('{"cells": [{"cell_type": "code", "source": "x = 1"}]}')
+    assert notebook_cell_sources(real) == ["x = 1"]
+    (tmp_path / "link.ipynb").symlink_to(real)
+    assert notebook_cell_sources(tmp_path / "link.ipynb") == []
+    os.mkfifo(tmp_path / "fifo.ipynb")
+    assert notebook_cell_sources(tmp_path / "fifo.ipynb") == []  # returns at once, no writer
+    assert notebook_cell_sources(Path("/dev/zero")) == []

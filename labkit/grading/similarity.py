@@ -40,6 +40,8 @@ import inspect
 import io
 import json
 import keyword
+import os
+import stat
 import textwrap
 import tokenize
 from collections import Counter
@@ -381,7 +383,12 @@ def extract_exercise_code(cell_sources: Sequence[str], names: Sequence[str]) -> 
 def notebook_cell_sources(path: Path, max_bytes: int = 20 * 1024**2) -> list[str]:
     """Code cell sources of a notebook file ([] when it cannot be read as one)."""
     try:
-        with open(path, "rb") as fh:
+        # never follow a link nor open a FIFO or device: the grader refuses those files, and
+        # a FIFO opened for reading would block the batch forever
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                return []
             data = fh.read(max_bytes + 1)
         if len(data) > max_bytes:
             return []
