@@ -260,7 +260,8 @@ def ransac_affine_samples__indices(src, dst, samples, threshold):
             best, best_mask = int(mask.sum()), mask
     X = np.column_stack([s[best_mask], np.ones(best)])
     sol, *_ = np.linalg.lstsq(X, d[best_mask], rcond=None)
-    return sol.T, np.flatnonzero(best_mask)  # indices, not a bool mask
+    inliers = np.flatnonzero(np.asarray(best_mask))  # indices, not a bool mask
+    return sol.T, inliers
 
 
 # --------------------------------------------------------------- 5 ring_residuals
