@@ -205,3 +205,19 @@ def test_links_fifos_and_devices_are_never_read(tmp_path):
     os.mkfifo(tmp_path / "fifo.ipynb")
     assert notebook_cell_sources(tmp_path / "fifo.ipynb") == []  # returns at once, no writer
     assert notebook_cell_sources(Path("/dev/zero")) == []
+
+
+def test_giant_notebooks_are_not_compared(tmp_path):
+    """Tokenising a notebook of millions of statements would stall the batch in the judge."""
+    import json
+
+    from labkit.exercises import get_lab
+    from labkit.grading.similarity import MAX_CODE_CHARS, collect_sources
+
+    def nb(src: str) -> str:
+        return json.dumps({"cells": [{"cell_type": "code", "source": src}]})
+
+    (tmp_path / "a.ipynb").write_text(nb("def to_homogeneous_points(p):\n    return p\n"))
+    (tmp_path / "b.ipynb").write_text(nb("x = 1\n" * (MAX_CODE_CHARS // 6 + 1)))
+    items = [("a", tmp_path / "a.ipynb"), ("b", tmp_path / "b.ipynb")]
+    assert list(collect_sources(items, get_lab("00"))) == ["a"]

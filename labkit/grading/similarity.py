@@ -556,6 +556,11 @@ def _exercise_names(lab: Any) -> list[str]:
     return [ex.name for ex in lab.exercises if getattr(ex, "kind", "function") == "function"]
 
 
+#: notebooks beyond these sizes are not compared (an honest lab has ~100 cells, ~50 kB of code)
+MAX_CELLS = 5_000
+MAX_CODE_CHARS = 1_000_000
+
+
 def collect_sources(
     items: Sequence[tuple[str, Path | None]], lab: Any
 ) -> dict[str, dict[str, str]]:
@@ -565,8 +570,11 @@ def collect_sources(
     for student, path in items:
         if path is None:
             continue
+        cells = notebook_cell_sources(path)
+        if len(cells) > MAX_CELLS or sum(map(len, cells)) > MAX_CODE_CHARS:
+            continue  # far beyond any honest lab notebook: not compared (tokenising it is slow)
         try:
-            code = extract_exercise_code(notebook_cell_sources(path), names)
+            code = extract_exercise_code(cells, names)
         except (RecursionError, MemoryError, ValueError):
             code = {}  # code the scan cannot take in is not compared (never a crash)
         if code:
