@@ -221,3 +221,11 @@ def test_giant_notebooks_are_not_compared(tmp_path):
     (tmp_path / "b.ipynb").write_text(nb("x = 1\n" * (MAX_CODE_CHARS // 6 + 1)))
     items = [("a", tmp_path / "a.ipynb"), ("b", tmp_path / "b.ipynb")]
     assert list(collect_sources(items, get_lab("00"))) == ["a"]
+
+
+def test_code_too_deep_to_fingerprint_is_skipped():
+    from labkit.grading.similarity import find_matches
+
+    honest = "def f(x):\n    y = x + 1\n    z = y * 2\n    return z - x\n"
+    deep = "def f(x):\n    return " + "(" * 5000 + "x" + ")" * 5000 + "\n"
+    assert find_matches("f", {"a": honest, "b": deep}, None) == []

@@ -184,7 +184,10 @@ def grade_folder(
     ordered = writer.finish(results)
     from labkit.grading import similarity
 
-    similarity.write_for_batch(out, lab, items)  # never changes a score
+    try:  # a report for the instructor to review: it never changes a score, nor stops a batch
+        similarity.write_for_batch(out, lab, items)
+    except Exception as exc:  # noqa: BLE001 - the grades are written already; say what failed
+        print(f"labkit grade: no similarity report ({type(exc).__name__}: {exc})", file=sys.stderr)
     return ordered
 
 

@@ -427,8 +427,14 @@ def find_matches(
     threshold: float = THRESHOLD,
 ) -> list[Match]:
     """Return the pairs (and submissions vs the reference) scoring ``threshold`` or more."""
-    fps = {s: fingerprint(c) for s, c in sorted(codes.items())}
-    fps = {s: f for s, f in fps.items() if f.n_tokens >= MIN_TOKENS}
+    fps = {}
+    for s, c in sorted(codes.items()):
+        try:
+            f = fingerprint(c)
+        except (RecursionError, MemoryError, ValueError, SyntaxError):
+            continue  # code too deep or odd to fingerprint is not compared (never a crash)
+        if f.n_tokens >= MIN_TOKENS:
+            fps[s] = f
     ignore: frozenset[int] = frozenset()
     if len(fps) >= COMMON_MIN_COHORT:
         held: Counter[int] = Counter()
