@@ -33,6 +33,7 @@ ALLOWED: dict[str, set[str]] = {
         "labkit.data",
     },
     "labkit.diagnostics": {"labkit.geometry", "labkit.models", "labkit.calib"},
+    "labkit.imaging": {"labkit.geometry", "labkit.models", "labkit.calib"},
     "labkit.capture": {
         "labkit.geometry",
         "labkit.models",
@@ -53,6 +54,7 @@ _CORE = {
     "labkit.targets",
     "labkit.stripes",
     "labkit.data",
+    "labkit.imaging",
 }
 ALLOWED["labkit.exercises"] = _CORE | {"labkit.labformat"}
 ALLOWED["labkit.plots"] = _CORE
