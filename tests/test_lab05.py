@@ -1,14 +1,11 @@
-"""Lab 05 (galvo scanner): specification, mistake catalogue, scene and the seed's findings."""
+"""Lab 05 (galvo scanner): specification, scene and the paper's findings."""
 
 from __future__ import annotations
-
-import warnings
 
 import numpy as np
 import pytest
 
-from labkit.exercises.lab05 import LAB, MISTAKES
-from labkit.exercises.lab05.mistakes import Mistake, diagnosing
+from labkit.exercises.lab05 import LAB
 from labkit.exercises.lab05.scene import (
     BALL_DIAMETER,
     ball_centres,
@@ -19,7 +16,6 @@ from labkit.exercises.lab05.scene import (
     volts_crossing,
     yours_or_library,
 )
-from labkit.labformat import Case
 from labkit.synthetic.galvo import make_galvo_bench
 
 
@@ -46,11 +42,10 @@ def test_lab05_has_the_issue_s_exercises_each_complete():
     assert LAB.notebook == "05_galvo_scanner.ipynb"
     names = [e.name for e in LAB.exercises]
     assert len(names) >= 7
-    assert set(MISTAKES) == set(names)
     for ex in LAB.exercises:
         assert ex.hidden_cases is not None and len(ex.hints) >= 3 and ex.why and ex.banned
         assert all(c.label for c in ex.public_cases())
-        assert len(MISTAKES[ex.name]) >= 3
+        assert sum(m.loses_points for m in ex.mistakes) >= 3  # named: tests/test_mistakes.py
 
 
 @pytest.mark.parametrize("ex", LAB.exercises, ids=lambda e: e.name)
@@ -76,39 +71,6 @@ def test_hidden_cases_depend_on_the_seed_only(ex):
     )
 
 
-MISTAKE_IDS = [(ex.name, m) for ex in LAB.exercises for m in MISTAKES[ex.name]]
-
-
-@pytest.mark.parametrize(("name", "mistake"), MISTAKE_IDS, ids=lambda v: getattr(v, "name", v))
-def test_every_catalogued_mistake_loses_points_and_is_named(name, mistake):
-    ex = LAB.exercise(name)
-    failed, named = 0, 0
-    for case in _cases(ex):
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            got = mistake.fn(*case.args, **case.kwargs)
-        out = ex.judge(got, ex.reference(*case.args, **case.kwargs), case)
-        if not out.passed:
-            failed += 1
-            named += f"[{mistake.name}]" in out.message
-    assert failed, f"{name}: the mistake {mistake.name!r} passes every case"
-    assert named, f"{name}: no failing case names the mistake {mistake.name!r}"
-
-
-def test_most_mistakes_show_up_in_the_public_cases():
-    shown = 0
-    for ex in LAB.exercises:
-        for m in MISTAKES[ex.name]:
-            for case in ex.public_cases():
-                with warnings.catch_warnings(), np.errstate(all="ignore"):
-                    warnings.simplefilter("ignore")
-                    got = m.fn(*case.args)
-                if not ex.judge(got, ex.reference(*case.args), case).passed:
-                    shown += 1
-                    break
-    assert shown >= 0.8 * len(MISTAKE_IDS)
-
-
 def test_plane_answers_are_accepted_with_either_sign():
     ex = LAB.exercise("fit_laser_plane")
     case = ex.public_cases()[0]
@@ -118,22 +80,6 @@ def test_plane_answers_are_accepted_with_either_sign():
     assert not out.passed and "normalise" in out.message
     assert not ex.judge((n, -d), (n, d), case).passed
     assert "tuple" in ex.judge(n, (n, d), case).message
-
-
-def test_diagnosing_passes_right_answers_through_and_skips_broken_mistakes():
-    def broken(x):
-        raise RuntimeError("cannot run")
-
-    judge = diagnosing(
-        None,
-        [Mistake("broken", "never", broken), Mistake("neg", "the negative", lambda x: -x)],
-        rtol=0,
-        atol=1e-12,
-    )
-    assert judge(2.0, 2.0, Case(args=(2.0,))).passed
-    msg = judge(-2.0, 2.0, Case(args=(2.0,))).message
-    assert msg.endswith("this looks like the negative [neg]")
-    assert "looks like" not in judge(5.0, 2.0, Case(args=(2.0,))).message
 
 
 # ------------------------------------------------------------------------- scene
@@ -211,16 +157,3 @@ def test_the_seed_s_findings_are_reproduced():
     far = rms_gauge[t.gauge_angle > 15].mean()
     near = rms_gauge[t.gauge_angle < 8].mean()
     assert slope > 0 and far > 1.5 * near
-
-
-def test_a_mistake_written_differently_is_still_named():
-    """The student's arccos without the norms and with np.polyfit: not bit-equal, still named."""
-    ex = LAB.exercise("scale_factor")
-    case = ex.public_cases()[2]
-    volts, normals, _ = case.args
-    th = np.degrees(np.arccos(np.clip(normals @ normals[0], -1, 1)))
-    s, c = np.polyfit(volts, th, 1)
-    r = th - np.polyval([s, c], volts)
-    sig = np.sqrt(r @ r / (len(th) - 2) / np.sum((volts - np.mean(volts)) ** 2))
-    out = ex.judge((1 / s, sig / s**2), ex.reference(*case.args), case)
-    assert not out.passed and out.message.endswith("[arccos]")

@@ -7,7 +7,7 @@ Examples::
     labkit capture scan --port /dev/ttyACM0 --source 0 --voltages -10:10:21 --out scan/
     labkit capture scan --port sim --source virtual --voltages -10:10:21 \
         --positions 0:25:6 --out /tmp/scan
-    labkit capture scan --port sim --source virtual --bench seed --voltages -5:5:6 \
+    labkit capture scan --port sim --source virtual --bench paper --voltages -5:5:6 \
         --positions 0:25:6 --out /tmp/galvo      # lab 05's bench (labkit.synthetic.galvo)
 
 ``--port sim`` starts a simulated galvo on a pseudo-terminal; with ``--source virtual`` the
@@ -63,7 +63,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sc.add_argument(
         "--bench",
         default=None,
-        choices=("seed", "ideal", "misaligned_stage", "mirror_offset"),
+        choices=("paper", "seed", "ideal", "misaligned_stage", "mirror_offset"),
         help="with --port sim --source virtual: the galvo bench of lab 05 "
         "(labkit.synthetic.galvo) instead of the default stripe scene",
     )

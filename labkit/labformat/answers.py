@@ -846,6 +846,12 @@ _ERROR_ADVICE = (
         "too many indices",
         "two indices on a 1-D array: is the input the (N, d) array you expect?",
     ),
+    (
+        "invalid value encountered in scalar divide",
+        "0 / 0: a sum over an empty selection? A slice `a[lo:hi]` whose `lo` is negative "
+        "counts from the end and is often empty: clip the indices at the border, "
+        "`max(lo, 0)` and `min(hi, len(a))`",
+    ),
 )
 
 

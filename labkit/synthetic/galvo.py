@@ -61,6 +61,8 @@ __all__ = [
     "BENCH_CASES",
     "SEED_VOLTS",
     "SEED_POSITIONS",
+    "PAPER_VOLTS",
+    "PAPER_POSITIONS",
     "scan_objects",
     "render_objects",
     "make_gauge_blocks",
@@ -70,8 +72,12 @@ __all__ = [
 SEED_VOLTS: tuple[float, ...] = (-5.0, -3.0, -1.0, 1.0, 3.0, 5.0)
 #: ... at six stage positions 5 mm apart ("move six times ... 5 mm each time").
 SEED_POSITIONS: tuple[float, ...] = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0)
-#: The named benches of :func:`make_galvo_bench`.
-BENCH_CASES: tuple[str, ...] = ("seed", "ideal", "misaligned_stage", "mirror_offset")
+#: The paper's protocol (Yang et al. 2018) under the names the lab uses.
+PAPER_VOLTS = SEED_VOLTS
+PAPER_POSITIONS = SEED_POSITIONS
+#: The named benches of :func:`make_galvo_bench` (``"paper"`` and ``"seed"`` are the same
+#: bench: the paper's numbers).
+BENCH_CASES: tuple[str, ...] = ("paper", "seed", "ideal", "misaligned_stage", "mirror_offset")
 
 
 def _dir(frame: NDArray[np.float64], deg: float) -> NDArray[np.float64]:
@@ -565,9 +571,9 @@ def make_galvo_bench(
 
     Parameters
     ----------
-    case : {"seed", "ideal", "misaligned_stage", "mirror_offset"}
-        ``"seed"``: a D/A converter 4.4 % hot (``dac_gain = 1 / 0.958``), so the plane
-        turns by 1/0.958 °/V and :math:`a = 0.958` V/° against the specification's
+    case : {"paper", "seed", "ideal", "misaligned_stage", "mirror_offset"}
+        ``"paper"`` (or its older name ``"seed"``): a D/A converter 4.4 % hot
+        (``dac_gain = 1 / 0.958``), so the plane turns by 1/0.958 °/V and :math:`a = 0.958` V/° against the specification's
         1 V/° (the paper's numbers), stage along the target normal, mirror on the shaft.
         ``"ideal"``: a perfect D/A converter. ``"misaligned_stage"``: as ``"seed"`` but
         the stage moves along the camera's optical axis while the target is tilted by

@@ -2,14 +2,14 @@
 
 - :mod:`~labkit.exercises.lab05.spec` ``LAB``: references, cases, hints, banned calls and
   the mistake catalogue
-- :mod:`~labkit.exercises.lab05.scene` the seed's scan on the synthetic bench, the
+- :mod:`~labkit.exercises.lab05.scene` the paper's scan on the synthetic bench, the
   metrology trials, the random inputs of the cases
-- :mod:`~labkit.exercises.lab05.mistakes` the catalogued mistakes and how they are named
+- :mod:`~labkit.exercises.lab05.mistakes` the catalogued mistakes, as code
 """
 
 from __future__ import annotations
 
-from labkit.exercises.lab05.scene import metrology_trials, seed_scan, yours_or_library
-from labkit.exercises.lab05.spec import LAB, MISTAKES
+from labkit.exercises.lab05.scene import metrology_trials, paper_scan, yours_or_library
+from labkit.exercises.lab05.spec import LAB
 
-__all__ = ["LAB", "MISTAKES", "metrology_trials", "seed_scan", "yours_or_library"]
+__all__ = ["LAB", "metrology_trials", "paper_scan", "yours_or_library"]

@@ -37,6 +37,7 @@ from labkit.synthetic.galvo import (
 __all__ = [
     "BALL_DIAMETER",
     "GAUGE_THICKNESS",
+    "paper_scan",
     "seed_scan",
     "noisy_pixels",
     "calibrate_from_pixels",
@@ -61,7 +62,7 @@ GAUGE_THICKNESS = 9.0
 
 
 # ------------------------------------------------------------------------- the scan
-def seed_scan(
+def paper_scan(
     volts: ArrayLike = SEED_VOLTS, positions: ArrayLike = SEED_POSITIONS
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Return the ``(volts, positions)`` of every image of a scan, voltages fastest.
@@ -70,12 +71,16 @@ def seed_scan(
 
     Examples
     --------
-    >>> U, s = seed_scan()
+    >>> U, s = paper_scan()
     >>> U.shape, s[:7]
     ((36,), array([0., 0., 0., 0., 0., 0., 5.]))
     """
     U, s = np.meshgrid(np.asarray(volts, float), np.asarray(positions, float))
     return U.ravel(), s.ravel()
+
+
+#: The former name of :func:`paper_scan`.
+seed_scan = paper_scan
 
 
 def noisy_pixels(

@@ -5,8 +5,8 @@ barycentre, pixels back-projected onto the stage's plane, the total-least-square
 plane, the shaft direction, the galvo origin, the galvo frame, the scale factor with its
 uncertainty, the triangulation of a stripe pixel and the geometric sphere fit. The
 references are the library's (:mod:`labkit.stripes`, :mod:`labkit.calib.galvo`,
-:mod:`labkit.calib.surfaces`); each exercise's comparison names the catalogued mistake
-an answer matches (:mod:`labkit.exercises.lab05.mistakes`).
+:mod:`labkit.calib.surfaces`); each exercise catalogues the mistakes students make
+(:mod:`labkit.exercises.lab05.mistakes`), which the feedback recognises and names.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from labkit.calib.galvo import (
     shaft_direction,
     triangulate_galvo,
 )
-from labkit.calib.surfaces import fit_plane, fit_sphere, fit_sphere_algebraic
-from labkit.exercises.lab05.mistakes import Mistake, diagnosing
+from labkit.calib.surfaces import fit_plane, fit_sphere
+from labkit.exercises.lab05 import mistakes as m
 from labkit.exercises.lab05.scene import (
     make_camera_arrays,
     make_laser_normals,
@@ -36,14 +36,13 @@ from labkit.exercises.lab05.scene import (
     make_stripe_image,
 )
 from labkit.geometry import RigidTransform
-from labkit.labformat import Case, Exercise, Lab, Outcome, compare_outputs
+from labkit.labformat import Case, Exercise, Lab, Mistake, Outcome, compare_outputs
 from labkit.models import PinholeCamera
 from labkit.stripes import stripe_centres
-from labkit.synthetic.galvo import SEED_VOLTS, make_galvo_bench
+from labkit.synthetic.galvo import PAPER_VOLTS, make_galvo_bench
 
 __all__ = [
     "LAB",
-    "MISTAKES",
     "stripe_barycentre_reference",
     "pixels_to_plane_reference",
     "fit_laser_plane_reference",
@@ -205,460 +204,6 @@ def fit_ball_reference(points: ArrayLike) -> tuple[NDArray[np.float64], float]:
     return fit.centre, fit.radius
 
 
-# ------------------------------------------------------------------------- mistakes
-def _rows_barycentre(image: Any, background: float, h: int, *, variant: str) -> Any:
-    img = np.asarray(image, float)
-    out = []
-    for v, row in enumerate(img):
-        j = int(np.argmax(row))
-        if row[j] <= background:
-            continue
-        if variant == "argmax":
-            out.append((float(j), float(v)))
-            continue
-        if variant == "whole_row":
-            lo, hi = 0, row.size
-        elif variant == "half_open":
-            lo, hi = max(j - h, 0), min(j + h, row.size)
-        else:
-            lo, hi = max(j - h, 0), min(j + h + 1, row.size)
-        w = row[lo:hi] - (0.0 if variant == "no_background" else background)
-        if variant != "no_clip":
-            w = np.maximum(w, 0.0)
-        if variant == "no_background":
-            w = row[lo:hi]
-        u = float(np.sum(np.arange(lo, hi) * w) / np.sum(w))
-        out.append((v, u) if variant == "swapped" else (u, float(v)))
-    return np.array(out, dtype=float).reshape(-1, 2)
-
-
-def _ray_plane(C: Any, w: Any, z: float) -> Any:
-    lam = (z - C[2]) / w[:, 2]
-    return C + lam[:, None] * w
-
-
-def _to_plane(pixels: Any, K: Any, dist: Any, T: Any, z_w: float, *, variant: str) -> Any:
-    import cv2
-
-    q = np.asarray(pixels, float)
-    Km = np.asarray(K, float)
-    Tm = np.asarray(T, float)
-    R, t = Tm[:3, :3], Tm[:3, 3]
-    if variant == "no_undistortion":
-        x = (q - Km[:2, 2]) / np.diag(Km)[:2]
-    elif variant == "five_iterations":
-        x = cv2.undistortPoints(q.reshape(-1, 1, 2), Km, np.asarray(dist, float)).reshape(-1, 2)
-    else:
-        x = _camera(K, dist).unproject(q)
-        x = x[:, :2] / x[:, 2:]
-    v = np.column_stack([x, np.ones(len(x))])
-    if variant == "R_not_transposed":
-        w, C = v @ R.T, -R.T @ t
-    elif variant == "centre_is_t":
-        w, C = v @ R, t
-    else:
-        w, C = v @ R, -R.T @ t
-    if variant == "camera_z":
-        return (z_w / v[:, 2:]) * v
-    return _ray_plane(C, w, z_w)
-
-
-def _plane(points: Any, *, variant: str) -> Any:
-    P = np.asarray(points, float)
-    if variant == "ols_z":
-        A = np.column_stack([P[:, 0], P[:, 1], np.ones(len(P))])
-        (a, b, c), *_ = np.linalg.lstsq(A, P[:, 2], rcond=None)
-        n = np.array([-a, -b, 1.0])
-        s = np.linalg.norm(n)
-        return n / s, float(c / s)
-    if variant == "not_centred":
-        _, _, Vt = np.linalg.svd(P)
-        n = Vt[-1]
-        return n, float(n @ P.mean(axis=0))
-    c = P.mean(axis=0)
-    _, _, Vt = np.linalg.svd(P - c)
-    n = Vt[0] if variant == "largest" else Vt[-1]
-    d = float(n @ c)
-    return (n, -d) if variant == "seed_D" else (n, d)
-
-
-def _shaft(normals: Any, up: Any, *, variant: str) -> Any:
-    N = np.asarray(normals, float)
-    u = np.asarray(up, float)
-    if variant == "cross_first_two":
-        y = np.cross(N[0], N[1])
-        y /= np.linalg.norm(y)
-    else:
-        Nn = N / np.linalg.norm(N, axis=1, keepdims=True)
-        _, _, Vt = np.linalg.svd(Nn, full_matrices=True)
-        y = Vt[0] if variant == "largest" else Vt[-1]
-    if variant == "no_sign":
-        return y
-    return y if y @ u > 0 else -y
-
-
-def _origin(normals: Any, offsets: Any, *, variant: str) -> Any:
-    N, d = np.asarray(normals, float), np.asarray(offsets, float)
-    if variant == "seed_D":
-        d = -d
-    if variant in ("unconstrained", "set_y_zero"):
-        p, *_ = np.linalg.lstsq(N, d, rcond=None)
-        if variant == "set_y_zero":
-            p = p.copy()
-            p[1] = 0.0
-        return p
-    if variant == "first_two":
-        N, d = N[:2], d[:2]
-    (x, z), *_ = np.linalg.lstsq(N[:, [0, 2]], d, rcond=None)
-    return np.array([x, 0.0, z])
-
-
-def _rotation(n_first: Any, n_shaft: Any, *, variant: str) -> Any:
-    y = np.asarray(n_shaft, float)
-    y = y / np.linalg.norm(y)
-    x = np.asarray(n_first, float)
-    if variant != "raw":
-        x = x - (x @ y) * y
-        if variant != "not_normalised":
-            x = x / np.linalg.norm(x)
-    else:
-        x = x / np.linalg.norm(x)
-    z = np.cross(y, x) if variant == "left_handed" else np.cross(x, y)
-    R = np.column_stack([x, y, z])
-    return R.T if variant == "rows" else R
-
-
-def _scale(volts: Any, normals: Any, R: Any, *, variant: str) -> Any:
-    U = np.asarray(volts, float)
-    N = np.asarray(normals, float)
-    Rm = np.asarray(R, float)
-    if variant == "arccos":
-        c = N @ N[0] / (np.linalg.norm(N, axis=1) * np.linalg.norm(N[0]))
-        th = np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
-    else:
-        loc = N @ Rm
-        th = np.arctan2(loc[:, 2], loc[:, 0])
-        if variant != "radians":
-            th = np.degrees(th)
-    m = U.size
-    if variant == "through_origin":
-        x, y = U - U[0], th - th[0]
-        s = float(x @ y / (x @ x))
-        r = y - s * x
-        sig_s = np.sqrt(r @ r / (m - 1) / (x @ x))
-        return 1 / s, sig_s / s**2
-    if variant == "u_on_theta":
-        a, _ = np.polyfit(th, U, 1)
-        r = U - np.polyval(np.polyfit(th, U, 1), th)
-        sig = np.sqrt(r @ r / (m - 2) / np.sum((th - th.mean()) ** 2))
-        return float(a), float(sig)
-    X = U - U.mean()
-    s = float(X @ (th - th.mean()) / (X @ X))
-    r = th - th.mean() - s * X
-    dof = m if variant == "sigma_m" else m - 2
-    sig_s = float(np.sqrt(r @ r / dof / (X @ X)))
-    if variant == "slope":
-        return s, sig_s
-    return 1 / s, sig_s / s**2
-
-
-def _triangulate(
-    pixels: Any,
-    volts: Any,
-    K: Any,
-    dist: Any,
-    T_cw: Any,
-    T_wg: Any,
-    a: float,
-    u0: float,
-    *,
-    variant: str,
-) -> Any:
-    q = np.asarray(pixels, float)
-    U = np.asarray(volts, float)
-    Tc, Tg = np.asarray(T_cw, float), np.asarray(T_wg, float)
-    R, t = Tc[:3, :3], Tc[:3, 3]
-    R2, O = Tg[:3, :3], Tg[:3, 3]
-    if variant == "no_undistortion":
-        Km = np.asarray(K, float)
-        x = (q - Km[:2, 2]) / np.diag(Km)[:2]
-        v = np.column_stack([x, np.ones(len(x))])
-    else:
-        v = _camera(K, dist).unproject(q)
-    if variant == "times_a":
-        th = np.radians(a * (U - u0))
-    elif variant == "radians":
-        th = (U - u0) / a
-    else:
-        th = np.radians((U - u0) / a)
-    sgn = -1.0 if variant == "sin_sign" else 1.0
-    n = np.column_stack([np.cos(th), np.zeros_like(th), sgn * np.sin(th)]) @ R2.T
-    w = v @ R
-    C = -R.T @ t
-    lam = np.sum(n * (O - C), axis=1) / np.sum(n * w, axis=1)
-    p = C + lam[:, None] * w
-    return p if variant == "world_frame" else (p - O) @ R2
-
-
-def _ball(points: Any, *, variant: str) -> Any:
-    P = np.asarray(points, float)
-    if variant == "algebraic":
-        return fit_sphere_algebraic(P)
-    if variant == "centroid":
-        c = P.mean(axis=0)
-        return c, float(np.mean(np.linalg.norm(P - c, axis=1)))
-    c, _ = fit_sphere_algebraic(P)
-    return c, float(np.mean(np.linalg.norm(P - c, axis=1)))
-
-
-def _m(name: str, message: str, fn: Any, **kw: Any) -> Mistake:
-    return Mistake(name, message, lambda *a: fn(*a, **kw))
-
-
-#: Exercise name -> its catalogued mistakes.
-MISTAKES: dict[str, tuple[Mistake, ...]] = {
-    "stripe_barycentre": (
-        _m(
-            "no_background",
-            "weighting the raw grey levels: the target's light pulls the "
-            "centre (subtract the background and clip at 0)",
-            _rows_barycentre,
-            variant="no_background",
-        ),
-        _m(
-            "argmax",
-            "the brightest pixel only: whole pixels, no sub-pixel centre",
-            _rows_barycentre,
-            variant="argmax",
-        ),
-        _m(
-            "whole_row",
-            "a window over the whole row: everything bright in the row is averaged in",
-            _rows_barycentre,
-            variant="whole_row",
-        ),
-        _m(
-            "no_clip",
-            "negative weights: pixels below the background must count 0, not less",
-            _rows_barycentre,
-            variant="no_clip",
-        ),
-        _m(
-            "half_open",
-            "a window one column short on the right (j - h .. j + h - 1)",
-            _rows_barycentre,
-            variant="half_open",
-        ),
-        _m("swapped", "(v, u) instead of (u, v) in the rows", _rows_barycentre, variant="swapped"),
-    ),
-    "pixels_to_plane": (
-        _m(
-            "no_undistortion",
-            "K^-1 without undoing the lens distortion",
-            _to_plane,
-            variant="no_undistortion",
-        ),
-        _m(
-            "five_iterations",
-            "cv2.undistortPoints with its default 5 iterations: not converged far from the centre",
-            _to_plane,
-            variant="five_iterations",
-        ),
-        _m(
-            "R_not_transposed",
-            "rotating the ray with R instead of R^T (camera -> world is the inverse)",
-            _to_plane,
-            variant="R_not_transposed",
-        ),
-        _m(
-            "centre_is_t",
-            "taking t as the camera centre (it is -R^T t)",
-            _to_plane,
-            variant="centre_is_t",
-        ),
-        _m(
-            "camera_z",
-            "intersecting with Z_C = z_w, a plane of the camera frame",
-            _to_plane,
-            variant="camera_z",
-        ),
-    ),
-    "fit_laser_plane": (
-        _m(
-            "ols_z",
-            "regressing z = a x + b y + c: vertical distances, wrong for steep "
-            "planes (use the SVD of the centred points)",
-            _plane,
-            variant="ols_z",
-        ),
-        _m(
-            "not_centred",
-            "the SVD of the points without subtracting their centroid",
-            _plane,
-            variant="not_centred",
-        ),
-        _m(
-            "largest",
-            "the singular vector of the LARGEST singular value (that is a direction in the plane)",
-            _plane,
-            variant="largest",
-        ),
-        _m(
-            "seed_D",
-            "returning the seed's D of A x + B y + C z + D = 0 (d = -D)",
-            _plane,
-            variant="seed_D",
-        ),
-    ),
-    "shaft_axis": (
-        _m(
-            "cross_first_two",
-            "n_1 x n_2 from the first two planes only: right without "
-            "noise, but it ignores the other planes",
-            _shaft,
-            variant="cross_first_two",
-        ),
-        _m(
-            "largest",
-            "the singular vector of the largest singular value",
-            _shaft,
-            variant="largest",
-        ),
-        _m("no_sign", "an unsigned axis: flip it so that n_y . up > 0", _shaft, variant="no_sign"),
-    ),
-    "galvo_origin_point": (
-        _m(
-            "unconstrained",
-            "a least-squares point with free Y_W (any point of the shaft), not the one on Y_W = 0",
-            _origin,
-            variant="unconstrained",
-        ),
-        _m(
-            "set_y_zero",
-            "solving for a 3-D point and then setting y = 0 (slide along the "
-            "shaft instead, or solve for x and z only)",
-            _origin,
-            variant="set_y_zero",
-        ),
-        _m("seed_D", "the seed's D instead of d (n . p = d = -D)", _origin, variant="seed_D"),
-        _m("first_two", "the first two planes only", _origin, variant="first_two"),
-    ),
-    "galvo_rotation": (
-        _m(
-            "raw",
-            "X_G = n_1 without removing its component along the shaft: not a rotation",
-            _rotation,
-            variant="raw",
-        ),
-        _m(
-            "not_normalised",
-            "X_G made perpendicular but not normalised",
-            _rotation,
-            variant="not_normalised",
-        ),
-        _m(
-            "left_handed",
-            "Z_G = Y_G x X_G: a left-handed frame (det -1)",
-            _rotation,
-            variant="left_handed",
-        ),
-        _m(
-            "rows",
-            "the axes as rows: R_2 holds X_G, Y_G, Z_G as columns",
-            _rotation,
-            variant="rows",
-        ),
-    ),
-    "scale_factor": (
-        _m(
-            "arccos",
-            "the seed's arccos(n_1 . n_i): no sign (and inaccurate near 0)",
-            _scale,
-            variant="arccos",
-        ),
-        _m("radians", "the angles in radians: a comes out in V/rad", _scale, variant="radians"),
-        _m(
-            "slope",
-            "the slope in deg/V (Eq. 9's a); the scale factor is its inverse, V/deg",
-            _scale,
-            variant="slope",
-        ),
-        _m(
-            "through_origin",
-            "a line forced through the first plane's angle (keep the intercept free)",
-            _scale,
-            variant="through_origin",
-        ),
-        _m(
-            "u_on_theta",
-            "regressing U on theta: the noise is in the angles",
-            _scale,
-            variant="u_on_theta",
-        ),
-        _m("sigma_m", "dividing the squared residuals by m, not m - 2", _scale, variant="sigma_m"),
-    ),
-    "triangulate_stripe": (
-        _m(
-            "times_a",
-            "theta = a (U - U0), Eq. 9 as printed; a is in V/deg: theta = (U - U0) / a",
-            _triangulate,
-            variant="times_a",
-        ),
-        _m(
-            "radians",
-            "theta = (U - U0) / a used as radians (it is in degrees)",
-            _triangulate,
-            variant="radians",
-        ),
-        _m(
-            "sin_sign",
-            "the plane X cos(theta) - Z sin(theta) = 0 (the sign of sin)",
-            _triangulate,
-            variant="sin_sign",
-        ),
-        _m(
-            "world_frame",
-            "world coordinates; the galvo frame is R2^T (p - O_G)",
-            _triangulate,
-            variant="world_frame",
-        ),
-        _m(
-            "no_undistortion",
-            "rays without undoing the lens distortion",
-            _triangulate,
-            variant="no_undistortion",
-        ),
-    ),
-    "fit_ball": (
-        _m(
-            "algebraic",
-            "the algebraic (linear) fit only: biased on a noisy cap; refine "
-            "the geometric distances",
-            _ball,
-            variant="algebraic",
-        ),
-        _m(
-            "centroid",
-            "the centroid of the points as the centre (a cap's centroid is not the ball's centre)",
-            _ball,
-            variant="centroid",
-        ),
-        _m(
-            "mean_radius",
-            "the algebraic centre with the mean distance as radius",
-            _ball,
-            variant="mean_radius",
-        ),
-    ),
-}
-
-
-def _judge(name: str, rtol: float, atol: float, compare: Any = None) -> Any:
-    return diagnosing(
-        compare, MISTAKES[name], rtol=rtol, atol=atol, sign_free=name == "fit_laser_plane"
-    )
-
-
 def _plane_compare(rtol: float, atol: float) -> Any:
     def compare(got: Any, expected: Any, case: Case) -> Outcome:
         if not isinstance(got, (tuple, list)) or len(got) != 2:
@@ -674,8 +219,13 @@ def _plane_compare(rtol: float, atol: float) -> Any:
         if out.passed:
             return out
         norm = float(np.linalg.norm(n))
-        hint = "" if abs(norm - 1) < 1e-6 else f" (|n| = {norm:.6g}: normalise it)"
-        return Outcome(False, out.message + hint + " (n and -n with -d are both accepted)")
+        hint = "" if abs(norm - 1) < 1e-6 else " The normal's length is not 1: normalise it."
+        return Outcome(
+            False,
+            out.message + hint + " (n and -n with -d are both accepted)",
+            diagnosis=(out.diagnosis + hint).strip(),
+            kind=out.kind or "values",
+        )
 
     return compare
 
@@ -692,7 +242,20 @@ def _stripe_public() -> Sequence[Case]:
         ),
         Case(args=(noisy, 75.0, 6), label="the same with noise"),
         Case(args=(wide, 25.0, 3), label="a wide stripe seen through a narrow window (h = 3)"),
+        Case(
+            args=(_edge_stripe(), 30.0, 4),
+            label="a stripe 1 to 3 columns from the left border (the window needs clipping)",
+            requires=("border",),
+        ),
     )
+
+
+def _edge_stripe() -> NDArray[np.uint8]:
+    """Return a 12x20 image whose stripe runs 1 to 3 columns from the left border."""
+    cols = np.arange(20.0)
+    centres = 1.0 + 2.0 * np.arange(12) / 11
+    img = 12.0 + 170.0 * np.exp(-0.5 * ((cols[None, :] - centres[:, None]) / 1.3) ** 2)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
 def _stripe_hidden(rng: np.random.Generator) -> Sequence[Case]:
@@ -701,11 +264,16 @@ def _stripe_hidden(rng: np.random.Generator) -> Sequence[Case]:
         img, _ = make_stripe_image(
             rng, sigma=float(rng.uniform(1.0, 2.2)), noise=noise, glints=int(rng.integers(0, 3))
         )
-        cases.append(Case(args=(img, float(rng.uniform(68, 90)), h)))
+        cases.append(
+            Case(
+                args=(img, float(rng.uniform(68, 90)), h),
+                category=f"a stripe on a two-tone target, image noise {noise:g}, reflections",
+            )
+        )
     img, _ = make_stripe_image(rng, shape=(10, 12), sigma=1.2)  # window clipped at the edges
-    cases.append(Case(args=(img, 70.0, 8)))
+    cases.append(Case(args=(img, 70.0, 8), category="a tiny image: the window is clipped"))
     wide, _ = make_stripe_image(rng, sigma=float(rng.uniform(1.8, 2.6)), two_tone=False)
-    cases.append(Case(args=(wide, 25.0, 2)))
+    cases.append(Case(args=(wide, 25.0, 2), category="a wide stripe, a narrow window"))
     return cases
 
 
@@ -717,7 +285,7 @@ def _plane_args(rng: np.random.Generator, n: int, *, strong: bool = False) -> tu
 
 
 def _to_plane_public() -> Sequence[Case]:
-    bench = make_galvo_bench("seed")
+    bench = make_galvo_bench("paper")
     q = bench.stripe_pixels(1.0, 10.0, n=12)
     return (
         Case(
@@ -733,7 +301,13 @@ def _to_plane_public() -> Sequence[Case]:
 
 def _to_plane_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=_plane_args(rng, int(rng.integers(5, 60)), strong=s)) for s in (False, True, True)
+        Case(
+            args=_plane_args(rng, int(rng.integers(5, 60)), strong=s),
+            category="a strongly distorted lens, tilted target"
+            if s
+            else "a mild lens, tilted target",
+        )
+        for s in (False, True, True)
     ]
 
 
@@ -748,21 +322,30 @@ def _fit_plane_public() -> Sequence[Case]:
 
 def _fit_plane_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=(make_plane_points(rng, int(rng.integers(20, 500)), noise=nz, steep=st),))
+        Case(
+            args=(make_plane_points(rng, int(rng.integers(20, 500)), noise=nz, steep=st),),
+            category=("a steep (laser) plane" if st else "a flat plane")
+            + (f", noise {nz:g} mm" if nz else ", exact points"),
+        )
         for nz, st in ((0.0, True), (0.1, True), (0.05, False))
     ]
 
 
 def _shaft_public() -> Sequence[Case]:
     rng = np.random.default_rng(81)
-    N, R, _ = make_laser_normals(rng, SEED_VOLTS)
-    Nn, Rn, _ = make_laser_normals(rng, SEED_VOLTS, noise=2e-3)
-    mixed = N * np.array([[1.0], [-2.0], [0.5], [1.0], [-1.0], [3.0]])
+    N, R, _ = make_laser_normals(rng, PAPER_VOLTS)
+    Nn, Rn, _ = make_laser_normals(rng, PAPER_VOLTS, noise=2e-3)
+    mixed = Nn * np.array([[1.0], [-2.0], [0.5], [1.0], [-1.0], [3.0]])
     up = Rn[:, 1] + 0.2 * rng.normal(size=3)
     return (
         Case(args=(N, R[:, 1]), label="6 exact normals, up = the shaft"),
         Case(args=(Nn, up), label="6 noisy normals, up = roughly the shaft"),
-        Case(args=(mixed, -R[:, 1]), label="normals of mixed length and sign, shaft pointing down"),
+        Case(
+            args=(mixed, -Rn[:, 1]),
+            label="6 noisy normals of mixed length and sign, shaft pointing down "
+            "(needs the rows normalised)",
+            requires=("normalised rows",),
+        ),
     )
 
 
@@ -771,7 +354,12 @@ def _shaft_hidden(rng: np.random.Generator) -> Sequence[Case]:
     for noise in (0.0, 1e-3, 5e-3):
         U = np.sort(rng.uniform(-8, 8, int(rng.integers(4, 12))))
         N, R, _ = make_laser_normals(rng, U, noise=noise)
-        cases.append(Case(args=(N, R[:, 1] + 0.3 * rng.normal(size=3))))
+        cases.append(
+            Case(
+                args=(N, R[:, 1] + 0.3 * rng.normal(size=3)),
+                category="unit normals, exact" if not noise else "unit normals with noise",
+            )
+        )
     return cases
 
 
@@ -785,34 +373,50 @@ def _origin_public() -> Sequence[Case]:
     rng = np.random.default_rng(91)
     return (
         Case(
-            args=_origin_args(rng, SEED_VOLTS, 0.0), label="6 exact planes through a tilted shaft"
+            args=_origin_args(rng, PAPER_VOLTS, 0.0), label="6 exact planes through a tilted shaft"
         ),
-        Case(args=_origin_args(rng, SEED_VOLTS, 1e-3), label="6 noisy planes"),
+        Case(args=_origin_args(rng, PAPER_VOLTS, 1e-3), label="6 noisy planes"),
     )
 
 
 def _origin_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=_origin_args(rng, np.linspace(-8, 8, int(rng.integers(3, 12))), nz))
+        Case(
+            args=_origin_args(rng, np.linspace(-8, 8, int(rng.integers(3, 12))), nz),
+            category="planes through a tilted shaft" + (", with noise" if nz else ", exact"),
+        )
         for nz in (0.0, 5e-4, 2e-3)
     ]
 
 
 def _rotation_public() -> Sequence[Case]:
     rng = np.random.default_rng(101)
-    N, R, _ = make_laser_normals(rng, SEED_VOLTS)
+    N, R, _ = make_laser_normals(rng, PAPER_VOLTS)
     skew = N[0] + 0.02 * R[:, 1]
+    tilted = N[0] + 0.08 * R[:, 1]
+    tilted = tilted / np.linalg.norm(tilted)
     return (
         Case(args=(N[0], R[:, 1]), label="exact, perpendicular axes"),
         Case(args=(skew, 2.0 * R[:, 1]), label="n_1 not perpendicular to the shaft, |n_y| = 2"),
+        Case(
+            args=(tilted, R[:, 1]),
+            label="a unit n_1 tilted 4.6 deg towards the shaft (X_G needs normalising "
+            "after Gram-Schmidt)",
+            requires=("orthonormal",),
+        ),
     )
 
 
 def _rotation_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
     for noise in (0.0, 0.01, 0.05):
-        N, R, _ = make_laser_normals(rng, SEED_VOLTS)
-        cases.append(Case(args=(N[0] + noise * rng.normal(size=3), R[:, 1])))
+        N, R, _ = make_laser_normals(rng, PAPER_VOLTS)
+        cases.append(
+            Case(
+                args=(N[0] + noise * rng.normal(size=3), R[:, 1]),
+                category="n_1 perpendicular to the shaft" if not noise else "a noisy n_1",
+            )
+        )
     return cases
 
 
@@ -826,11 +430,11 @@ def _scale_public() -> Sequence[Case]:
     rng = np.random.default_rng(111)
     zigzag = np.array([0.0, -2.0, 2.0, -4.0, 4.0, -6.0, 6.0])
     return (
-        Case(args=_scale_args(rng, SEED_VOLTS, 0.0, 0.958), label="the seed's 6 exact planes"),
+        Case(args=_scale_args(rng, PAPER_VOLTS, 0.0, 0.958), label="the paper's 6 exact planes"),
         Case(
             args=_scale_args(rng, zigzag, 0.0, 0.958), label="7 planes scanned 0, -2, 2, -4 ... V"
         ),
-        Case(args=_scale_args(rng, SEED_VOLTS, 1e-3, 0.958), label="6 noisy planes"),
+        Case(args=_scale_args(rng, PAPER_VOLTS, 1e-3, 0.958), label="6 noisy planes"),
     )
 
 
@@ -838,16 +442,22 @@ def _scale_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
     for noise in (0.0, 5e-4, 2e-3):
         U = rng.permutation(np.linspace(-8, 8, int(rng.integers(4, 10))))
-        cases.append(Case(args=_scale_args(rng, U, noise, float(rng.uniform(0.4, 1.1)))))
+        cases.append(
+            Case(
+                args=_scale_args(rng, U, noise, float(rng.uniform(0.4, 1.1))),
+                category="voltages in random order, "
+                + (f"noise {noise:g} on the normals" if noise else "exact normals"),
+            )
+        )
     return cases
 
 
-def _tri_args(rng: np.random.Generator, n_volts: int, *, seed_bench: bool = False) -> Any:
-    if seed_bench:
-        bench = make_galvo_bench("seed")
+def _tri_args(rng: np.random.Generator, n_volts: int, *, paper_bench: bool = False) -> Any:
+    if paper_bench:
+        bench = make_galvo_bench("paper")
     else:
         bench = make_galvo_bench(
-            "seed",
+            "paper",
             k1=float(rng.uniform(-0.3, 0.05)),
             target_tilt_deg=float(rng.uniform(-15, 15)),
             distance=float(rng.uniform(380, 520)),
@@ -876,15 +486,21 @@ def _tri_args(rng: np.random.Generator, n_volts: int, *, seed_bench: bool = Fals
 def _tri_public() -> Sequence[Case]:
     return (
         Case(
-            args=_tri_args(np.random.default_rng(121), 4, seed_bench=True),
-            label="stripe pixels of 4 voltages on the seed bench",
+            args=_tri_args(np.random.default_rng(121), 4, paper_bench=True),
+            label="stripe pixels of 4 voltages on the paper's bench",
         ),
         Case(args=_tri_args(np.random.default_rng(122), 6), label="another bench, 6 voltages"),
     )
 
 
 def _tri_hidden(rng: np.random.Generator) -> Sequence[Case]:
-    return [Case(args=_tri_args(rng, int(rng.integers(2, 9)))) for _ in range(3)]
+    return [
+        Case(
+            args=_tri_args(rng, int(rng.integers(2, 9))),
+            category="another bench (lens, distance, baseline, a), several voltages",
+        )
+        for _ in range(3)
+    ]
 
 
 def _cap(rng: np.random.Generator, n: int, max_deg: float, noise: float) -> Any:
@@ -907,32 +523,41 @@ def _ball_public() -> Sequence[Case]:
 
 def _ball_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=(_cap(rng, int(rng.integers(30, 600)), float(rng.uniform(40, 85)), nz),))
+        Case(
+            args=(_cap(rng, int(rng.integers(30, 600)), float(rng.uniform(40, 85)), nz),),
+            category="a cap of a ball seen from the front"
+            + (f", noise {nz:g} mm" if nz else ", exact points"),
+        )
         for nz in (0.0, 0.02, 0.1)
     ]
 
 
 # ------------------------------------------------------------------------- LAB
-def _ex(name: str, rtol: float, atol: float, compare: Any = None, **kw: Any) -> Exercise:
-    return Exercise(
-        name=name, rtol=rtol, atol=atol, compare=_judge(name, rtol, atol, compare), **kw
-    )
-
-
 LAB = Lab(
     number="05",
     name="galvo_scanner",
     title="Calibrating a galvanometric laser scanner",
+    summary="Calibrate a one-mirror laser line scanner from stripe images: stripe centres, "
+    "laser planes, the galvo's shaft and frame, its scale factor, then measure a ball and "
+    "gauge blocks.",
+    minutes=120,
+    prerequisites=("Lab 02 (Zhang's method, camera poses)", "Lab 03 (undistortion)"),
+    objectives=(
+        "find laser stripe centres to a fraction of a pixel",
+        "back-project pixels onto a known plane and fit planes by total least squares",
+        "recover a rotation axis, a frame and a scale factor (with its 1 sigma) from planes",
+        "triangulate stripe pixels and judge a calibration by measuring known objects",
+    ),
     exercises=(
-        _ex(
-            "stripe_barycentre",
-            1e-9,
-            1e-9,
+        Exercise(
+            name="stripe_barycentre",
             title="Sub-pixel stripe centres: the grey-level barycentre",
             points=2.0,
             reference=stripe_barycentre_reference,
             public_cases=_stripe_public,
             hidden_cases=_stripe_hidden,
+            rtol=1e-9,
+            atol=1e-9,
             hints=(
                 "Row by row: j = the column of the brightest pixel; skip the row if image[v, j] "
                 "<= background (no stripe there).",
@@ -944,16 +569,77 @@ LAB = Lab(
             banned=("labkit.stripes.stripe_centres",),
             why="Every 3-D point of the scanner starts as one stripe centre: a tenth of a pixel "
             "here is a tenth of a millimetre there.",
+            mistakes=(
+                Mistake(
+                    "no_background",
+                    m.stripe_barycentre__no_background,
+                    names=("background",),
+                    explain="This is what weighting the raw grey levels gives: the target's own "
+                    "light pulls the centre. Subtract the background, then clip at 0.",
+                ),
+                Mistake(
+                    "argmax",
+                    m.stripe_barycentre__argmax,
+                    names=("brightest pixel",),
+                    explain="These are the brightest pixel's columns, whole pixels: weight the "
+                    "window around it by its grey levels for a sub-pixel centre.",
+                ),
+                Mistake(
+                    "whole_row",
+                    m.stripe_barycentre__whole_row,
+                    names=("window",),
+                    explain="This is a barycentre over the whole row: reflections elsewhere in "
+                    "the row are averaged in. Use only the window j - h .. j + h.",
+                ),
+                Mistake(
+                    "no_clip",
+                    m.stripe_barycentre__no_clip,
+                    names=("clip",),
+                    explain="These centres use negative weights: clip the weights at 0, so "
+                    "pixels darker than the background count 0, not less.",
+                ),
+                Mistake(
+                    "half_open",
+                    m.stripe_barycentre__half_open,
+                    names=("one column short",),
+                    explain="This is a window one column short on the right, row[j - h : j + "
+                    "h]: a slice's end is excluded, so it is row[j - h : j + h + 1].",
+                ),
+                Mistake(
+                    "swapped",
+                    m.stripe_barycentre__swapped,
+                    names=("(u, v)",),
+                    explain="These rows are (v, u): each row of the result is (u, v), the "
+                    "column first.",
+                ),
+                Mistake(
+                    "no_border_clip",
+                    m.stripe_barycentre__no_border_clip,
+                    names=("border",),
+                    lacks=("border",),
+                    explain="The window is not clipped at the image border: near column 0, "
+                    "j - h is negative and the slice wraps round or comes out empty. Use lo = "
+                    "max(j - h, 0) and hi = min(j + h + 1, width).",
+                ),
+                Mistake(
+                    "half_pixel",
+                    m.stripe_barycentre__half_pixel,
+                    names=("pixel-origin",),
+                    explain="Every centre is 0.5 px too far right (a pixel-origin slip): pixel "
+                    "k's centre is at u = k, not k + 0.5.",
+                ),
+                Mistake("in_place", m.stripe_barycentre__in_place, names=("in place", "`image`")),
+            ),
         ),
-        _ex(
-            "pixels_to_plane",
-            1e-9,
-            1e-6,
+        Exercise(
+            name="pixels_to_plane",
             title="Back-project pixels onto the target plane Z_W = z",
             points=2.0,
             reference=pixels_to_plane_reference,
             public_cases=_to_plane_public,
             hidden_cases=_to_plane_hidden,
+            rtol=1e-9,
+            atol=1e-6,
             hints=(
                 "Undistort first: rays = PinholeCamera.from_K(K, dist).unproject(pixels) gives "
                 "unit rays in the camera frame (distortion undone to machine precision).",
@@ -965,17 +651,76 @@ LAB = Lab(
             banned=("labkit.calib.galvo.backproject_to_plane",),
             why="The stage puts the target at a known plane: that is what turns 2-D stripe "
             "pixels into 3-D points on the laser plane.",
+            mistakes=(
+                Mistake(
+                    "no_undistortion",
+                    m.pixels_to_plane__no_undistortion,
+                    names=("distortion",),
+                    explain="These rays come from K^-1 alone: the lens distortion is not "
+                    "undone (use PinholeCamera.from_K(K, dist).unproject).",
+                ),
+                Mistake(
+                    "five_iterations",
+                    m.pixels_to_plane__five_iterations,
+                    names=("iterations",),
+                    explain="This is cv2.undistortPoints with its default 5 iterations: not "
+                    "converged far from the image centre. Use unproject, or give OpenCV "
+                    "termination criteria.",
+                ),
+                Mistake(
+                    "R_not_transposed",
+                    m.pixels_to_plane__R_not_transposed,
+                    names=("R^T",),
+                    explain="The rays were turned by R: camera to world is the inverse "
+                    "rotation, R^T v, which for rows is rays @ R.",
+                ),
+                Mistake(
+                    "centre_is_t",
+                    m.pixels_to_plane__centre_is_t,
+                    names=("camera centre",),
+                    explain="This takes t as the camera centre: p_cam = R p + t is zero at the "
+                    "centre, so C = -R^T t.",
+                ),
+                Mistake(
+                    "centre_minus_t",
+                    m.pixels_to_plane__centre_minus_t,
+                    names=("camera centre",),
+                    explain="This takes -t as the camera centre: the rotation is missing, C = "
+                    "-R^T t.",
+                ),
+                Mistake(
+                    "centre_plus",
+                    m.pixels_to_plane__centre_plus,
+                    names=("camera centre",),
+                    explain="This takes +R^T t as the camera centre: the sign is wrong, C = "
+                    "-R^T t.",
+                ),
+                Mistake(
+                    "camera_frame",
+                    m.pixels_to_plane__camera_frame,
+                    names=("camera frame",),
+                    explain="These are the right points in the camera frame: return world "
+                    "coordinates (the intersection C + lam w itself).",
+                ),
+                Mistake(
+                    "camera_z",
+                    m.pixels_to_plane__camera_z,
+                    names=("Z_C",),
+                    explain="This intersects the rays with Z_C = z_w, a plane of the camera "
+                    "frame: the target's plane is Z_W = z_w in the world frame.",
+                ),
+            ),
         ),
-        _ex(
-            "fit_laser_plane",
-            1e-8,
-            1e-8,
-            compare=_plane_compare(1e-8, 1e-8),
+        Exercise(
+            name="fit_laser_plane",
             title="The laser plane through stripe points: total least squares",
             points=2.0,
             reference=fit_laser_plane_reference,
             public_cases=_fit_plane_public,
             hidden_cases=_fit_plane_hidden,
+            rtol=1e-8,
+            atol=1e-8,
+            compare=_plane_compare(1e-8, 1e-8),
             hints=(
                 "Centre the points: c = points.mean(axis=0).",
                 "The normal is the right singular vector of points - c with the smallest "
@@ -985,16 +730,55 @@ LAB = Lab(
             banned=("labkit.calib.surfaces.fit_plane",),
             why="The paper's Eq. 13: one plane per voltage, fitted to stripes from several "
             "stage positions.",
+            mistakes=(
+                Mistake(
+                    "ols_z",
+                    m.fit_laser_plane__ols_z,
+                    names=("vertical",),
+                    explain="This is the regression z = a x + b y + c: it minimises vertical "
+                    "distances, wrong for a steep plane. Use the SVD of the centred points.",
+                ),
+                Mistake(
+                    "not_centred",
+                    m.fit_laser_plane__not_centred,
+                    names=("centroid",),
+                    explain="This is the SVD of the points without subtracting their centroid "
+                    "first.",
+                ),
+                Mistake(
+                    "largest",
+                    m.fit_laser_plane__largest,
+                    names=("smallest singular value",),
+                    explain="This normal is the singular vector of the largest singular value, "
+                    "a direction in the plane: take the smallest singular value's, Vt[-1].",
+                ),
+                Mistake(
+                    "Vt_column",
+                    m.fit_laser_plane__Vt_column,
+                    names=("Vt[-1]",),
+                    explain="This normal is a column of Vt: np.linalg.svd returns V transposed, "
+                    "so the singular vectors are its rows, n = Vt[-1].",
+                ),
+                Mistake(
+                    "paper_D",
+                    m.fit_laser_plane__paper_D,
+                    names=("d = -D",),
+                    explain="This offset is the paper's D of A x + B y + C z + D = 0: the "
+                    "exercise's plane is n . p = d, so d = -D.",
+                ),
+                Mistake("in_place", m.fit_laser_plane__in_place, names=("in place", "`points`")),
+                Mistake("negated", m.fit_laser_plane__negated, loses_points=False),
+            ),
         ),
-        _ex(
-            "shaft_axis",
-            1e-9,
-            1e-9,
+        Exercise(
+            name="shaft_axis",
             title="The galvo shaft: perpendicular to every laser plane's normal",
             points=2.0,
             reference=shaft_axis_reference,
             public_cases=_shaft_public,
             hidden_cases=_shaft_hidden,
+            rtol=1e-9,
+            atol=1e-9,
             hints=(
                 "Normalise the rows first (they may have any length and sign).",
                 "Minimise sum (n_y . n_i)^2 with |n_y| = 1: the right singular vector with the "
@@ -1004,16 +788,47 @@ LAB = Lab(
             banned=("labkit.calib.galvo.shaft_direction",),
             why="Eq. 16: all laser planes share the shaft, so its direction is the one "
             "direction every normal is perpendicular to.",
+            mistakes=(
+                Mistake(
+                    "cross_first_two",
+                    m.shaft_axis__cross_first_two,
+                    names=("first two",),
+                    explain="This is the cross product of the first two normals: exact without "
+                    "noise, but it ignores every other plane. Use the SVD of all of them.",
+                ),
+                Mistake(
+                    "largest",
+                    m.shaft_axis__largest,
+                    names=("smallest singular value",),
+                    explain="This is the singular vector of the largest singular value: the "
+                    "shaft is the smallest singular value's, Vt[-1].",
+                ),
+                Mistake(
+                    "no_sign",
+                    m.shaft_axis__no_sign,
+                    names=("up",),
+                    explain="The axis points the wrong way: flip it so that n_y . up > 0.",
+                ),
+                Mistake(
+                    "not_normalised",
+                    m.shaft_axis__not_normalised,
+                    names=("normalise",),
+                    lacks=("normalised rows",),
+                    explain="This is the SVD of the normals as given: longer normals weigh more. "
+                    "Normalise every row to length 1 first.",
+                ),
+                Mistake("in_place", m.shaft_axis__in_place, names=("in place", "`normals`")),
+            ),
         ),
-        _ex(
-            "galvo_origin_point",
-            1e-9,
-            1e-6,
+        Exercise(
+            name="galvo_origin_point",
             title="The galvo origin: where the shaft crosses Y_W = 0",
             points=2.0,
             reference=galvo_origin_point_reference,
             public_cases=_origin_public,
             hidden_cases=_origin_hidden,
+            rtol=1e-9,
+            atol=1e-6,
             hints=(
                 "O_G = (x, 0, z): each plane gives one equation n_x x + n_z z = d.",
                 "Solve the (m, 2) least-squares problem: (x, z) = np.linalg.lstsq(N[:, [0, 2]], "
@@ -1022,16 +837,59 @@ LAB = Lab(
             ),
             banned=("labkit.calib.galvo.galvo_origin",),
             why="Eqs. 17-18: the origin of the galvo frame, T_2, is a point of the shaft.",
+            mistakes=(
+                Mistake(
+                    "unconstrained",
+                    m.galvo_origin_point__unconstrained,
+                    names=("Y_W = 0",),
+                    explain="This is a least-squares point with Y_W free (some point of the "
+                    "shaft): the origin is the one on Y_W = 0, so solve for x and z only.",
+                ),
+                Mistake(
+                    "set_y_zero",
+                    m.galvo_origin_point__set_y_zero,
+                    names=("y = 0",),
+                    explain="This solves for a 3-D point and then sets y = 0, which leaves the "
+                    "shaft: solve for (x, z) with y = 0 in the equations instead.",
+                ),
+                Mistake(
+                    "paper_D",
+                    m.galvo_origin_point__paper_D,
+                    names=("n . p = d",),
+                    explain="The offsets were used with the paper's sign (n . p + d = 0): the "
+                    "planes here are n . p = d.",
+                ),
+                Mistake(
+                    "first_two",
+                    m.galvo_origin_point__first_two,
+                    names=("first two",),
+                    explain="This uses the first two planes only: solve all of them in least "
+                    "squares.",
+                ),
+                Mistake(
+                    "columns_01",
+                    m.galvo_origin_point__columns_01,
+                    names=("[0, 2]",),
+                    explain="This uses the columns [0, 1] (x and y) of the normals: with y = 0 "
+                    "the unknowns are x and z, columns [0, 2].",
+                ),
+                Mistake(
+                    "two_values",
+                    m.galvo_origin_point__two_values,
+                    names=("(x, 0, z)",),
+                    explain="This returns (x, z) only: the origin is the 3-D point (x, 0, z).",
+                ),
+            ),
         ),
-        _ex(
-            "galvo_rotation",
-            1e-9,
-            1e-9,
+        Exercise(
+            name="galvo_rotation",
             title="The galvo frame R_2 = [X_G Y_G Z_G], made orthonormal",
             points=2.0,
             reference=galvo_rotation_reference,
             public_cases=_rotation_public,
             hidden_cases=_rotation_hidden,
+            rtol=1e-9,
+            atol=1e-9,
             hints=(
                 "Y_G = n_shaft / |n_shaft|.",
                 "X_G: remove n_first's component along Y_G, x = n_first - (n_first @ y) y, "
@@ -1041,16 +899,53 @@ LAB = Lab(
             banned=("labkit.calib.galvo.galvo_frame", "labkit.geometry.nearest_rotation"),
             why="Eq. 19 sets X_G = n_1, which is not perpendicular to the fitted shaft once "
             "there is noise: the frame must be made a rotation.",
+            mistakes=(
+                Mistake(
+                    "raw",
+                    m.galvo_rotation__raw,
+                    names=("component along the shaft",),
+                    explain="This is X_G = n_1 as given: remove its component along the shaft "
+                    "first (Gram-Schmidt), or the matrix is not a rotation.",
+                ),
+                Mistake(
+                    "not_normalised",
+                    m.galvo_rotation__not_normalised,
+                    names=("normalise",),
+                    lacks=("orthonormal",),
+                    explain="X_G was made perpendicular to the shaft but not normalised "
+                    "afterwards: divide it by its length.",
+                ),
+                Mistake(
+                    "shaft_not_normalised",
+                    m.galvo_rotation__shaft_not_normalised,
+                    names=("|n_shaft|",),
+                    explain="Y_G is n_shaft as given: divide it by |n_shaft| first.",
+                ),
+                Mistake(
+                    "left_handed",
+                    m.galvo_rotation__left_handed,
+                    names=("reflection",),
+                    explain="This frame is left-handed (a reflection, det = -1): Z_G = X_G x "
+                    "Y_G, np.cross(x, y).",
+                ),
+                Mistake(
+                    "rows",
+                    m.galvo_rotation__rows,
+                    names=("columns",),
+                    explain="The axes are the rows of this matrix: R_2 holds X_G, Y_G, Z_G as "
+                    "its columns (np.column_stack).",
+                ),
+            ),
         ),
-        _ex(
-            "scale_factor",
-            1e-8,
-            1e-10,
+        Exercise(
+            name="scale_factor",
             title="The scale factor a (V/deg) and its 1 sigma, from signed plane angles",
             points=3.0,
             reference=scale_factor_reference,
             public_cases=_scale_public,
             hidden_cases=_scale_hidden,
+            rtol=1e-8,
+            atol=1e-10,
             hints=(
                 "Signed angles about the shaft: in the galvo frame a normal is (cos t, 0, "
                 "sin t), so t = atan2(n . Z_G, n . X_G): loc = normals @ R; np.degrees("
@@ -1065,16 +960,74 @@ LAB = Lab(
             ),
             why="The galvo's specification says 1 V/deg; the bench says otherwise, and every "
             "triangulated point depends on it.",
+            mistakes=(
+                Mistake(
+                    "arccos",
+                    m.scale_factor__arccos,
+                    names=("arccos",),
+                    explain="This is the paper's arccos(n_1 . n_i): the angles have no sign "
+                    "(and lose digits near 0). Use the signed atan2 about the shaft.",
+                ),
+                Mistake(
+                    "radians",
+                    m.scale_factor__radians,
+                    names=("radians",),
+                    explain="The angles were left in radians, so a is in V/rad: convert them "
+                    "with np.degrees.",
+                ),
+                Mistake(
+                    "slope",
+                    m.scale_factor__slope,
+                    names=("inverse",),
+                    explain="This is the slope in deg/V (Eq. 9's a): the scale factor is its "
+                    "inverse, a = 1 / s in V/deg, with sigma_a = sigma_s / s^2.",
+                ),
+                Mistake(
+                    "no_intercept",
+                    m.scale_factor__no_intercept,
+                    names=("intercept",),
+                    explain="This line is forced through theta = 0 at U = 0: keep the intercept "
+                    "free (the angles are measured from the plane at U_0, not from 0 V).",
+                ),
+                Mistake(
+                    "u_on_theta",
+                    m.scale_factor__u_on_theta,
+                    names=("regress",),
+                    explain="This regresses U on theta: the noise is in the angles, so "
+                    "regress theta on U and invert the slope.",
+                ),
+                Mistake(
+                    "sigma_m",
+                    m.scale_factor__sigma_m,
+                    names=("m - 2",),
+                    explain="The squared residuals were divided by m: a line has two "
+                    "parameters, so divide by m - 2.",
+                ),
+                Mistake(
+                    "sigma_of_slope",
+                    m.scale_factor__sigma_of_slope,
+                    names=("sigma_s / s^2",),
+                    explain="This 1 sigma is the slope's: the scale factor a = 1 / s has "
+                    "sigma_a = sigma_s / s^2.",
+                ),
+                Mistake(
+                    "R_transposed",
+                    m.scale_factor__R_transposed,
+                    names=("normals @ R",),
+                    explain="The normals were taken into the galvo frame with R transposed: "
+                    "for rows, R^T n is normals @ R.",
+                ),
+            ),
         ),
-        _ex(
-            "triangulate_stripe",
-            1e-9,
-            1e-6,
+        Exercise(
+            name="triangulate_stripe",
             title="Triangulate stripe pixels: camera ray meets the laser plane at U",
             points=3.0,
             reference=triangulate_stripe_reference,
             public_cases=_tri_public,
             hidden_cases=_tri_hidden,
+            rtol=1e-9,
+            atol=1e-6,
             hints=(
                 "theta = radians((U - u0) / a); in the galvo frame the plane's normal is (cos "
                 "theta, 0, sin theta) through O_G: in the world n = (cos, 0, sin) @ R2.T, "
@@ -1090,16 +1043,59 @@ LAB = Lab(
             ),
             why="Eq. 11: two camera equations and the laser plane at U give the 3-D point; "
             "this is what the scanner measures.",
+            mistakes=(
+                Mistake(
+                    "times_a",
+                    m.triangulate_stripe__times_a,
+                    names=("(U - U0) / a",),
+                    explain="This is theta = a (U - U0), Eq. 9 as printed; a is in V/deg, so "
+                    "theta = (U - U0) / a.",
+                ),
+                Mistake(
+                    "radians",
+                    m.triangulate_stripe__radians,
+                    names=("degrees",),
+                    explain="theta = (U - U0) / a is in degrees: convert it with np.radians "
+                    "before cos and sin.",
+                ),
+                Mistake(
+                    "sin_sign",
+                    m.triangulate_stripe__sin_sign,
+                    names=("sign of sin",),
+                    explain="These planes turn the other way (the sign of sin): the normal is "
+                    "(cos theta, 0, +sin theta) in the galvo frame.",
+                ),
+                Mistake(
+                    "world_frame",
+                    m.triangulate_stripe__world_frame,
+                    names=("galvo frame",),
+                    explain="These are world coordinates: return the points in the galvo "
+                    "frame, (p - O_G) @ R2.",
+                ),
+                Mistake(
+                    "R2_transposed",
+                    m.triangulate_stripe__R2_transposed,
+                    names=("@ R2",),
+                    explain="The points were taken into the galvo frame with R2 transposed: for "
+                    "rows, R2^T (p - O_G) is (p - O_G) @ R2.",
+                ),
+                Mistake(
+                    "no_undistortion",
+                    m.triangulate_stripe__no_undistortion,
+                    names=("distortion",),
+                    explain="These rays come from K^-1 alone: the lens distortion is not undone.",
+                ),
+            ),
         ),
-        _ex(
-            "fit_ball",
-            1e-8,
-            1e-8,
+        Exercise(
+            name="fit_ball",
             title="Fit the standard ball: algebraic start, geometric refinement",
             points=3.0,
             reference=fit_ball_reference,
             public_cases=_ball_public,
             hidden_cases=_ball_hidden,
+            rtol=1e-8,
+            atol=1e-8,
             hints=(
                 "Algebraic start: |p|^2 = 2 c . p + k is linear in (c, k): lstsq of [2 p, 1] "
                 "against |p|^2, r = sqrt(k + |c|^2).",
@@ -1112,8 +1108,45 @@ LAB = Lab(
                 "labkit.calib.surfaces.fit_sphere",
                 "labkit.calib.surfaces.fit_sphere_algebraic",
             ),
-            why="The seed checks its calibration by the diameter of a standard ball; a "
+            why="The paper checks its calibration by the diameter of a standard ball; a "
             "biased fit would blame the scanner for the fit's error.",
+            mistakes=(
+                Mistake(
+                    "algebraic",
+                    m.fit_ball__algebraic,
+                    names=("geometric",),
+                    explain="This is the algebraic (linear) fit alone, biased on a noisy cap: "
+                    "refine it by minimising the geometric distances |p_i - c| - r.",
+                ),
+                Mistake(
+                    "centroid",
+                    m.fit_ball__centroid,
+                    names=("centroid",),
+                    explain="This centre is the centroid of the points: a cap's centroid lies "
+                    "inside the cap, not at the ball's centre.",
+                ),
+                Mistake(
+                    "mean_radius",
+                    m.fit_ball__mean_radius,
+                    names=("geometric",),
+                    explain="This is the algebraic centre with the mean distance as radius: "
+                    "refine centre and radius together on the geometric distances.",
+                ),
+                Mistake(
+                    "radius_sqrt_k",
+                    m.fit_ball__radius_sqrt_k,
+                    names=("k + |c|^2",),
+                    explain="This radius is sqrt(k): from |p - c|^2 = r^2, k = r^2 - |c|^2, so "
+                    "r = sqrt(k + |c|^2).",
+                ),
+                Mistake(
+                    "no_factor_2",
+                    m.fit_ball__no_factor_2,
+                    names=("factor 2",),
+                    explain="The centre is twice as far from the points' mean as it should be: "
+                    "|p|^2 = 2 c . p + k, the factor 2 is missing in the design matrix.",
+                ),
+            ),
         ),
     ),
 )
