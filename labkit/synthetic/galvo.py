@@ -573,12 +573,13 @@ def make_galvo_bench(
     ----------
     case : {"paper", "seed", "ideal", "misaligned_stage", "mirror_offset"}
         ``"paper"`` (or its older name ``"seed"``): a D/A converter 4.4 % hot
-        (``dac_gain = 1 / 0.958``), so the plane turns by 1/0.958 °/V and :math:`a = 0.958` V/° against the specification's
-        1 V/° (the paper's numbers), stage along the target normal, mirror on the shaft.
-        ``"ideal"``: a perfect D/A converter. ``"misaligned_stage"``: as ``"seed"`` but
+        (``dac_gain = 1 / 0.958``), so the plane turns by 1/0.958 °/V and
+        :math:`a = 0.958` V/° against the specification's 1 V/° (the paper's numbers),
+        stage along the target normal, mirror on the shaft.
+        ``"ideal"``: a perfect D/A converter. ``"misaligned_stage"``: as ``"paper"`` but
         the stage moves along the camera's optical axis while the target is tilted by
         ``target_tilt_deg`` (so it also moves sideways and only ``cos 10°`` of each step is
-        along the normal). ``"mirror_offset"``: as ``"seed"`` with the mirror surface
+        along the normal). ``"mirror_offset"``: as ``"paper"`` with the mirror surface
         2 mm off the shaft.
     image_size : (width, height), keyword-only
     k1 : float, keyword-only
