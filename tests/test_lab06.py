@@ -9,7 +9,6 @@ from labkit.calib.linear_sensor import calibrate_linear_camera, simulation_study
 from labkit.diagnostics.percent import percent_error, simplest_true_value, true_value_candidates
 from labkit.exercises import all_labs
 from labkit.exercises.lab06 import LAB
-from labkit.exercises.lab06.mistakes import MISTAKES, mistakes_for
 from labkit.exercises.lab06.scene import (
     ASSUMED_BETA,
     BEACONS_CAM,
@@ -116,8 +115,7 @@ def test_lab06_has_eight_exercises_with_hints_hidden_cases_and_mistakes():
     assert len(LAB.exercises) >= 7
     for ex in LAB.exercises:
         assert ex.hidden_cases is not None and len(ex.hints) == 3 and ex.why
-        assert len(mistakes_for(ex.name)) >= 3, ex.name
-    assert {m.exercise for m in MISTAKES} <= {e.name for e in LAB.exercises}
+        assert sum(m.loses_points for m in ex.mistakes) >= 3, ex.name  # tests/test_mistakes.py
     others = {e.name for lab in all_labs() if lab.number != "06" for e in lab.exercises}
     assert not others & {e.name for e in LAB.exercises}
 
@@ -145,19 +143,6 @@ def test_hidden_cases_depend_on_the_seed_only(ex):
         for ca, cc in zip(a, c, strict=False)
         for x, y in zip(ca.args, cc.args, strict=False)
     )
-
-
-@pytest.mark.parametrize("mistake", MISTAKES, ids=lambda m: f"{m.exercise}.{m.name}")
-def test_every_catalogued_mistake_loses_points_and_is_named(mistake):
-    ex = LAB.exercise(mistake.exercise)
-    messages = []
-    for case in ex.public_cases():
-        got = mistake.fn(*case.args, **case.kwargs)
-        out = ex.judge(got, ex.reference(*case.args, **case.kwargs), case)
-        if not out.passed:
-            messages.append(out.message)
-    assert messages, f"{mistake.name} passes every public case"
-    assert any(mistake.says in m for m in messages), messages
 
 
 def test_rig_system_scene_is_seeded_and_in_view():

@@ -136,7 +136,9 @@ class LinearSensor:
         if self.p_z <= self.s_z:
             raise ValueError(
                 f"expected the slit in front of the sensor, p_z > s_z (f = p_z - s_z > 0), "
-                f"got p_z = {self.p_z!r}, s_z = {self.s_z!r}"
+                f"got p_z = {self.p_z!r}, s_z = {self.s_z!r} (inside a calibration loop: the "
+                "parameters ran away; check the step's sign, dy = measured - modelled and "
+                "x = x + dx)"
             )
 
     # ------------------------------------------------------------------ parameters
@@ -252,7 +254,9 @@ class LinearSensor:
             bad,
             mode,
             "are not in front of the sensor's slit (g_z <= 0 or the ray misses the sensor)",
-            "only beacons beyond the slit (b_z > p_z) can be read",
+            "only beacons beyond the slit (b_z > p_z) can be read; inside a calibration "
+            "loop it means the parameters ran away: check the step's sign, dy = measured - "
+            "modelled and x = x + dx",
         )
 
     def measure_jacobian(self, points_cam: ArrayLike) -> NDArray[np.float64]:

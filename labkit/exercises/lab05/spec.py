@@ -204,6 +204,19 @@ def fit_ball_reference(points: ArrayLike) -> tuple[NDArray[np.float64], float]:
     return fit.centre, fit.radius
 
 
+def _stripe_compare(got: Any, expected: Any, case: Case) -> Outcome:
+    """The default comparison; a NaN centre is explained (an empty window at the border)."""
+    out = compare_outputs(got, expected, rtol=1e-9, atol=1e-9)
+    if out.passed or out.kind != "nan":
+        return out
+    why = (
+        "A NaN centre is 0 / 0: an empty window. Near the image border j - h is negative "
+        "and row[j - h : j + h + 1] comes out empty; clip the window at the border, lo = "
+        "max(j - h, 0), hi = min(j + h + 1, width)."
+    )
+    return Outcome(False, f"{out.message} {why}", diagnosis=why, kind="nan")
+
+
 def _plane_compare(rtol: float, atol: float) -> Any:
     def compare(got: Any, expected: Any, case: Case) -> Outcome:
         if not isinstance(got, (tuple, list)) or len(got) != 2:
@@ -558,6 +571,7 @@ LAB = Lab(
             hidden_cases=_stripe_hidden,
             rtol=1e-9,
             atol=1e-9,
+            compare=_stripe_compare,
             hints=(
                 "Row by row: j = the column of the brightest pixel; skip the row if image[v, j] "
                 "<= background (no stripe there).",

@@ -1,562 +1,654 @@
-"""Lab 06's catalogue of typical mistakes: wrong implementations students really write.
+"""Lab 06's mistake catalogue: the wrong implementations students really write, as code.
 
-Each :class:`Mistake` is runnable code with the exercise's signature. The checks of
-:mod:`labkit.exercises.lab06.spec` recompute every catalogued mistake on a failing case and,
-when the student's answer matches one, say so in the message (``Mistake.says``); the tests
-check that every mistake loses points on the public cases and is named there.
+One function per mistake, named ``<exercise>__<mistake>``, with the exercise's signature.
+Each is self-contained (NumPy as ``np`` and imports inside its body, nothing else of this
+module): ``tests/test_mistakes.py`` pastes its source into the master notebook, renamed to
+the exercise, to check that the grader takes points off and that its feedback names the
+mistake. What the feedback must name, and the sentence that explains each mistake, are in
+:mod:`.spec` (``Exercise(mistakes=...)``). A sensor is ``[alpha, beta, s_x, s_z, p_x, p_z]``
+(degrees, inches).
 """
+
+# ruff: noqa: D401, D403 - each docstring says what the wrong implementation does
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
-from numpy.typing import NDArray
 
-__all__ = ["Mistake", "MISTAKES", "mistakes_for"]
-
-
-@dataclass(frozen=True)
-class Mistake:
-    """One typical wrong answer.
-
-    Parameters
-    ----------
-    exercise : str
-        The exercise's name.
-    name : str
-        Short identifier (``"wrong_sign"``).
-    says : str
-        What the check tells a student whose answer matches it.
-    fn : callable
-        The wrong implementation (same signature as the exercise).
-    """
-
-    exercise: str
-    name: str
-    says: str
-    fn: Callable[..., Any]
+# ---------------------------------------------------------------------- sensor_reading
 
 
-def _geometry(sensor: Any, b: Any, *, radians: bool = True) -> tuple[Any, ...]:
-    a, beta, sx, sz, px, pz = (float(v) for v in sensor)
-    if radians:
-        a, beta = np.radians(a), np.radians(beta)
-    b = np.asarray(b, dtype=float)
+def sensor_reading__wrong_sign(sensor, points_cam):
+    """The image through the slit not inverted: every reading has the wrong sign."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
     e = np.array([np.cos(a), np.sin(a), 0.0])
-    return a, beta, sx, sz, px, pz, b, e
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return -(delta * g_z - f * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
 
 
-def _reading(
-    sensor: Any,
-    b: Any,
-    *,
-    radians: bool = True,
-    sign: float = 1.0,
-    use_beta: bool = True,
-    f_from_mount: bool = False,
-    relative: bool = True,
-    delta_sign: float = 1.0,
-) -> NDArray[np.float64]:
-    _, beta, sx, sz, px, pz, b, e = _geometry(sensor, b, radians=radians)
-    f = pz if f_from_mount else pz - sz
-    d = delta_sign * (px - sx)
-    gx = b @ e - (px if relative else 0.0)
-    gz = b[:, 2] - (pz if relative else 0.0)
-    if not use_beta:
-        beta = 0.0
-    return sign * (d * gz - f * gx) / (gz * np.cos(beta) - gx * np.sin(beta))
+def sensor_reading__degrees(sensor, points_cam):
+    """np.cos(alpha) with alpha in degrees."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return (delta * g_z - f * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
 
 
-# ------------------------------------------------------------------ 1 sensor_reading
-def _reading_sign(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _reading(sensor, points_cam, sign=-1.0)
+def sensor_reading__ignored_beta(sensor, points_cam):
+    """The tilt beta left out: the denominator is g_z."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return (delta * g_z - f * g_x) / (g_z)
 
 
-def _reading_degrees(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _reading(sensor, points_cam, radians=False)
+def sensor_reading__f_is_p_z(sensor, points_cam):
+    """f = p_z: the focal length measured from the mount, not from the sensor."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    f, delta = p_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return (delta * g_z - f * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
 
 
-def _reading_no_beta(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _reading(sensor, points_cam, use_beta=False)
+def sensor_reading__not_relative(sensor, points_cam):
+    """The beacon projected from the camera origin, not from the slit."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e, b[:, 2]
+    return (delta * g_z - f * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
 
 
-def _reading_f_from_mount(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _reading(sensor, points_cam, f_from_mount=True)
+def sensor_reading__delta_sign(sensor, points_cam):
+    """delta = s_x - p_x (sensor minus slit)."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    f, delta = p_z - s_z, s_x - p_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return (delta * g_z - f * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
 
 
-def _reading_not_relative(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _reading(sensor, points_cam, relative=False)
+def sensor_reading__denominator_sign(sensor, points_cam):
+    """The denominator g_z cos(beta) + g_x sin(beta): the sign of the tilt term."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return (delta * g_z - f * g_x) / (g_z * np.cos(beta) + g_x * np.sin(beta))
 
 
-def _reading_delta_sign(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _reading(sensor, points_cam, delta_sign=-1.0)
+def sensor_reading__e_perp(sensor, points_cam):
+    """The beacon measured along e_perp = (-sin alpha, cos alpha, 0) instead of e."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e = np.array([-np.sin(a), np.cos(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    return (delta * g_z - f * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
 
 
-# ------------------------------------------------------------ 2 true_value_candidates
-def _cand_relative_to_estimate(ideal: Any, percent: Any) -> NDArray[np.float64]:
-    x, e = np.asarray(ideal, float), np.asarray(percent, float) / 100
+# --------------------------------------------------------------- true_value_candidates
+
+
+def true_value_candidates__relative_to_ideal(ideal, percent):
+    """The percentage taken of the ideal value: ideal (1 -+ e)."""
+    x, e = np.asarray(ideal, dtype=float), np.asarray(percent, dtype=float) / 100
     return np.column_stack([x * (1 - e), x * (1 + e)])
 
 
-def _cand_no_hundred(ideal: Any, percent: Any) -> NDArray[np.float64]:
-    x, p = np.asarray(ideal, float), np.asarray(percent, float)
+def true_value_candidates__percent_not_divided(ideal, percent):
+    """The percentage used as a fraction (no division by 100)."""
+    x, p = np.asarray(ideal, dtype=float), np.asarray(percent, dtype=float)
     return np.column_stack([x / (1 + p), x / (1 - p)])
 
 
-def _cand_one_only(ideal: Any, percent: Any) -> NDArray[np.float64]:
-    x, e = np.asarray(ideal, float), np.asarray(percent, float) / 100
+def true_value_candidates__one_candidate(ideal, percent):
+    """One candidate per value instead of both."""
+    x, e = np.asarray(ideal, dtype=float), np.asarray(percent, dtype=float) / 100
     return x / (1 + e)
 
 
-# ------------------------------------------------------------------ 3 reading_jacobian
-def _jac_exact(
-    sensor: Any, b: Any, *, per_radian: bool = False, hold_D: bool = False, s_sign: float = 1.0
-) -> NDArray[np.float64]:
-    a, beta, sx, sz, px, pz, b, e = _geometry(sensor, b)
-    f, d = pz - sz, px - sx
-    ep = np.array([-np.sin(a), np.cos(a), 0.0])
-    gx, gz = b @ e - px, b[:, 2] - pz
+def true_value_candidates__other_order(ideal, percent):
+    """The two candidates in the other column order (accepted)."""
+    x, e = np.asarray(ideal, dtype=float), np.asarray(percent, dtype=float) / 100
+    return np.column_stack([x / (1 - e), x / (1 + e)])
+
+
+# -------------------------------------------------------------------- reading_jacobian
+
+
+def reading_jacobian__per_radian(sensor, points_cam):
+    """The alpha and beta columns per radian (the parameters are in degrees)."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
     cb, sb = np.cos(beta), np.sin(beta)
-    D = gz * cb - gx * sb
-    xi = (d * gz - f * gx) / D
-    k = 0.0 if hold_D else 1.0
-    scale = 1.0 if per_radian else np.pi / 180
-    J = np.column_stack(
+    D = g_z * cb - g_x * sb
+    xi = (delta * g_z - f * g_x) / D
+    k, scale = 1.0, 1.0
+    return np.column_stack(
         [
-            (k * xi * sb - f) * (b @ ep) / D * scale,
-            k * xi * (gz * sb + gx * cb) / D * scale,
-            -s_sign * gz / D,
-            s_sign * gx / D,
-            (gz + f - k * xi * sb) / D,
-            (k * xi * cb - d - gx) / D,
+            (k * xi * sb - f) * (b @ e_perp) / D * scale,
+            k * xi * (g_z * sb + g_x * cb) / D * scale,
+            -g_z / D,
+            g_x / D,
+            (g_z + f - k * xi * sb) / D,
+            (k * xi * cb - delta - g_x) / D,
         ]
     )
-    return J
 
 
-def _jac_per_radian(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _jac_exact(sensor, points_cam, per_radian=True)
+def reading_jacobian__deg_factor_inverted(sensor, points_cam):
+    """The alpha and beta columns multiplied by 180 / pi instead of pi / 180."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    cb, sb = np.cos(beta), np.sin(beta)
+    D = g_z * cb - g_x * sb
+    xi = (delta * g_z - f * g_x) / D
+    k, scale = 1.0, 180 / np.pi
+    return np.column_stack(
+        [
+            (k * xi * sb - f) * (b @ e_perp) / D * scale,
+            k * xi * (g_z * sb + g_x * cb) / D * scale,
+            -g_z / D,
+            g_x / D,
+            (g_z + f - k * xi * sb) / D,
+            (k * xi * cb - delta - g_x) / D,
+        ]
+    )
 
 
-def _jac_hold_denominator(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _jac_exact(sensor, points_cam, hold_D=True)
+def reading_jacobian__held_denominator(sensor, points_cam):
+    """Only the numerator differentiated: D treated as a constant."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    cb, sb = np.cos(beta), np.sin(beta)
+    D = g_z * cb - g_x * sb
+    xi = (delta * g_z - f * g_x) / D
+    k, scale = 0.0, np.pi / 180
+    return np.column_stack(
+        [
+            (k * xi * sb - f) * (b @ e_perp) / D * scale,
+            k * xi * (g_z * sb + g_x * cb) / D * scale,
+            -g_z / D,
+            g_x / D,
+            (g_z + f - k * xi * sb) / D,
+            (k * xi * cb - delta - g_x) / D,
+        ]
+    )
 
 
-def _jac_s_sign(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    return _jac_exact(sensor, points_cam, s_sign=-1.0)
+def reading_jacobian__s_sign(sensor, points_cam):
+    """The s_x and s_z columns with the wrong sign."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    cb, sb = np.cos(beta), np.sin(beta)
+    D = g_z * cb - g_x * sb
+    xi = (delta * g_z - f * g_x) / D
+    k, scale = 1.0, np.pi / 180
+    return np.column_stack(
+        [
+            (k * xi * sb - f) * (b @ e_perp) / D * scale,
+            k * xi * (g_z * sb + g_x * cb) / D * scale,
+            g_z / D,
+            -g_x / D,
+            (g_z + f - k * xi * sb) / D,
+            (k * xi * cb - delta - g_x) / D,
+        ]
+    )
 
 
-def _jac_forward_difference(sensor: Any, points_cam: Any) -> NDArray[np.float64]:
-    x = np.asarray(sensor, dtype=float)
-    y0 = _reading(x, points_cam)
+def reading_jacobian__sx_sign(sensor, points_cam):
+    """The s_x column with the wrong sign."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    b = np.asarray(points_cam, dtype=float)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    f, delta = p_z - s_z, p_x - s_x
+    g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+    cb, sb = np.cos(beta), np.sin(beta)
+    D = g_z * cb - g_x * sb
+    xi = (delta * g_z - f * g_x) / D
+    k, scale = 1.0, np.pi / 180
+    return np.column_stack(
+        [
+            (k * xi * sb - f) * (b @ e_perp) / D * scale,
+            k * xi * (g_z * sb + g_x * cb) / D * scale,
+            g_z / D,
+            g_x / D,
+            (g_z + f - k * xi * sb) / D,
+            (k * xi * cb - delta - g_x) / D,
+        ]
+    )
+
+
+def reading_jacobian__forward_difference(sensor, points_cam):
+    """A forward difference with a large step (1e-3) instead of the derivative."""
+
+    def reading(x):
+        a, beta, s_x, s_z, p_x, p_z = x
+        a, beta = np.radians(a), np.radians(beta)
+        b = np.asarray(points_cam, dtype=float)
+        e = np.array([np.cos(a), np.sin(a), 0.0])
+        g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+        return ((p_x - s_x) * g_z - (p_z - s_z) * g_x) / (g_z * np.cos(beta) - g_x * np.sin(beta))
+
+    x = np.array(sensor, dtype=float)
+    y0 = reading(x)
     J = np.empty((y0.shape[0], 6))
     for j in range(6):
         xp = x.copy()
         xp[j] += 1e-3
-        J[:, j] = (_reading(xp, points_cam) - y0) / 1e-3
+        J[:, j] = (reading(xp) - y0) / 1e-3
     return J
 
 
-# ------------------------------------------------------------------- 4 calibrate_sensor
-def _gn(
-    points_cam: Any,
-    readings: Any,
-    start: Any,
-    *,
-    iterations: int = 30,
-    sign: float = 1.0,
-    frozen: bool = False,
-) -> NDArray[np.float64]:
-    x = np.asarray(start, dtype=float).copy()
-    y = np.asarray(readings, dtype=float)
-    H0 = _jac_exact(x, points_cam)
-    for _ in range(iterations):
-        dy = y - _reading(x, points_cam)
-        H = H0 if frozen else _jac_exact(x, points_cam)
-        dx = np.linalg.lstsq(H, sign * dy, rcond=None)[0]
+# -------------------------------------------------------------------- calibrate_sensor
+
+
+def calibrate_sensor__one_step(points_cam, readings, start):
+    """One correction only: no iteration."""
+    from labkit.calib.glsdc import glsdc_step
+    from labkit.models.linear_sensor import LinearSensor
+
+    x = np.array(start, dtype=float)
+    for _ in range(1):
+        y_hat = LinearSensor.from_params(x).measure(points_cam)
+        dy = readings - y_hat
+        H = LinearSensor.from_params(x).params_jacobian(points_cam)
+        dx = glsdc_step(H, dy)
         x = x + dx
-        if not np.all(np.isfinite(x)) or np.abs(x).max() > 1e6:
+        if np.linalg.norm(dx) < 1e-13:
             break
     return x
 
 
-def _cal_one_step(points_cam: Any, readings: Any, start: Any) -> NDArray[np.float64]:
-    return _gn(points_cam, readings, start, iterations=1)
+def calibrate_sensor__frozen_jacobian(points_cam, readings, start):
+    """The Jacobian computed once, at the start, and never again."""
+    from labkit.calib.glsdc import glsdc_step
+    from labkit.models.linear_sensor import LinearSensor
+
+    x = np.array(start, dtype=float)
+    H = LinearSensor.from_params(x).params_jacobian(points_cam)
+    for _ in range(200):
+        y_hat = LinearSensor.from_params(x).measure(points_cam)
+        dy = readings - y_hat
+        dx = glsdc_step(H, dy)
+        x = x + dx
+        if np.linalg.norm(dx) < 1e-13:
+            break
+    return x
 
 
-def _cal_frozen_jacobian(points_cam: Any, readings: Any, start: Any) -> NDArray[np.float64]:
-    return _gn(points_cam, readings, start, iterations=200, frozen=True)
+def calibrate_sensor__wrong_sign(points_cam, readings, start):
+    """dy = simulated - measured with x = x + dx: every step goes the wrong way."""
+    from labkit.calib.glsdc import glsdc_step
+    from labkit.models.linear_sensor import LinearSensor
+
+    x = np.array(start, dtype=float)
+    for _ in range(50):
+        y_hat = LinearSensor.from_params(x).measure(points_cam)
+        dy = y_hat - readings
+        H = LinearSensor.from_params(x).params_jacobian(points_cam)
+        dx = glsdc_step(H, dy)
+        x = x + dx
+        if np.linalg.norm(dx) < 1e-13:
+            break
+    return x
 
 
-def _cal_sign(points_cam: Any, readings: Any, start: Any) -> NDArray[np.float64]:
-    return _gn(points_cam, readings, start, iterations=3, sign=-1.0)
+def calibrate_sensor__in_place_start(points_cam, readings, start):
+    """x = start, then x += dx: the caller's start array is changed."""
+    from labkit.calib.glsdc import glsdc_step
+    from labkit.models.linear_sensor import LinearSensor
+
+    x = start
+    for _ in range(50):
+        y_hat = LinearSensor.from_params(x).measure(points_cam)
+        dy = readings - y_hat
+        H = LinearSensor.from_params(x).params_jacobian(points_cam)
+        dx = glsdc_step(H, dy)
+        x += dx
+        if np.linalg.norm(dx) < 1e-13:
+            break
+    return x
 
 
-# ---------------------------------------------------------------- 5 parameter_correlation
-def _corr(C: NDArray[np.float64]) -> NDArray[np.float64]:
+# --------------------------------------------------------------- parameter_correlation
+
+
+def parameter_correlation__information_matrix(H, weights):
+    """The correlation of H^T W H instead of its inverse."""
+    H, w = np.asarray(H, dtype=float), np.asarray(weights, dtype=float)
+    C = H.T @ (w[:, None] * H)
     s = np.sqrt(np.diag(C))
     return C / np.outer(s, s)
 
 
-def _corr_information(H: Any, weights: Any) -> NDArray[np.float64]:
-    H, w = np.asarray(H, float), np.asarray(weights, float)
-    return _corr(H.T @ (w[:, None] * H))
+def parameter_correlation__unweighted(H, weights):
+    """The weights left out: (H^T H)^-1."""
+    H = np.asarray(H, dtype=float)
+    C = np.linalg.inv(H.T @ H)
+    s = np.sqrt(np.diag(C))
+    return C / np.outer(s, s)
 
 
-def _corr_unweighted(H: Any, weights: Any) -> NDArray[np.float64]:
-    H = np.asarray(H, float)
-    return _corr(np.linalg.inv(H.T @ H))
+def parameter_correlation__sqrt_weights(H, weights):
+    """W = diag(sqrt(weights)) instead of diag(weights)."""
+    H, w = np.asarray(H, dtype=float), np.sqrt(np.asarray(weights, dtype=float))
+    C = np.linalg.inv(H.T @ (w[:, None] * H))
+    s = np.sqrt(np.diag(C))
+    return C / np.outer(s, s)
 
 
-def _corr_covariance(H: Any, weights: Any) -> NDArray[np.float64]:
-    H, w = np.asarray(H, float), np.asarray(weights, float)
+def parameter_correlation__covariance(H, weights):
+    """The covariance returned instead of the correlation."""
+    H, w = np.asarray(H, dtype=float), np.asarray(weights, dtype=float)
     return np.linalg.inv(H.T @ (w[:, None] * H))
 
 
-def _corr_variances(H: Any, weights: Any) -> NDArray[np.float64]:
-    H, w = np.asarray(H, float), np.asarray(weights, float)
+def parameter_correlation__variances(H, weights):
+    """Divided by the variances C_ii C_jj instead of the standard deviations."""
+    H, w = np.asarray(H, dtype=float), np.asarray(weights, dtype=float)
     C = np.linalg.inv(H.T @ (w[:, None] * H))
     return C / np.outer(np.diag(C), np.diag(C))
 
 
-# ------------------------------------------------------------------- 6 reading_plane
-def _plane(
-    sensor: Any,
-    xi: Any,
-    *,
-    unit: bool = True,
-    through_centre: bool = False,
-    use_beta: bool = True,
-    slit_normal: bool = False,
-    c_sign: float = -1.0,
-) -> NDArray[np.float64]:
-    a, beta, sx, sz, px, pz, _, e = _geometry(sensor, np.zeros((1, 3)))
-    if not use_beta:
-        beta = 0.0
-    ez = np.array([0.0, 0.0, 1.0])
-    ep = np.array([-np.sin(a), np.cos(a), 0.0])
-    P = px * e + pz * ez
-    xi = np.zeros_like(np.asarray(xi, float)) if through_centre else np.asarray(xi, float)
-    d = np.cos(beta) * e + np.sin(beta) * ez
-    Q = (sx * e + sz * ez)[None, :] + xi[:, None] * d
-    v = Q - P
-    n = np.cross(e, v) if slit_normal else np.cross(ep, v)
-    if unit:
-        n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    return np.column_stack([n, c_sign * (n @ P)])
+def parameter_correlation__rows_only(H, weights):
+    """Each row divided by its own variance C_ii only."""
+    H, w = np.asarray(H, dtype=float), np.asarray(weights, dtype=float)
+    C = np.linalg.inv(H.T @ (w[:, None] * H))
+    return C / np.diag(C)[:, None]
 
 
-def _plane_not_unit(sensor: Any, xi: Any) -> NDArray[np.float64]:
-    return _plane(sensor, xi, unit=False)
+def parameter_correlation__absolute(H, weights):
+    """The absolute values of the correlations (their sign dropped)."""
+    H, w = np.asarray(H, dtype=float), np.asarray(weights, dtype=float)
+    C = np.linalg.inv(H.T @ (w[:, None] * H))
+    s = np.sqrt(np.diag(C))
+    return np.abs(C / np.outer(s, s))
 
 
-def _plane_through_centre(sensor: Any, xi: Any) -> NDArray[np.float64]:
-    return _plane(sensor, xi, through_centre=True)
+# ----------------------------------------------------------------------- reading_plane
 
 
-def _plane_no_beta(sensor: Any, xi: Any) -> NDArray[np.float64]:
-    return _plane(sensor, xi, use_beta=False)
+def reading_plane__not_unit(sensor, xi):
+    """Normals not scaled to length 1."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    P = p_x * e + p_z * e_z
+    xi = np.asarray(xi, dtype=float)
+    d = np.cos(beta) * e + np.sin(beta) * e_z
+    Q = (s_x * e + s_z * e_z)[None, :] + xi[:, None] * d
+    n = np.cross(e_perp, Q - P)
+    return np.column_stack([n, -(n @ P)])
 
 
-def _plane_slit_normal(sensor: Any, xi: Any) -> NDArray[np.float64]:
-    return _plane(sensor, xi, slit_normal=True)
+def reading_plane__through_centre(sensor, xi):
+    """Every plane through the sensor centre S (the reading ignored)."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    P = p_x * e + p_z * e_z
+    xi = np.zeros(np.shape(xi))
+    d = np.cos(beta) * e + np.sin(beta) * e_z
+    Q = (s_x * e + s_z * e_z)[None, :] + xi[:, None] * d
+    n = np.cross(e_perp, Q - P)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return np.column_stack([n, -(n @ P)])
 
 
-def _plane_c_sign(sensor: Any, xi: Any) -> NDArray[np.float64]:
-    return _plane(sensor, xi, c_sign=1.0)
+def reading_plane__ignored_beta(sensor, xi):
+    """The sensor point without the tilt beta."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(0.0)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    P = p_x * e + p_z * e_z
+    xi = np.asarray(xi, dtype=float)
+    d = np.cos(beta) * e + np.sin(beta) * e_z
+    Q = (s_x * e + s_z * e_z)[None, :] + xi[:, None] * d
+    n = np.cross(e_perp, Q - P)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return np.column_stack([n, -(n @ P)])
 
 
-# ------------------------------------------------------------ 7 triangulate_from_planes
-def _tri_first_three(planes: Any) -> NDArray[np.float64]:
-    P = np.asarray(planes, float)
+def reading_plane__normal_along_slit(sensor, xi):
+    """The plane through the sensor axis e instead of the slit e_perp."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
+    P = p_x * e + p_z * e_z
+    xi = np.asarray(xi, dtype=float)
+    d = np.cos(beta) * e + np.sin(beta) * e_z
+    Q = (s_x * e + s_z * e_z)[None, :] + xi[:, None] * d
+    n = np.cross(e, Q - P)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return np.column_stack([n, -(n @ P)])
+
+
+def reading_plane__c_sign(sensor, xi):
+    """c = +n . P: the sign of the offset."""
+    a, beta, s_x, s_z, p_x, p_z = (float(v) for v in sensor)
+    a, beta = np.radians(a), np.radians(beta)
+    e = np.array([np.cos(a), np.sin(a), 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
+    e_perp = np.array([-np.sin(a), np.cos(a), 0.0])
+    P = p_x * e + p_z * e_z
+    xi = np.asarray(xi, dtype=float)
+    d = np.cos(beta) * e + np.sin(beta) * e_z
+    Q = (s_x * e + s_z * e_z)[None, :] + xi[:, None] * d
+    n = np.cross(e_perp, Q - P)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return np.column_stack([n, (n @ P)])
+
+
+# ------------------------------------------------------------- triangulate_from_planes
+
+
+def triangulate_from_planes__first_three(planes):
+    """The first three planes solved exactly; the others ignored."""
+    P = np.asarray(planes, dtype=float)
     return np.linalg.solve(P[:3, :3], -P[:3, 3])
 
 
-def _tri_not_normalised(planes: Any) -> NDArray[np.float64]:
-    P = np.asarray(planes, float)
+def triangulate_from_planes__not_normalised(planes):
+    """Least squares on the planes as given: larger-scaled planes weigh more."""
+    P = np.asarray(planes, dtype=float)
     return np.linalg.lstsq(P[:, :3], -P[:, 3], rcond=None)[0]
 
 
-def _tri_c_sign(planes: Any) -> NDArray[np.float64]:
-    P = np.asarray(planes, float)
+def triangulate_from_planes__c_sign(planes):
+    """N x = c instead of N x = -c."""
+    P = np.asarray(planes, dtype=float)
     n = np.linalg.norm(P[:, :3], axis=1, keepdims=True)
     return np.linalg.lstsq(P[:, :3] / n, P[:, 3] / n[:, 0], rcond=None)[0]
 
 
-# ------------------------------------------------------------------- 8 rig_residuals
-def _rig(
-    camera_params: Any,
-    T_cam_world: Any,
-    rig_points: Any,
-    T_world_rig: Any,
-    readings: Any,
-    *,
-    sign: float = 1.0,
-    invert_rig: bool = False,
-    invert_cam: bool = False,
-    no_rig: bool = False,
-) -> NDArray[np.float64]:
-    cp = np.asarray(camera_params, float)
-    Tc = np.asarray(T_cam_world, float)
-    p = np.asarray(rig_points, float)
-    Tr = np.asarray(T_world_rig, float)
-    y = np.asarray(readings, float)
+def triangulate_from_planes__whole_row_normalised(planes):
+    """Each whole row (n, c) scaled to length 1 instead of its normal n."""
+    P = np.asarray(planes, dtype=float)
+    P = P / np.linalg.norm(P, axis=1, keepdims=True)
+    return np.linalg.lstsq(P[:, :3], -P[:, 3], rcond=None)[0]
+
+
+# ----------------------------------------------------------------------- rig_residuals
+
+
+def rig_residuals__predicted_minus_observed(
+    camera_params, T_cam_world, rig_points, T_world_rig, readings
+):
+    """Residuals as model minus measurement."""
+    cp = np.asarray(camera_params, dtype=float)
+    T_cw = np.asarray(T_cam_world, dtype=float)
+    p = np.asarray(rig_points, dtype=float)
+    T_wr = np.asarray(T_world_rig, dtype=float)
+    y = np.asarray(readings, dtype=float)
     out = np.empty_like(y)
-    for f in range(Tr.shape[0]):
-        T = np.linalg.inv(Tr[f]) if invert_rig else Tr[f]
-        u = p if no_rig else p @ T[:3, :3].T + T[:3, 3]
+    for f in range(T_wr.shape[0]):
+        T = T_wr[f]
+        u = p @ T[:3, :3].T + T[:3, 3]
         for c in range(cp.shape[0]):
-            M = np.linalg.inv(Tc[c]) if invert_cam else Tc[c]
+            M = T_cw[c]
             b = u @ M[:3, :3].T + M[:3, 3]
             for k in range(2):
-                pred = _reading(cp[c, 6 * k : 6 * k + 6], b)
-                out[c, f, :, k] = sign * (y[c, f, :, k] - pred)
+                a, beta, s_x, s_z, p_x, p_z = cp[c, 6 * k : 6 * k + 6]
+                a, beta = np.radians(a), np.radians(beta)
+                e = np.array([np.cos(a), np.sin(a), 0.0])
+                g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+                xi = ((p_x - s_x) * g_z - (p_z - s_z) * g_x) / (
+                    g_z * np.cos(beta) - g_x * np.sin(beta)
+                )
+                out[c, f, :, k] = -(y[c, f, :, k] - xi)
     return out
 
 
-def _rig_sign(*args: Any) -> NDArray[np.float64]:
-    return _rig(*args, sign=-1.0)
+def rig_residuals__inverted_rig_pose(camera_params, T_cam_world, rig_points, T_world_rig, readings):
+    """The inverse of T_world_rig used to move the rig points."""
+    cp = np.asarray(camera_params, dtype=float)
+    T_cw = np.asarray(T_cam_world, dtype=float)
+    p = np.asarray(rig_points, dtype=float)
+    T_wr = np.asarray(T_world_rig, dtype=float)
+    y = np.asarray(readings, dtype=float)
+    out = np.empty_like(y)
+    for f in range(T_wr.shape[0]):
+        T = np.linalg.inv(T_wr[f])
+        u = p @ T[:3, :3].T + T[:3, 3]
+        for c in range(cp.shape[0]):
+            M = T_cw[c]
+            b = u @ M[:3, :3].T + M[:3, 3]
+            for k in range(2):
+                a, beta, s_x, s_z, p_x, p_z = cp[c, 6 * k : 6 * k + 6]
+                a, beta = np.radians(a), np.radians(beta)
+                e = np.array([np.cos(a), np.sin(a), 0.0])
+                g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+                xi = ((p_x - s_x) * g_z - (p_z - s_z) * g_x) / (
+                    g_z * np.cos(beta) - g_x * np.sin(beta)
+                )
+                out[c, f, :, k] = y[c, f, :, k] - xi
+    return out
 
 
-def _rig_invert_rig(*args: Any) -> NDArray[np.float64]:
-    return _rig(*args, invert_rig=True)
+def rig_residuals__inverted_camera_pose(
+    camera_params, T_cam_world, rig_points, T_world_rig, readings
+):
+    """The inverse of T_cam_world used to move the beacons into the camera."""
+    cp = np.asarray(camera_params, dtype=float)
+    T_cw = np.asarray(T_cam_world, dtype=float)
+    p = np.asarray(rig_points, dtype=float)
+    T_wr = np.asarray(T_world_rig, dtype=float)
+    y = np.asarray(readings, dtype=float)
+    out = np.empty_like(y)
+    for f in range(T_wr.shape[0]):
+        T = T_wr[f]
+        u = p @ T[:3, :3].T + T[:3, 3]
+        for c in range(cp.shape[0]):
+            M = np.linalg.inv(T_cw[c])
+            b = u @ M[:3, :3].T + M[:3, 3]
+            for k in range(2):
+                a, beta, s_x, s_z, p_x, p_z = cp[c, 6 * k : 6 * k + 6]
+                a, beta = np.radians(a), np.radians(beta)
+                e = np.array([np.cos(a), np.sin(a), 0.0])
+                g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+                xi = ((p_x - s_x) * g_z - (p_z - s_z) * g_x) / (
+                    g_z * np.cos(beta) - g_x * np.sin(beta)
+                )
+                out[c, f, :, k] = y[c, f, :, k] - xi
+    return out
 
 
-def _rig_invert_cam(*args: Any) -> NDArray[np.float64]:
-    return _rig(*args, invert_cam=True)
+def rig_residuals__no_rig_pose(camera_params, T_cam_world, rig_points, T_world_rig, readings):
+    """The rig points used as world points, without the frame's pose."""
+    cp = np.asarray(camera_params, dtype=float)
+    T_cw = np.asarray(T_cam_world, dtype=float)
+    p = np.asarray(rig_points, dtype=float)
+    T_wr = np.asarray(T_world_rig, dtype=float)
+    y = np.asarray(readings, dtype=float)
+    out = np.empty_like(y)
+    for f in range(T_wr.shape[0]):
+        u = p
+        for c in range(cp.shape[0]):
+            M = T_cw[c]
+            b = u @ M[:3, :3].T + M[:3, 3]
+            for k in range(2):
+                a, beta, s_x, s_z, p_x, p_z = cp[c, 6 * k : 6 * k + 6]
+                a, beta = np.radians(a), np.radians(beta)
+                e = np.array([np.cos(a), np.sin(a), 0.0])
+                g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+                xi = ((p_x - s_x) * g_z - (p_z - s_z) * g_x) / (
+                    g_z * np.cos(beta) - g_x * np.sin(beta)
+                )
+                out[c, f, :, k] = y[c, f, :, k] - xi
+    return out
 
 
-def _rig_no_rig_pose(*args: Any) -> NDArray[np.float64]:
-    return _rig(*args, no_rig=True)
-
-
-# ------------------------------------------------------------------------- catalogue
-MISTAKES: tuple[Mistake, ...] = (
-    Mistake(
-        "sensor_reading",
-        "wrong_sign",
-        "your readings have the wrong sign: the image through a slit is inverted, so "
-        "xi = delta - f g_x / g_z for beta = 0 (a beacon to the right reads to the left)",
-        _reading_sign,
-    ),
-    Mistake(
-        "sensor_reading",
-        "degrees_as_radians",
-        "your answer is what np.cos(alpha) with alpha in degrees gives: convert the "
-        "angles with np.radians first",
-        _reading_degrees,
-    ),
-    Mistake(
-        "sensor_reading",
-        "ignored_beta",
-        "your answer ignores the tilt beta: with a tilted sensor the denominator is "
-        "g_z cos(beta) - g_x sin(beta), not g_z",
-        _reading_no_beta,
-    ),
-    Mistake(
-        "sensor_reading",
-        "f_is_p_z",
-        "you used f = p_z: the focal length is the slit-to-sensor distance, p_z - s_z",
-        _reading_f_from_mount,
-    ),
-    Mistake(
-        "sensor_reading",
-        "not_relative_to_slit",
-        "you projected the beacon from the camera's origin: the ray goes through the "
-        "slit, so use g = (b . e - p_x, b_z - p_z)",
-        _reading_not_relative,
-    ),
-    Mistake(
-        "sensor_reading",
-        "delta_sign",
-        "your delta has the wrong sign: delta = p_x - s_x (slit minus sensor centre)",
-        _reading_delta_sign,
-    ),
-    Mistake(
-        "true_value_candidates",
-        "relative_to_estimate",
-        "you took the percentage of the ideal value (ideal * (1 +- e)): the talk's "
-        "% error is relative to the TRUE value, |ideal - true| / |true|, so "
-        "true = ideal / (1 +- e)",
-        _cand_relative_to_estimate,
-    ),
-    Mistake(
-        "true_value_candidates",
-        "percent_not_divided",
-        "you used the percentage as a fraction: divide it by 100 first",
-        _cand_no_hundred,
-    ),
-    Mistake(
-        "true_value_candidates",
-        "one_candidate",
-        "you returned one candidate per value: |ideal - true| = e |true| has two "
-        "solutions, true above or below the ideal value; return both, shape (N, 2)",
-        _cand_one_only,
-    ),
-    Mistake(
-        "reading_jacobian",
-        "per_radian",
-        "your alpha and beta columns are 57.3 times too large: they are per radian; "
-        "the parameters are in degrees, so multiply by pi / 180",
-        _jac_per_radian,
-    ),
-    Mistake(
-        "reading_jacobian",
-        "held_denominator",
-        "you differentiated only the numerator: D = g_z cos(beta) - g_x sin(beta) "
-        "depends on beta, p_x and p_z too (quotient rule: (dN - xi dD) / D)",
-        _jac_hold_denominator,
-    ),
-    Mistake(
-        "reading_jacobian",
-        "s_sign",
-        "your s_x and s_z columns have the wrong sign: delta = p_x - s_x and "
-        "f = p_z - s_z decrease when the sensor moves",
-        _jac_s_sign,
-    ),
-    Mistake(
-        "reading_jacobian",
-        "forward_difference",
-        "this looks like a forward difference with a large step (1e-3): use the "
-        "analytic derivative (or central differences with a step near 1e-6)",
-        _jac_forward_difference,
-    ),
-    Mistake(
-        "calibrate_sensor",
-        "one_step",
-        "you stopped after one correction: GLSDC repeats simulate, compare, "
-        "linearise, correct until the readings stop changing",
-        _cal_one_step,
-    ),
-    Mistake(
-        "calibrate_sensor",
-        "frozen_jacobian",
-        "your answer is what a Jacobian computed once at the start gives: "
-        "re-linearise, H = d y_hat / dx at the current x, in every iteration",
-        _cal_frozen_jacobian,
-    ),
-    Mistake(
-        "calibrate_sensor",
-        "wrong_sign",
-        "you moved away from the data: dy = y_measured - y_model and x = x + dx "
-        "(or, with r = model - measured, x = x - dx)",
-        _cal_sign,
-    ),
-    Mistake(
-        "parameter_correlation",
-        "information_matrix",
-        "you took the correlation of H^T W H: the covariance is its INVERSE, (H^T W H)^-1",
-        _corr_information,
-    ),
-    Mistake(
-        "parameter_correlation",
-        "unweighted",
-        "you left out the weights: the covariance is (H^T W H)^-1 with W = diag(weights)",
-        _corr_unweighted,
-    ),
-    Mistake(
-        "parameter_correlation",
-        "covariance",
-        "you returned the covariance: divide C_ij by sigma_i sigma_j, sigma_i = sqrt(C_ii)",
-        _corr_covariance,
-    ),
-    Mistake(
-        "parameter_correlation",
-        "variances",
-        "you divided by the variances C_ii C_jj: divide by the standard deviations, "
-        "sqrt(C_ii C_jj)",
-        _corr_variances,
-    ),
-    Mistake(
-        "reading_plane",
-        "not_unit",
-        "your normals are not unit vectors: divide n (and so c) by |n|",
-        _plane_not_unit,
-    ),
-    Mistake(
-        "reading_plane",
-        "through_centre",
-        "every plane of yours goes through the sensor centre: the plane of reading xi "
-        "goes through the sensor point S + xi d",
-        _plane_through_centre,
-    ),
-    Mistake(
-        "reading_plane",
-        "ignored_beta",
-        "your sensor point ignores the tilt: d = cos(beta) e + sin(beta) e_z",
-        _plane_no_beta,
-    ),
-    Mistake(
-        "reading_plane",
-        "normal_along_slit",
-        "your plane contains the sensor axis instead of the slit: the normal is "
-        "e_perp x (S + xi d - P), perpendicular to the slit e_perp",
-        _plane_slit_normal,
-    ),
-    Mistake(
-        "reading_plane",
-        "c_sign",
-        "your offset has the wrong sign: the slit point P is on the plane, so "
-        "n . P + c = 0, c = -n . P",
-        _plane_c_sign,
-    ),
-    Mistake(
-        "triangulate_from_planes",
-        "first_three",
-        "you used only the first three planes: with more (and noisy) planes solve all "
-        "of them in least squares (np.linalg.lstsq)",
-        _tri_first_three,
-    ),
-    Mistake(
-        "triangulate_from_planes",
-        "not_normalised",
-        "you did not scale the planes to unit normals: n . x + c is a distance only "
-        "when |n| = 1, otherwise bigger-scaled planes weigh more",
-        _tri_not_normalised,
-    ),
-    Mistake(
-        "triangulate_from_planes",
-        "c_sign",
-        "you solved N x = c: the planes say n . x + c = 0, so N x = -c",
-        _tri_c_sign,
-    ),
-    Mistake(
-        "rig_residuals",
-        "predicted_minus_observed",
-        "your residuals are model minus measurement: this lab (like labkit) uses "
-        "measured minus modelled readings, y - y_hat",
-        _rig_sign,
-    ),
-    Mistake(
-        "rig_residuals",
-        "inverted_rig_pose",
-        "you used the inverse of T_world_rig: it maps rig points into the world, u = R p + t",
-        _rig_invert_rig,
-    ),
-    Mistake(
-        "rig_residuals",
-        "inverted_camera_pose",
-        "you used the inverse of T_cam_world: it maps world points into the camera, b = R u + t",
-        _rig_invert_cam,
-    ),
-    Mistake(
-        "rig_residuals",
-        "no_rig_pose",
-        "you used the rig points as world points: move them with the frame's T_world_rig first",
-        _rig_no_rig_pose,
-    ),
-)
-
-
-def mistakes_for(exercise: str) -> tuple[Mistake, ...]:
-    """Return the catalogued mistakes of one exercise.
-
-    Examples
-    --------
-    >>> [m.name for m in mistakes_for("triangulate_from_planes")]
-    ['first_three', 'not_normalised', 'c_sign']
-    """
-    return tuple(m for m in MISTAKES if m.exercise == exercise)
+def rig_residuals__R_not_transposed(camera_params, T_cam_world, rig_points, T_world_rig, readings):
+    """The rig points turned with u = p @ R + t instead of p @ R.T + t."""
+    cp = np.asarray(camera_params, dtype=float)
+    T_cw = np.asarray(T_cam_world, dtype=float)
+    p = np.asarray(rig_points, dtype=float)
+    T_wr = np.asarray(T_world_rig, dtype=float)
+    y = np.asarray(readings, dtype=float)
+    out = np.empty_like(y)
+    for f in range(T_wr.shape[0]):
+        T = T_wr[f]
+        u = p @ T[:3, :3] + T[:3, 3]
+        for c in range(cp.shape[0]):
+            M = T_cw[c]
+            b = u @ M[:3, :3].T + M[:3, 3]
+            for k in range(2):
+                a, beta, s_x, s_z, p_x, p_z = cp[c, 6 * k : 6 * k + 6]
+                a, beta = np.radians(a), np.radians(beta)
+                e = np.array([np.cos(a), np.sin(a), 0.0])
+                g_x, g_z = b @ e - p_x, b[:, 2] - p_z
+                xi = ((p_x - s_x) * g_z - (p_z - s_z) * g_x) / (
+                    g_z * np.cos(beta) - g_x * np.sin(beta)
+                )
+                out[c, f, :, k] = y[c, f, :, k] - xi
+    return out

@@ -1,7 +1,8 @@
 """Lab 06 (a motion-capture camera with linear sensors): the exercises' specification.
 
-References (the library's own functions), public and hidden cases, comparisons that name
-the catalogued mistakes (:mod:`labkit.exercises.lab06.mistakes`), hints and banned calls.
+References (the library's own functions), public and hidden cases, comparisons, hints,
+banned calls and the catalogue of typical mistakes (:mod:`labkit.exercises.lab06.mistakes`),
+which the feedback recognises and names.
 The scene is :mod:`labkit.exercises.lab06.scene`. A sensor is passed as its ``(6,)``
 parameters ``[alpha, beta, s_x, s_z, p_x, p_z]`` (degrees, inches).
 """
@@ -18,7 +19,7 @@ from labkit.calib.glsdc import covariance_from_jacobian, parameter_std
 from labkit.calib.linear_sensor import calibrate_linear_camera, triangulate_planes
 from labkit.calib.mocap_system import MocapSystem, initialize_system, system_residuals
 from labkit.diagnostics.percent import true_value_candidates
-from labkit.exercises.lab06.mistakes import mistakes_for
+from labkit.exercises.lab06 import mistakes as m
 from labkit.exercises.lab06.scene import (
     BEACONS_CAM,
     IDEAL,
@@ -30,7 +31,7 @@ from labkit.exercises.lab06.scene import (
     make_sensor,
 )
 from labkit.geometry import RigidTransform
-from labkit.labformat import Case, Exercise, Lab, Outcome, compare_outputs
+from labkit.labformat import Case, Exercise, Lab, Mistake, Outcome, compare_outputs
 from labkit.models.linear_sensor import LinearSensor, LinearSensorCamera
 
 __all__ = [
@@ -116,27 +117,6 @@ def rig_residuals_reference(
 
 
 # ------------------------------------------------------------------------- comparisons
-def _diagnosed(exercise: str, base: Compare) -> Compare:
-    """Wrap ``base``: on failure, name the catalogued mistake the answer matches."""
-    catalogue = mistakes_for(exercise)
-
-    def compare(got: Any, expected: Any, case: Case) -> Outcome:
-        out = base(got, expected, case)
-        if out.passed:
-            return out
-        for m in catalogue:
-            try:
-                with np.errstate(all="ignore"):
-                    wrong = m.fn(*case.args, **dict(case.kwargs))
-                if base(got, wrong, case).passed:
-                    return Outcome(False, f"{out.message}. Likely cause: {m.says}")
-            except Exception:  # noqa: BLE001, S112 - a mistake that cannot run says nothing
-                continue
-        return out
-
-    return compare
-
-
 def _tolerance(rtol: float, atol: float) -> Compare:
     def compare(got: Any, expected: Any, case: Case) -> Outcome:
         return compare_outputs(got, expected, rtol=rtol, atol=atol)
@@ -164,7 +144,16 @@ def _candidates_compare(got: Any, expected: Any, case: Case) -> Outcome:
         return Outcome(False, msg)
     if exp.ndim == 2:
         exp, g = np.sort(exp, axis=1), np.sort(g, axis=1)
-    return compare_outputs(g, exp, rtol=1e-10, atol=1e-12)
+    out = compare_outputs(g, exp, rtol=1e-10, atol=1e-12)
+    if out.passed:
+        return out
+    return Outcome(
+        False,
+        out.message + " (either column order is accepted: both were sorted row by row "
+        "before comparing, so the elements quoted are the smaller and the larger candidate)",
+        diagnosis=out.diagnosis,
+        kind=out.kind,
+    )
 
 
 def _planes_compare(got: Any, expected: Any, case: Case) -> Outcome:
@@ -173,12 +162,18 @@ def _planes_compare(got: Any, expected: Any, case: Case) -> Outcome:
     g, msg = _as_array(got, exp.shape)
     if g is None:
         return Outcome(False, msg)
-    flip = np.sign(np.sum(g * exp, axis=1))
+    flip = np.sign(np.sum(g[:, :3] * exp[:, :3], axis=1))
     flip[flip == 0] = 1.0
     out = compare_outputs(g * flip[:, None], exp, rtol=1e-9, atol=1e-11)
     if out.passed:
         return out
-    return Outcome(False, out.message + " (compared after matching each plane's sign)")
+    return Outcome(
+        False,
+        out.message + " (either sign of a plane is accepted: each row was compared after "
+        "turning its normal towards the expected one; columns 0-2 are n, column 3 is c)",
+        diagnosis=out.diagnosis,
+        kind=out.kind,
+    )
 
 
 def _calibration_compare(got: Any, expected: Any, case: Case) -> Outcome:
@@ -204,6 +199,8 @@ def _calibration_compare(got: Any, expected: Any, case: Case) -> Outcome:
             False,
             f"parameter {j} ({name}): expected {exp[j]:.10g}, got {g[j]:.10g} "
             f"(its standard deviation from these data: {sd[j]:.2g})",
+            diagnosis=f"parameter {name} is not at the least-squares minimum",
+            kind="values",
         )
     return Outcome(True)
 
@@ -236,10 +233,16 @@ def _reading_public() -> Sequence[Case]:
 
 
 def _reading_hidden(rng: np.random.Generator) -> Sequence[Case]:
-    out = [Case(args=(make_sensor(rng, bias=2.0), make_beacons_cam(rng, n))) for n in (1, 12)]
+    out = [
+        Case(
+            args=(make_sensor(rng, bias=2.0), make_beacons_cam(rng, n)),
+            category="a random sensor, one beacon" if n == 1 else "a random sensor, many beacons",
+        )
+        for n in (1, 12)
+    ]
     tilted = make_sensor(rng)
     tilted[1] = rng.choice([-1.0, 1.0]) * rng.uniform(3.0, 8.0)
-    out.append(Case(args=(tilted, make_beacons_cam(rng, 9)), label="strongly tilted sensor"))
+    out.append(Case(args=(tilted, make_beacons_cam(rng, 9)), category="a strongly tilted sensor"))
     return out
 
 
@@ -277,7 +280,12 @@ def _cand_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for n in (1, int(rng.integers(3, 9))):
         ideal = rng.choice([-1.0, 1.0], size=n) * rng.uniform(0.05, 100.0, size=n)
-        out.append(Case(args=(ideal, rng.uniform(0.1, 40.0, size=n))))
+        out.append(
+            Case(
+                args=(ideal, rng.uniform(0.1, 40.0, size=n)),
+                category="one value" if n == 1 else "several values of either sign",
+            )
+        )
     return out
 
 
@@ -299,8 +307,8 @@ def _jac_hidden(rng: np.random.Generator) -> Sequence[Case]:
     tilted = make_sensor(rng)
     tilted[1] = rng.uniform(2.0, 6.0)
     return [
-        Case(args=(make_sensor(rng), make_beacons_cam(rng, 5))),
-        Case(args=(tilted, make_beacons_cam(rng, 10))),
+        Case(args=(make_sensor(rng), make_beacons_cam(rng, 5)), category="a random sensor"),
+        Case(args=(tilted, make_beacons_cam(rng, 10)), category="a tilted sensor"),
     ]
 
 
@@ -315,7 +323,7 @@ def _cal_case(
     y = LinearSensor.from_params(sensor).measure(pts)
     if noise and rng is not None:
         y = y + rng.normal(scale=noise, size=y.shape)
-    return Case(args=(pts, y, start))
+    return Case(args=(pts, y, start), category=f"noise {noise / NOISE_SIGMA:g} x the talk's sigma")
 
 
 def _cal_public() -> Sequence[Case]:
@@ -361,8 +369,11 @@ def _corr_hidden(rng: np.random.Generator) -> Sequence[Case]:
     m = int(rng.integers(8, 30))
     H = rng.normal(size=(m, 3)) * rng.uniform(0.5, 3.0, size=3)
     return [
-        Case(args=(J, rng.uniform(0.5, 2.0, size=12))),
-        Case(args=(H, rng.uniform(0.1, 5.0, size=m))),
+        Case(
+            args=(J, rng.uniform(0.5, 2.0, size=12)),
+            category="a sensor's Jacobian, unequal weights",
+        ),
+        Case(args=(H, rng.uniform(0.1, 5.0, size=m)), category="a random H, unequal weights"),
     ]
 
 
@@ -385,7 +396,12 @@ def _plane_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for n in (1, 7):
         s = make_sensor(rng, bias=2.0)
-        out.append(Case(args=(s, rng.uniform(-0.6, 0.6, size=n))))
+        out.append(
+            Case(
+                args=(s, rng.uniform(-0.6, 0.6, size=n)),
+                category="a random sensor, " + ("one reading" if n == 1 else "several readings"),
+            )
+        )
     return out
 
 
@@ -424,14 +440,18 @@ def _tri_hidden(rng: np.random.Generator) -> Sequence[Case]:
     system = make_rig_system(int(rng.integers(0, 1000)), n_frames=3)
     return [
         Case(
-            args=(_planes_of(system, int(rng.integers(3)), int(rng.integers(8)), 0.0, None, False),)
+            args=(
+                _planes_of(system, int(rng.integers(3)), int(rng.integers(8)), 0.0, None, False),
+            ),
+            category="exact planes of every camera",
         ),
         Case(
             args=(
                 _planes_of(
                     system, int(rng.integers(3)), int(rng.integers(8)), 10 * NOISE_SIGMA, rng, True
                 ),
-            )
+            ),
+            category="noisy planes, each scaled by a random factor",
         ),
     ]
 
@@ -474,7 +494,12 @@ def _rig_hidden(rng: np.random.Generator) -> Sequence[Case]:
         n_frames=int(rng.integers(2, 5)),
     )
     y = system.measure()
-    return [Case(args=_rig_args(system, y + rng.normal(scale=NOISE_SIGMA, size=y.shape)))]
+    return [
+        Case(
+            args=_rig_args(system, y + rng.normal(scale=NOISE_SIGMA, size=y.shape)),
+            category="a random rig system, noisy readings",
+        )
+    ]
 
 
 # --------------------------------------------------------------------------------- LAB
@@ -482,6 +507,18 @@ LAB = Lab(
     number="06",
     name="linear_sensor_camera",
     title="A motion-capture camera with linear sensors: the model, GLSDC, identifiability",
+    summary="A camera made of two 1-D sensors behind slits: derive its projection, calibrate "
+    "it by GLSDC, see why some parameters are poorly determined, then calibrate and use a "
+    "multi-camera motion-capture rig.",
+    minutes=120,
+    prerequisites=("Lab 01 (GLSDC, differential correction)", "Lab 00 (poses, projection)"),
+    objectives=(
+        "derive and code the reading of a linear sensor from the ray geometry",
+        "recover a talk's true values from its table of percent errors",
+        "calibrate a sensor by GLSDC with an analytic Jacobian, with sigmas and correlations",
+        "explain which parameter combinations the data determine (correlations near 1)",
+        "triangulate a beacon from reading planes and compute a rig's residuals",
+    ),
     exercises=(
         Exercise(
             name="sensor_reading",
@@ -490,7 +527,8 @@ LAB = Lab(
             reference=sensor_reading_reference,
             public_cases=_reading_public,
             hidden_cases=_reading_hidden,
-            compare=_diagnosed("sensor_reading", _tolerance(1e-10, 1e-12)),
+            rtol=1e-10,
+            atol=1e-12,
             banned=("labkit.models.linear_sensor.LinearSensor.measure",),
             hints=(
                 "Work in the sensor's section: a camera-frame point b has coordinates "
@@ -506,6 +544,65 @@ LAB = Lab(
                 "Every later step - calibration, planes, triangulation - is built on this "
                 "one formula, which the talk's slide 8 showed only as an image."
             ),
+            mistakes=(
+                Mistake(
+                    "wrong_sign",
+                    m.sensor_reading__wrong_sign,
+                    names=("inverted",),
+                    explain="Every reading has the wrong sign: the image through a slit is "
+                    "inverted, xi = delta - f g_x / g_z for beta = 0 (a beacon to the right "
+                    "reads to the left).",
+                ),
+                Mistake(
+                    "degrees",
+                    m.sensor_reading__degrees,
+                    names=("np.radians",),
+                    explain="This is what np.cos(alpha) with alpha in degrees gives: convert "
+                    "the angles with np.radians first.",
+                ),
+                Mistake(
+                    "ignored_beta",
+                    m.sensor_reading__ignored_beta,
+                    names=("tilt",),
+                    explain="This ignores the tilt beta: with a tilted sensor the denominator "
+                    "is g_z cos(beta) - g_x sin(beta), not g_z.",
+                ),
+                Mistake(
+                    "f_is_p_z",
+                    m.sensor_reading__f_is_p_z,
+                    names=("p_z - s_z",),
+                    explain="This uses f = p_z: the focal length is the slit-to-sensor "
+                    "distance, p_z - s_z.",
+                ),
+                Mistake(
+                    "not_relative",
+                    m.sensor_reading__not_relative,
+                    names=("slit",),
+                    explain="This projects the beacon from the camera's origin: the ray goes "
+                    "through the slit, g = (b . e - p_x, b_z - p_z).",
+                ),
+                Mistake(
+                    "delta_sign",
+                    m.sensor_reading__delta_sign,
+                    names=("p_x - s_x",),
+                    explain="Your delta has the wrong sign: delta = p_x - s_x (slit minus "
+                    "sensor centre).",
+                ),
+                Mistake(
+                    "denominator_sign",
+                    m.sensor_reading__denominator_sign,
+                    names=("denominator",),
+                    explain="The tilt term of your denominator has the wrong sign: it is "
+                    "g_z cos(beta) - g_x sin(beta).",
+                ),
+                Mistake(
+                    "e_perp",
+                    m.sensor_reading__e_perp,
+                    names=("along e",),
+                    explain="This measures the beacon along e_perp: the sensor's section "
+                    "coordinate is b . e, along e = (cos alpha, sin alpha, 0).",
+                ),
+            ),
         ),
         Exercise(
             name="true_value_candidates",
@@ -514,14 +611,39 @@ LAB = Lab(
             reference=true_value_candidates,
             public_cases=_cand_public,
             hidden_cases=_cand_hidden,
-            compare=_diagnosed("true_value_candidates", _candidates_compare),
+            compare=_candidates_compare,
             hints=(
                 "The talk's % error is |ideal - true| / |true| * 100: relative to the truth.",
-                "With e = percent / 100, |ideal - true| = e |true| gives ideal = true (1 + e) "
-                "or true (1 - e).",
-                "Return np.column_stack([ideal / (1 + e), ideal / (1 - e)]).",
+                "With eps = percent / 100, |ideal - true| = eps |true| gives ideal = "
+                "true (1 + eps) or true (1 - eps).",
+                "Return np.column_stack([ideal / (1 + eps), ideal / (1 - eps)]) (either "
+                "column order is accepted).",
             ),
             why="Published tables often hide the numbers you need in plain sight.",
+            mistakes=(
+                Mistake(
+                    "relative_to_ideal",
+                    m.true_value_candidates__relative_to_ideal,
+                    names=("relative to the true",),
+                    explain="This takes the percentage of the ideal value, ideal (1 -+ eps): "
+                    "the talk's % error is relative to the true value, |ideal - true| / "
+                    "|true|, so true = ideal / (1 +- eps).",
+                ),
+                Mistake(
+                    "percent_not_divided",
+                    m.true_value_candidates__percent_not_divided,
+                    names=("100",),
+                    explain="This uses the percentage as a fraction: divide it by 100 first.",
+                ),
+                Mistake(
+                    "one_candidate",
+                    m.true_value_candidates__one_candidate,
+                    names=("both",),
+                    explain="This is one candidate per value: |ideal - true| = eps |true| has "
+                    "two solutions, true above or below the ideal value; return both, (N, 2).",
+                ),
+                Mistake("other_order", m.true_value_candidates__other_order, loses_points=False),
+            ),
         ),
         Exercise(
             name="reading_jacobian",
@@ -530,7 +652,8 @@ LAB = Lab(
             reference=reading_jacobian_reference,
             public_cases=_jac_public,
             hidden_cases=_jac_hidden,
-            compare=_diagnosed("reading_jacobian", _tolerance(1e-6, 1e-9)),
+            rtol=1e-6,
+            atol=1e-9,
             banned=(
                 "labkit.models.linear_sensor.LinearSensor.params_jacobian",
                 "labkit.calib.glsdc.numerical_jacobian",
@@ -544,6 +667,51 @@ LAB = Lab(
                 "derivatives by np.pi / 180. Check against central differences.",
             ),
             why="GLSDC needs H = d y_hat / dx; an exact H converges fast and gives honest sigmas.",
+            mistakes=(
+                Mistake(
+                    "per_radian",
+                    m.reading_jacobian__per_radian,
+                    names=("per radian",),
+                    explain="Your alpha and beta columns are per radian, 57.3 times too "
+                    "large: the parameters are in degrees, so multiply by pi / 180.",
+                ),
+                Mistake(
+                    "deg_factor_inverted",
+                    m.reading_jacobian__deg_factor_inverted,
+                    names=("pi / 180",),
+                    explain="Your alpha and beta columns were multiplied by 180 / pi: a "
+                    "derivative per degree is the one per radian times pi / 180.",
+                ),
+                Mistake(
+                    "held_denominator",
+                    m.reading_jacobian__held_denominator,
+                    names=("quotient rule",),
+                    explain="This differentiates only the numerator: D = g_z cos(beta) - g_x "
+                    "sin(beta) depends on beta, p_x and p_z too (quotient rule: (dN - xi dD) "
+                    "/ D).",
+                ),
+                Mistake(
+                    "s_sign",
+                    m.reading_jacobian__s_sign,
+                    names=("s_x and s_z",),
+                    explain="Your s_x and s_z columns have the wrong sign: delta = p_x - s_x "
+                    "and f = p_z - s_z decrease when the sensor moves.",
+                ),
+                Mistake(
+                    "sx_sign",
+                    m.reading_jacobian__sx_sign,
+                    names=("s_x",),
+                    explain="Your s_x column has the wrong sign: delta = p_x - s_x, so "
+                    "d delta / d s_x = -1.",
+                ),
+                Mistake(
+                    "forward_difference",
+                    m.reading_jacobian__forward_difference,
+                    names=("forward difference",),
+                    explain="This looks like a forward difference with a large step: use the "
+                    "analytic derivative (or central differences with a step near 1e-6).",
+                ),
+            ),
         ),
         Exercise(
             name="calibrate_sensor",
@@ -552,7 +720,7 @@ LAB = Lab(
             reference=calibrate_sensor_reference,
             public_cases=_cal_public,
             hidden_cases=_cal_hidden,
-            compare=_diagnosed("calibrate_sensor", _calibration_compare),
+            compare=_calibration_compare,
             banned=(
                 "labkit.calib.glsdc.glsdc",
                 "labkit.calib.linear_sensor.calibrate_linear_camera",
@@ -573,6 +741,36 @@ LAB = Lab(
                 "without inverting anything; with equal weights it is np.linalg.lstsq(H, dy).",
             ),
             why="This is the talk's calibration: from the ideal camera to the true one.",
+            mistakes=(
+                Mistake(
+                    "one_step",
+                    m.calibrate_sensor__one_step,
+                    names=("one correction",),
+                    explain="This stopped after one correction: GLSDC repeats simulate, "
+                    "compare, linearise, correct until the readings stop changing.",
+                ),
+                Mistake(
+                    "frozen_jacobian",
+                    m.calibrate_sensor__frozen_jacobian,
+                    names=("re-linearise",),
+                    explain="This is what a Jacobian computed once at the start gives: "
+                    "re-linearise, H = d y_hat / dx at the current x, in every iteration.",
+                ),
+                Mistake(
+                    "wrong_sign",
+                    m.calibrate_sensor__wrong_sign,
+                    names=("dy = measured - modelled",),
+                    explain="This moves away from the data: dy = measured - modelled and "
+                    "x = x + dx (or, with dy = modelled - measured, x = x - dx).",
+                    note="Run to its end, the loop's parameters run away and the library's "
+                    "sensor raises: its message names the same fix.",
+                ),
+                Mistake(
+                    "in_place_start",
+                    m.calibrate_sensor__in_place_start,
+                    names=("in place", "`start`"),
+                ),
+            ),
         ),
         Exercise(
             name="parameter_correlation",
@@ -581,7 +779,8 @@ LAB = Lab(
             reference=parameter_correlation_reference,
             public_cases=_corr_public,
             hidden_cases=_corr_hidden,
-            compare=_diagnosed("parameter_correlation", _tolerance(1e-7, 1e-9)),
+            rtol=1e-7,
+            atol=1e-9,
             banned=("numpy.corrcoef", "labkit.diagnostics.uncertainty.correlation_from_covariance"),
             hints=(
                 "The covariance of the estimate is C = (H^T W H)^-1 with W = diag(weights).",
@@ -591,6 +790,58 @@ LAB = Lab(
                 "return C / np.outer(s, s).",
             ),
             why="A correlation near 1 means the data see only a combination of two parameters.",
+            mistakes=(
+                Mistake(
+                    "information_matrix",
+                    m.parameter_correlation__information_matrix,
+                    names=("inverse",),
+                    explain="This is the correlation of H^T W H: the covariance is its "
+                    "inverse, (H^T W H)^-1.",
+                ),
+                Mistake(
+                    "unweighted",
+                    m.parameter_correlation__unweighted,
+                    names=("weights",),
+                    explain="This leaves out the weights: the covariance is (H^T W H)^-1 with "
+                    "W = diag(weights).",
+                ),
+                Mistake(
+                    "sqrt_weights",
+                    m.parameter_correlation__sqrt_weights,
+                    names=("sqrt",),
+                    explain="This uses sqrt(weights) in W: the weights are already 1 / "
+                    "sigma^2, W = diag(weights) (the square root belongs to row scaling, "
+                    "sqrt(w) H).",
+                ),
+                Mistake(
+                    "covariance",
+                    m.parameter_correlation__covariance,
+                    names=("standard deviations",),
+                    explain="This is the covariance: divide C_ij by the standard deviations "
+                    "sigma_i sigma_j, sigma_i = sqrt(C_ii).",
+                ),
+                Mistake(
+                    "variances",
+                    m.parameter_correlation__variances,
+                    names=("standard deviations",),
+                    explain="This divides by the variances C_ii C_jj: divide by the standard "
+                    "deviations, sqrt(C_ii C_jj).",
+                ),
+                Mistake(
+                    "rows_only",
+                    m.parameter_correlation__rows_only,
+                    names=("sigma_i sigma_j",),
+                    explain="This divides each row by its own variance only: rho_ij = C_ij / "
+                    "(sigma_i sigma_j), symmetric, with ones on the diagonal.",
+                ),
+                Mistake(
+                    "absolute",
+                    m.parameter_correlation__absolute,
+                    names=("sign",),
+                    explain="These are the absolute values: a correlation keeps its sign "
+                    "(negative: one parameter up, the other down).",
+                ),
+            ),
         ),
         Exercise(
             name="reading_plane",
@@ -599,7 +850,7 @@ LAB = Lab(
             reference=reading_plane_reference,
             public_cases=_plane_public,
             hidden_cases=_plane_hidden,
-            compare=_diagnosed("reading_plane", _planes_compare),
+            compare=_planes_compare,
             banned=("labkit.models.linear_sensor.LinearSensor.reading_plane",),
             hints=(
                 "The plane contains the slit line (through P = p_x e + p_z e_z, along "
@@ -611,6 +862,41 @@ LAB = Lab(
                 "row is accepted).",
             ),
             why="A reading does not locate a beacon on a line, as a pixel does, but on a plane.",
+            mistakes=(
+                Mistake(
+                    "not_unit",
+                    m.reading_plane__not_unit,
+                    names=("unit",),
+                    explain="Your normals are not unit vectors: divide n (and so c) by |n|.",
+                ),
+                Mistake(
+                    "through_centre",
+                    m.reading_plane__through_centre,
+                    names=("S + xi d",),
+                    explain="Every plane of yours goes through the sensor centre: the plane "
+                    "of reading xi goes through the sensor point S + xi d.",
+                ),
+                Mistake(
+                    "ignored_beta",
+                    m.reading_plane__ignored_beta,
+                    names=("tilt",),
+                    explain="Your sensor point ignores the tilt: d = cos(beta) e + sin(beta) e_z.",
+                ),
+                Mistake(
+                    "normal_along_slit",
+                    m.reading_plane__normal_along_slit,
+                    names=("e_perp",),
+                    explain="Your plane contains the sensor axis instead of the slit: the "
+                    "normal is e_perp x (S + xi d - P), perpendicular to the slit e_perp.",
+                ),
+                Mistake(
+                    "c_sign",
+                    m.reading_plane__c_sign,
+                    names=("c = -n . P",),
+                    explain="Your offset has the wrong sign: the slit point P is on the "
+                    "plane, so n . P + c = 0, c = -n . P.",
+                ),
+            ),
         ),
         Exercise(
             name="triangulate_from_planes",
@@ -619,7 +905,8 @@ LAB = Lab(
             reference=triangulate_planes,
             public_cases=_tri_public,
             hidden_cases=_tri_hidden,
-            compare=_diagnosed("triangulate_from_planes", _tolerance(1e-9, 1e-9)),
+            rtol=1e-9,
+            atol=1e-9,
             banned=(
                 "labkit.calib.linear_sensor.triangulate_beacons",
                 "labkit.calib.linear_sensor.triangulate_planes",
@@ -632,6 +919,35 @@ LAB = Lab(
                 "x = np.linalg.lstsq(N, -c, rcond=None)[0] minimises the sum of squared distances.",
             ),
             why="This is what the motion-capture system does hundreds of times a second.",
+            mistakes=(
+                Mistake(
+                    "first_three",
+                    m.triangulate_from_planes__first_three,
+                    names=("first three",),
+                    explain="This uses only the first three planes: with more (and noisy) "
+                    "planes solve all of them in least squares (np.linalg.lstsq).",
+                ),
+                Mistake(
+                    "not_normalised",
+                    m.triangulate_from_planes__not_normalised,
+                    names=("unit normals",),
+                    explain="The planes were not scaled to unit normals: n . x + c is a "
+                    "distance only when |n| = 1, otherwise bigger-scaled planes weigh more.",
+                ),
+                Mistake(
+                    "c_sign",
+                    m.triangulate_from_planes__c_sign,
+                    names=("N x = -c",),
+                    explain="This solves N x = c: the planes say n . x + c = 0, so N x = -c.",
+                ),
+                Mistake(
+                    "whole_row_normalised",
+                    m.triangulate_from_planes__whole_row_normalised,
+                    names=("normal only",),
+                    explain="This scales each whole row (n, c) to length 1: scale by the "
+                    "length of the normal only, |n|, so that n . x + c is a distance.",
+                ),
+            ),
         ),
         Exercise(
             name="rig_residuals",
@@ -640,7 +956,8 @@ LAB = Lab(
             reference=rig_residuals_reference,
             public_cases=_rig_public,
             hidden_cases=_rig_hidden,
-            compare=_diagnosed("rig_residuals", _tolerance(1e-8, 1e-12)),
+            rtol=1e-8,
+            atol=1e-12,
             banned=(
                 "labkit.calib.mocap_system.system_residuals",
                 "labkit.calib.mocap_system.MocapSystem.measure",
@@ -655,6 +972,43 @@ LAB = Lab(
                 "(C, F, K, 2).",
             ),
             why="These residuals are the y - y_hat of the talk's system calibration (slide 17).",
+            mistakes=(
+                Mistake(
+                    "predicted_minus_observed",
+                    m.rig_residuals__predicted_minus_observed,
+                    names=("measured minus modelled",),
+                    explain="These residuals are model minus measurement: this lab (like "
+                    "labkit) uses measured minus modelled readings, y - y_hat.",
+                ),
+                Mistake(
+                    "inverted_rig_pose",
+                    m.rig_residuals__inverted_rig_pose,
+                    names=("T_world_rig",),
+                    explain="This uses the inverse of T_world_rig: it maps rig points into "
+                    "the world, u = R p + t.",
+                ),
+                Mistake(
+                    "inverted_camera_pose",
+                    m.rig_residuals__inverted_camera_pose,
+                    names=("T_cam_world",),
+                    explain="This uses the inverse of T_cam_world: it maps world points into "
+                    "the camera, b = R u + t.",
+                ),
+                Mistake(
+                    "no_rig_pose",
+                    m.rig_residuals__no_rig_pose,
+                    names=("rig points",),
+                    explain="This uses the rig points as world points: move them with the "
+                    "frame's T_world_rig first.",
+                ),
+                Mistake(
+                    "R_not_transposed",
+                    m.rig_residuals__R_not_transposed,
+                    names=("p @ R.T",),
+                    explain="This is what u = p @ R + t gives: with one point per row, R p for "
+                    "every row is p @ R.T, not p @ R.",
+                ),
+            ),
         ),
     ),
 )
