@@ -205,7 +205,7 @@ def fit_ball_reference(points: ArrayLike) -> tuple[NDArray[np.float64], float]:
 
 
 def _stripe_compare(got: Any, expected: Any, case: Case) -> Outcome:
-    """The default comparison; a NaN centre is explained (an empty window at the border)."""
+    """Compare as by default; explain a NaN centre (an empty window at the border)."""
     out = compare_outputs(got, expected, rtol=1e-9, atol=1e-9)
     if out.passed or out.kind != "nan":
         return out
