@@ -1,16 +1,17 @@
-"""Lab 05's scene: the seed's scan protocol on the synthetic bench, the metrology trials, the cases.
+"""Lab 05's scene: the paper's scan on the synthetic bench, the metrology trials, the cases.
 
 The bench itself (camera, stage, galvo mirror, objects) is :mod:`labkit.synthetic.galvo`;
 the estimators are :mod:`labkit.calib.galvo`, :mod:`labkit.calib.surfaces` and
 :mod:`labkit.stripes`. This module holds what the notebook, the cases and the widget share:
 
-- :func:`seed_scan` the seed's protocol (6 voltages x 6 stage positions, 5 mm apart) and
+- :func:`paper_scan` the paper's protocol (6 voltages x 6 stage positions, 5 mm apart) and
   :func:`noisy_pixels` the stripe centres of a scan with extraction noise;
 - :func:`volts_crossing` the voltages whose light sheets sweep over an object;
 - :func:`metrology_trials` repeated calibrations, each measuring a ball at several
   distances and gauge blocks at several laser angles (the paper's Figs. 8 and 11);
 - the random inputs of the exercise cases (``make_*``);
-- :func:`yours_or_library`, so analysis cells run before every exercise is done.
+- :func:`yours_or_library`, so analysis cells run before every exercise is done (the
+  library's own functions answer for an exercise not written yet).
 """
 
 from __future__ import annotations
@@ -55,9 +56,9 @@ __all__ = [
 ]
 
 #: Diameter of the standard ball (mm): one inch, a common grade of ceramic ball (the
-#: seed's value is not legible in our copy).
+#: paper's value is not legible in our copy).
 BALL_DIAMETER = 25.4
-#: Thickness of the front gauge block (mm); the seed's block measured 8.95 mm.
+#: Thickness of the front gauge block (mm); the paper's block measured 8.95 mm.
 GAUGE_THICKNESS = 9.0
 
 
@@ -67,7 +68,7 @@ def paper_scan(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Return the ``(volts, positions)`` of every image of a scan, voltages fastest.
 
-    The seed's protocol by default: six voltages at each of six stage positions.
+    The paper's protocol by default: six voltages at each of six stage positions.
 
     Examples
     --------
@@ -99,7 +100,7 @@ def noisy_pixels(
     Examples
     --------
     >>> from labkit.synthetic.galvo import make_galvo_bench
-    >>> px = noisy_pixels(make_galvo_bench("seed"), [1.0], [0.0])
+    >>> px = noisy_pixels(make_galvo_bench("paper"), [1.0], [0.0])
     >>> px[0].shape
     (120, 2)
     """
@@ -134,8 +135,8 @@ def calibrate_from_pixels(
     Examples
     --------
     >>> from labkit.synthetic.galvo import make_galvo_bench
-    >>> bench = make_galvo_bench("seed")
-    >>> U, s = seed_scan()
+    >>> bench = make_galvo_bench("paper")
+    >>> U, s = paper_scan()
     >>> cal = calibrate_from_pixels(bench, noisy_pixels(bench, U, s), U, s)
     >>> round(cal.volts_per_deg, 9)
     0.958
@@ -153,7 +154,7 @@ def volts_crossing(
     Examples
     --------
     >>> from labkit.synthetic.galvo import make_galvo_bench
-    >>> v = volts_crossing(make_galvo_bench("seed"), [100.0, 60.0, -40.0], 12.7, step=0.5)
+    >>> v = volts_crossing(make_galvo_bench("paper"), [100.0, 60.0, -40.0], 12.7, step=0.5)
     >>> bool(v.min() < -2.0 < v.max())
     True
     """
@@ -179,7 +180,7 @@ def ball_centres(bench: GalvoBench, distances: ArrayLike) -> NDArray[np.float64]
     Examples
     --------
     >>> from labkit.synthetic.galvo import make_galvo_bench
-    >>> bench = make_galvo_bench("seed")
+    >>> bench = make_galvo_bench("paper")
     >>> c = ball_centres(bench, [400.0])
     >>> round(float(np.linalg.norm(c[0] - bench.camera_centre_world)), 6)
     400.0
@@ -199,7 +200,7 @@ def gauge_centres(bench: GalvoBench, xs: ArrayLike, *, z: float = -15.0) -> NDAr
     Examples
     --------
     >>> from labkit.synthetic.galvo import make_galvo_bench
-    >>> gauge_centres(make_galvo_bench("seed"), [50.0, 150.0]).shape
+    >>> gauge_centres(make_galvo_bench("paper"), [50.0, 150.0]).shape
     (2, 3)
     """
     x = np.asarray(xs, float)
@@ -246,7 +247,7 @@ def metrology_trials(
 ) -> MetrologyTrials:
     """Calibrate ``n_trials`` times from noisy stripes; measure a ball and gauge blocks each time.
 
-    Every trial draws new stripe-centre noise (``calib_noise_px``) for the seed's
+    Every trial draws new stripe-centre noise (``calib_noise_px``) for the paper's
     calibration scan, calibrates, then triangulates noisy scans (``scan_noise_px``) of a
     ball (diameter :data:`BALL_DIAMETER`) at each of ``distances`` and of the gauge blocks
     (:data:`GAUGE_THICKNESS`) at each of ``gauge_xs``: the diameter of the fitted sphere,
@@ -260,12 +261,12 @@ def metrology_trials(
     Examples
     --------
     >>> from labkit.synthetic.galvo import make_galvo_bench
-    >>> t = metrology_trials(make_galvo_bench("seed"), 2, np.random.default_rng(0),
+    >>> t = metrology_trials(make_galvo_bench("paper"), 2, np.random.default_rng(0),
     ...                      distances=(400.0,), gauge_xs=(100.0,))
     >>> t.diameter_error.shape, t.thickness_error.shape[0]
     ((2, 1), 2)
     """
-    U, S = seed_scan()
+    U, S = paper_scan()
     exact = [bench.stripe_pixels(u, s) for u, s in zip(U, S, strict=True)]
     r = BALL_DIAMETER / 2
     dist = np.asarray(distances, float)
@@ -482,8 +483,60 @@ def make_laser_normals(
 
 
 # ------------------------------------------------------------------------- notebook helper
-def yours_or_library(mine: Callable[..., Any], library: Callable[..., Any]) -> Callable[..., Any]:
+def _library_versions() -> dict[str, Callable[..., Any]]:
+    """Return the library's implementation of each exercise, with the exercise's signature."""
+    from labkit.calib.galvo import (
+        backproject_to_plane,
+        fit_scale_factor,
+        galvo_frame,
+        galvo_origin,
+        plane_angles_deg,
+        shaft_direction,
+        triangulate_galvo,
+    )
+    from labkit.models import PinholeCamera
+    from labkit.stripes import stripe_centres
+
+    def cam(K: Any, dist: Any) -> PinholeCamera:
+        return PinholeCamera.from_K(np.asarray(K, float), dist_coeffs=np.asarray(dist, float))
+
+    def pose(T: Any) -> RigidTransform:
+        return RigidTransform.from_matrix(np.asarray(T, float))
+
+    def scale(volts: Any, normals: Any, R: Any) -> tuple[float, float]:
+        fit = fit_scale_factor(volts, plane_angles_deg(normals, R))
+        return float(fit.volts_per_deg), float(fit.sigma)
+
+    def ball(points: Any) -> tuple[NDArray[np.float64], float]:
+        fit = fit_sphere(points)
+        return fit.centre, fit.radius
+
+    return {
+        "stripe_barycentre": lambda im, b, h: stripe_centres(
+            im, background=float(b), half_window=int(h)
+        ),
+        "pixels_to_plane": lambda q, K, dist, T, z: backproject_to_plane(
+            cam(K, dist), q, pose(T), z_world=float(z)
+        ),
+        "fit_laser_plane": fit_plane,
+        "shaft_axis": lambda N, up: shaft_direction(N, up=up),
+        "galvo_origin_point": galvo_origin,
+        "galvo_rotation": galvo_frame,
+        "scale_factor": scale,
+        "triangulate_stripe": lambda q, U, K, dist, Tc, Tg, a, u0: triangulate_galvo(
+            cam(K, dist), q, np.asarray(U, float), pose(Tc), pose(Tg), volts_per_deg=a, u0=u0
+        ),
+        "fit_ball": ball,
+    }
+
+
+def yours_or_library(
+    mine: Callable[..., Any], library: Callable[..., Any] | None = None
+) -> Callable[..., Any]:
     """Wrap ``mine`` so that, while it is not written yet, ``library`` answers instead.
+
+    ``library`` defaults to the library's implementation of the exercise named like
+    ``mine`` (``labkit.stripes``, ``labkit.calib.galvo``, ``labkit.calib.surfaces``).
 
     The first call that meets ``NotImplementedError`` prints one line saying so; later
     calls use the library silently. Errors of a written function are not hidden.
@@ -501,6 +554,7 @@ def yours_or_library(mine: Callable[..., Any], library: Callable[..., Any]) -> C
     """
     told = [False]
     name = getattr(mine, "__name__", "your function")
+    fallback = _library_versions()[name] if library is None else library
 
     def call(*args: Any, **kwargs: Any) -> Any:
         try:
@@ -512,7 +566,7 @@ def yours_or_library(mine: Callable[..., Any], library: Callable[..., Any]) -> C
                     "the notebook runs on."
                 )
                 told[0] = True
-            return library(*args, **kwargs)
+            return fallback(*args, **kwargs)
 
     call.__name__ = name
     return call
