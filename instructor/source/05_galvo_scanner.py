@@ -33,13 +33,15 @@
 # Everything runs here on a simulated bench with known truth — and, in section 10, on a
 # simulated galvo over a real serial line, exactly as on hardware.
 #
-# **You will learn to** extract laser stripes to a fraction of a pixel; turn pixels into
-# 3-D points on a known plane; fit planes by total least squares; recover a rotation axis,
-# a frame and a scale factor from a family of planes, with their uncertainty; triangulate;
-# and judge a calibration by measuring known objects.
+# **Learning objectives.** After this lab you can
 #
-# **You need** Zhang's method and camera poses (Lab 02), undistortion of pixels (Lab 03)
-# and a little linear algebra (SVD, least squares).
+# - extract laser stripe centres to a fraction of a pixel;
+# - turn pixels into 3-D points on a known plane, and fit planes by total least squares;
+# - recover a rotation axis, a frame and a scale factor (with its 1σ) from a family of planes;
+# - triangulate stripe pixels, and judge a calibration by measuring known objects.
+#
+# **Prerequisites.** Zhang's method and camera poses (Lab 02), undistortion of pixels
+# (Lab 03), and a little linear algebra (SVD, least squares). About two hours.
 #
 # You will write nine functions, each checked with `labkit.check("name")` (hints:
 # `labkit.hint("name")`):
@@ -56,7 +58,11 @@
 #
 # Where the paper is loose (an equation without a constraint, an angle without a sign,
 # units that disagree), this notebook says so and uses the sound reading; look for
-# **Reading**.
+# **Reading**. You do not need the paper: every number used is quoted here.
+#
+# *Run All* always reaches the end: until you have written an exercise, the analysis cells
+# use the library's own version of it (they say so in one line). At the end, `labkit.check()`
+# shows your progress, and the last section says how to hand in.
 
 # %%
 # %matplotlib inline
@@ -68,16 +74,15 @@ import numpy as np
 
 import labkit
 from labkit.calib.galvo import calibrate_galvo_scanner, stage_sign
-from labkit.exercises.lab05 import spec as lab05
 from labkit.exercises.lab05.scene import (
     BALL_DIAMETER,
     GAUGE_THICKNESS,
     metrology_trials,
     noisy_pixels,
-    seed_scan,
+    paper_scan,
     yours_or_library,
 )
-from labkit.synthetic.galvo import SEED_POSITIONS, SEED_VOLTS, make_galvo_bench
+from labkit.synthetic.galvo import PAPER_POSITIONS, PAPER_VOLTS, make_galvo_bench
 
 plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "legend.fontsize": 9})
 t_start = time.perf_counter()
@@ -102,7 +107,7 @@ from labkit.calib.zhang import calibrate_zhang
 from labkit.synthetic import make_chessboard
 from labkit.targets import detect_board
 
-bench = make_galvo_bench("seed")
+bench = make_galvo_bench("paper")
 board_images, board_poses = bench.board_views(np.random.default_rng(5), 20, supersample=2)
 corners = [detect_board(im, bench.pattern_size, diagnose=False).corners for im in board_images]
 board = make_chessboard(bench.pattern_size, bench.square_size)
@@ -126,12 +131,14 @@ plt.tight_layout()
 plt.show()
 
 # %% [markdown]
-# The calibration is good to a few hundredths of a pixel (RMS), and the stage view's pose
+# The calibration is good to better than a tenth of a pixel (RMS), and the stage view's pose
 # `T_cam_world` is known to a fraction of a millimetre. From here on, the camera is
 # "known"; its small errors stay in every result below, as in the paper.
 #
-# <details><summary><b>Self-check:</b> why must the last board view be taken with the
-# board on the stage, and not anywhere else?</summary>
+# **Self-check.** Why must the last board view be taken with the
+# board on the stage, and not anywhere else?
+#
+# <details><summary>Answer</summary>
 #
 # Because the stage positions are measured *relative to that pose*: a stripe at stage
 # reading $s$ lies on the plane $Z_W = s - s_0$ only in the frame of the board as it
@@ -202,7 +209,7 @@ labkit.check("stripe_barycentre")
 # 100 sits above the brightest square (64 grey levels) and below the stripe's peak.
 
 # %%
-centre_fn = yours_or_library(stripe_barycentre, lab05.stripe_barycentre_reference)
+centre_fn = yours_or_library(stripe_barycentre)
 found = centre_fn(img, 100.0, 5)
 truth = bench.stripe_pixels(1.0, 10.0, n=2000)
 order = np.argsort(truth[:, 1])
@@ -216,9 +223,10 @@ ax.set_title("barycentre minus the true stripe centre")
 plt.show()
 
 # %% [markdown]
-# <details><summary><b>Self-check:</b> what happens to the centre if you forget the
+# **Self-check.** What happens to the centre if you forget the
 # background on a stripe that runs along the edge between a dark and a bright square?
-# </summary>
+#
+# <details><summary>Answer</summary>
 #
 # The bright square's pixels inside the window get weights too, on one side only: the
 # barycentre moves towards the bright side, by a large fraction of a pixel. With a
@@ -275,27 +283,33 @@ def pixels_to_plane(pixels, K, dist, T_cam_world, z_w):
 labkit.check("pixels_to_plane")
 
 # %% [markdown]
-# <details><summary><b>Self-check:</b> a stripe pixel near the image corner is 0.3 px off
-# after a 5-iteration undistortion. How far off is its 3-D point on a board 450 mm away?
-# </summary>
+# **Self-check.** With the bench's lens ($k_1 = -0.12$), `cv2.undistortPoints` with its
+# default 5 iterations lands within $10^{-9}$ mm of the converged answer; on the strongly
+# distorted lens of the check's second case ($k_1 \approx -0.28$) it is about 3 µm off, over
+# the check's $10^{-6}$ mm tolerance. Why insist on convergence when 3 µm is far below what
+# the scanner can measure?
 #
-# One pixel spans about $450/686 \approx 0.66$ mm on the board at this focal length, so
-# 0.3 px is about 0.2 mm along the board — as large as the whole calibration's budget.
-# Undistortion must converge.
+# <details><summary>Answer</summary>
+#
+# Because the error of a fixed number of iterations depends on the lens and on the pixel,
+# not on the data: it grows quickly with the distortion and towards the corners, and a
+# wide-angle lens can leave tenths of a pixel — at 450 mm one pixel is about 0.66 mm on the
+# board. An iteration run to convergence has no such error on any lens.
 # </details>
 
 # %% [markdown]
 # ## 4. Laser planes
 #
-# The seed's protocol: the stage moves six times by 5 mm; at each position the galvo is
-# stepped through six voltages. 36 images, six stripes per voltage, one voltage per laser
-# plane. We render them (with image noise), find their centres and back-project them.
+# The paper's protocol: the board at six stage positions 5 mm apart (0 to 25 mm, so five
+# moves); at each position the galvo is stepped through six voltages. 36 images, six stripes
+# per voltage, one voltage per laser plane. We render them (with image noise), find their
+# centres and back-project them.
 
 # %%
-U, S = seed_scan()
+U, S = paper_scan()
 rng = np.random.default_rng(2018)
 scan_images = [bench.render_stripe(u, s, noise_std=2.0, rng=rng) for u, s in zip(U, S, strict=True)]
-to_plane = yours_or_library(pixels_to_plane, lab05.pixels_to_plane_reference)
+to_plane = yours_or_library(pixels_to_plane)
 stripe_px = [centre_fn(im, 100.0, 5) for im in scan_images]
 stripe_pts = [
     to_plane(q, camera.K, camera.dist_coeffs, T_cam_world.as_matrix(), s)
@@ -334,9 +348,9 @@ labkit.check("fit_laser_plane")
 # The stripes and their planes in the world frame (the paper's Fig. 5):
 
 # %%
-plane_fn = yours_or_library(fit_laser_plane, lab05.fit_laser_plane_reference)
+plane_fn = yours_or_library(fit_laser_plane)
 planes = {}
-for u in SEED_VOLTS:
+for u in PAPER_VOLTS:
     pts = np.vstack([p for p, uu in zip(stripe_pts, U, strict=True) if uu == u])
     n, d = plane_fn(pts)
     planes[u] = (np.asarray(n) * np.sign(n[0]), float(d) * np.sign(n[0]), pts)
@@ -352,12 +366,15 @@ ax.set_xlabel("X_W (mm)")
 ax.set_ylabel("Y_W (mm)")
 ax.set_zlabel("Z_W (mm)")
 ax.set_title("stripes at 6 stage positions and the fitted laser planes")
-ax.legend(loc="upper left", ncol=2)
+fig.legend(loc="center right", title="voltage")
+fig.subplots_adjust(right=0.8)
 plt.show()
 
 # %% [markdown]
-# <details><summary><b>Self-check:</b> why can a plane not be fitted to the stripes of a
-# single stage position?</summary>
+# **Self-check.** Why can a plane not be fitted to the stripes of a
+# single stage position?
+#
+# <details><summary>Answer</summary>
 #
 # At one position all stripe points lie on the board: the stripe is a straight line (the
 # laser plane cut by the board plane), and infinitely many planes contain a line. A second
@@ -454,11 +471,11 @@ labkit.check("galvo_rotation")
 # camera) in the world frame; the truth is known because the bench is simulated.
 
 # %%
-shaft_fn = yours_or_library(shaft_axis, lab05.shaft_axis_reference)
-origin_fn = yours_or_library(galvo_origin_point, lab05.galvo_origin_point_reference)
-rotation_fn = yours_or_library(galvo_rotation, lab05.galvo_rotation_reference)
-normals = np.array([planes[u][0] for u in SEED_VOLTS])
-offsets = np.array([planes[u][1] for u in SEED_VOLTS])
+shaft_fn = yours_or_library(shaft_axis)
+origin_fn = yours_or_library(galvo_origin_point)
+rotation_fn = yours_or_library(galvo_rotation)
+normals = np.array([planes[u][0] for u in PAPER_VOLTS])
+offsets = np.array([planes[u][1] for u in PAPER_VOLTS])
 up = T_cam_world.R.T @ np.array([0.0, -1.0, 0.0])
 n_y = shaft_fn(normals, up)
 O_G = origin_fn(normals, offsets)
@@ -469,8 +486,10 @@ print("origin O_G (mm):", O_G.round(3), " truth:", T_true.t.round(3))
 print("R2 orthonormal:", np.allclose(R2.T @ R2, np.eye(3)), " det:", round(np.linalg.det(R2), 12))
 
 # %% [markdown]
-# <details><summary><b>Self-check:</b> with only two voltages, what is the shaft, and why
-# does the paper want more?</summary>
+# **Self-check.** With only two voltages, what is the shaft, and why
+# does the paper want more?
+#
+# <details><summary>Answer</summary>
 #
 # Two planes meet in a line: $n_y \propto n_1 \times n_2$, exact but carrying the full
 # noise of two planes whose normals are only a few degrees apart (a small cross product is
@@ -523,14 +542,14 @@ labkit.check("scale_factor")
 # The paper's Fig. 6: plane angle against voltage, with the ideal and the fitted $a$.
 
 # %%
-scale_fn = yours_or_library(scale_factor, lab05.scale_factor_reference)
-a_hat, sigma_a = scale_fn(np.array(SEED_VOLTS), normals, R2)
+scale_fn = yours_or_library(scale_factor)
+a_hat, sigma_a = scale_fn(np.array(PAPER_VOLTS), normals, R2)
 angles = np.degrees(np.arctan2((normals @ R2)[:, 2], (normals @ R2)[:, 0]))
 Ug = np.linspace(-5.5, 5.5, 2)
 fig, ax = plt.subplots(figsize=(6, 4))
-ax.plot(SEED_VOLTS, angles, "o", label="fitted planes")
-ax.plot(Ug, (Ug - SEED_VOLTS[0]) / bench.ideal_volts_per_deg, "k--", label="ideal a = 1 V/°")
-ax.plot(Ug, (Ug - SEED_VOLTS[0]) / a_hat, "C1-", label=f"fitted a = {a_hat:.4f} V/°")
+ax.plot(PAPER_VOLTS, angles, "o", label="fitted planes")
+ax.plot(Ug, (Ug - PAPER_VOLTS[0]) / bench.ideal_volts_per_deg, "k--", label="ideal a = 1 V/°")
+ax.plot(Ug, (Ug - PAPER_VOLTS[0]) / a_hat, "C1-", label=f"fitted a = {a_hat:.4f} V/°")
 ax.set_xlabel("control voltage U (V)")
 ax.set_ylabel("rotation angle θ (°)")
 ax.set_title("laser-plane angle against control voltage")
@@ -539,11 +558,12 @@ ax.grid(alpha=0.3)
 plt.show()
 print(
     f"a = {a_hat:.5f} ± {sigma_a:.5f} V/°; truth {bench.volts_per_deg:.5f}; "
-    f"specification {bench.ideal_volts_per_deg:.3f}"
+    f"specification {bench.ideal_volts_per_deg:.3f} "
+    f"({100 * (1 - a_hat / bench.ideal_volts_per_deg):.1f} % below it)"
 )
 
 # %% [markdown]
-# Like the paper, we find $a$ below the specification: here by 4.2 %, because the
+# Like the paper, we find $a$ below the specification (by about 4 %, printed above), because the
 # simulated D/A converter delivers 1/0.958 times the commanded voltage — the explanation
 # the paper gives for its own 0.958 V/°. Another physical reason to keep in mind: a
 # mirror turns the reflected sheet by **twice** its own angle, so a galvo specified in
@@ -551,8 +571,10 @@ print(
 # simulated galvo is specified at 2 V per mechanical degree, that is 1 V per degree of
 # the plane).
 #
-# <details><summary><b>Self-check:</b> with the scan order 0, −2, 2, −4, 4 V and $n_1$ the
-# plane at 0 V, what slope does the arccos give?</summary>
+# **Self-check.** With the scan order 0, −2, 2, −4, 4 V and $n_1$ the
+# plane at 0 V, what slope does the arccos give?
+#
+# <details><summary>Answer</summary>
 #
 # Nearly zero: the angles come out as 0, 2, 2, 4, 4 … against voltages that go both ways,
 # so the fitted line is flat and $a$ is absurdly large. Signed angles give the true slope.
@@ -581,7 +603,7 @@ print(cal)
 print(cal.summary())
 
 # %% [markdown]
-# From the rendered images, with the Zhang camera, $a$ is within a few hundredths of a
+# From the rendered images, with the Zhang camera, $a$ is within a few thousandths of a
 # percent of the truth (the paper's protocol, 6 × 6 stripes). Now two things the paper
 # warns about, or assumes away:
 #
@@ -597,7 +619,7 @@ print(cal.summary())
 # %%
 mis = make_galvo_bench("misaligned_stage")
 mis_px = noisy_pixels(mis, U, S)
-rows = [("seed bench, exact stripes", exact, bench)]
+rows = [("paper's bench, exact stripes", exact, bench)]
 rows.append(
     (
         "misaligned stage, assumed normal",
@@ -623,8 +645,10 @@ for label, c, b in rows:
     )
 
 # %% [markdown]
-# <details><summary><b>Self-check:</b> the misaligned stage also shifts the board
-# sideways at every step. Why does that not matter, and what does?</summary>
+# **Self-check.** The misaligned stage also shifts the board
+# sideways at every step. Why does that not matter, and what does?
+#
+# <details><summary>Answer</summary>
 #
 # A sideways shift keeps the board in the same plane, and only the plane $Z_W = z$ enters
 # the back-projection. What matters is the component of the step along the normal: it is
@@ -665,8 +689,9 @@ def triangulate_stripe(pixels, volts, K, dist, T_cam_world, T_world_galvo, a, u0
 labkit.check("triangulate_stripe")
 
 # %% [markdown]
-# <details><summary><b>Self-check:</b> which pixels cannot be triangulated at all?
-# </summary>
+# **Self-check.** Which pixels cannot be triangulated at all?
+#
+# <details><summary>Answer</summary>
 #
 # Those whose ray is parallel to the laser plane (the camera would look along the sheet) or
 # meets it behind the camera. The camera must see the sheet from the side: the larger the
@@ -687,6 +712,7 @@ labkit.check("triangulate_stripe")
 # %%
 from labkit.exercises.lab05.scene import ball_centres, gauge_centres, volts_crossing
 from labkit.geometry import RigidTransform
+from labkit.stripes import stripe_centres
 from labkit.synthetic.galvo import Box, Sphere, make_gauge_blocks, render_objects
 
 ball = Sphere(ball_centres(bench, [430.0])[0], BALL_DIAMETER / 2)
@@ -701,7 +727,7 @@ axes[0].set_title("ball before a plate, 3 voltages: note the shadows")
 v_gauge = volts_crossing(bench, gauge[0].T_world_box.t, 0.1)[0]
 g_img = render_objects(bench, list(gauge), v_gauge, supersample=2)
 axes[1].imshow(g_img, cmap="gray")
-axes[1].set_title("gauge blocks: front face (plane 1), back (plane 2)")
+axes[1].set_title("gauge blocks: face 1 (front), face 2 (back)")
 for ax in axes:
     ax.set_xlim(200, 460)
     ax.set_ylim(360, 120)
@@ -716,10 +742,10 @@ plt.show()
 # your function and the calibration of section 7.
 
 # %%
-tri_fn = yours_or_library(triangulate_stripe, lab05.triangulate_stripe_reference)
+tri_fn = yours_or_library(triangulate_stripe)
 q_ball, u_ball = [], []
 for v in v_ball:
-    c = lab05.stripe_barycentre_reference(render_objects(bench, [ball], v), 20.0, 4)
+    c = stripe_centres(render_objects(bench, [ball], v), background=20.0, half_window=4)
     q_ball.append(c)
     u_ball.append(np.full(len(c), v))
 q_ball, u_ball = np.vstack(q_ball), np.concatenate(u_ball)
@@ -773,18 +799,21 @@ def fit_ball(points):
 labkit.check("fit_ball")
 
 # %%
-ball_fn = yours_or_library(fit_ball, lab05.fit_ball_reference)
+ball_fn = yours_or_library(fit_ball)
 centre, radius = ball_fn(P_ball)
-resid = np.linalg.norm(P_ball - centre, axis=1) - radius
+resid = np.linalg.norm(P_ball - centre, axis=1) - radius  # observed - fitted distance
 print(
     f"diameter {2 * radius:.4f} mm (true {BALL_DIAMETER}), centre error "
-    f"{np.linalg.norm(centre - ball.centre):.3f} mm, point RMS {resid.std():.3f} mm"
+    f"{np.linalg.norm(centre - ball.centre):.3f} mm, "
+    f"RMS distance from the sphere {np.sqrt(np.mean(resid**2)):.3f} mm"
 )
 
 # %% [markdown]
-# From rendered images the diameter comes out a few tenths of a millimetre off and the
-# points scatter by about 0.2 mm — much more than the 0.03 px of the flat stripes of
-# section 2 would suggest. On a curved surface the stripe's profile along a row is not
+# (The residuals here, as everywhere in labkit, are observed − predicted: a point's
+# distance from the centre minus the radius.) From rendered images the diameter comes out
+# a few tenths of a millimetre off and the points lie about a tenth of a millimetre (RMS)
+# from the fitted sphere — much more than the 0.03 px of the flat stripes of section 2
+# would suggest. On a curved surface the stripe's profile along a row is not
 # symmetric (the sheet, 1 mm thick, meets the ball obliquely and the ball curves away
 # inside it), and the row-wise barycentre turns that into systematic errors, smooth over
 # the ball — which a fit to a cap (we see less than half the ball) turns into a shift of
@@ -793,21 +822,23 @@ print(
 # centres across the stripe, not along rows, on curved objects.
 #
 # **The paper's Figs. 8 and 11, over many calibrations.** To see trends rather than one
-# draw of the noise, we repeat the whole thing: ten calibrations from the seed's scan
+# draw of the noise, we repeat the whole thing: eight calibrations from the paper's scan
 # with 0.1 px of stripe-centre noise, each then measuring the ball at five distances and
 # the gauge blocks at six places across the field (0.05 px of noise on the measured
-# stripes). The bench here also has its mirror 2 mm off the shaft — as a real galvo's
-# mirror is, by its thickness and mount — so the planes do not quite share one line, as
-# the calibration model assumes.
+# stripes). At each place every laser plane that crosses both faces gives one thickness
+# (the mean distance of face 1's points from the plane fitted to face 2, Eq. 21), so the
+# right-hand plot has one point per laser plane, about forty in all. The bench here also
+# has its mirror 2 mm off the shaft — as a real galvo's mirror is, by its thickness and
+# mount — so the planes do not quite share one line, as the calibration model assumes.
 
 # %%
 real = make_galvo_bench("mirror_offset")
 gauge_xs = (100.0, 130.0, 160.0, 190.0, 220.0, 250.0)
-trials = metrology_trials(real, 10, np.random.default_rng(8), gauge_xs=gauge_xs)
+trials = metrology_trials(real, 8, np.random.default_rng(8), gauge_xs=gauge_xs)
 spec_a = metrology_trials(
-    real, 4, np.random.default_rng(8), gauge_xs=gauge_xs, use_volts_per_deg=real.ideal_volts_per_deg
+    real, 3, np.random.default_rng(8), gauge_xs=gauge_xs, use_volts_per_deg=real.ideal_volts_per_deg
 )
-fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+fig, axes = plt.subplots(1, 2, figsize=(10, 4))
 for t, style, label in ((trials, "o-", "calibrated a"), (spec_a, "s--", "specification a")):
     rms = np.sqrt(np.mean(t.diameter_error**2, axis=0))
     axes[0].semilogy(t.ball_distance, rms, style, label=label)
@@ -820,7 +851,7 @@ axes[0].set_title("ball: error against distance (Fig. 8)")
 axes[1].set_xlabel("laser-plane angle θ from U₀ (°)")
 axes[1].set_ylabel("RMS thickness error (mm)")
 axes[1].set_title("gauge block: error against angle (Fig. 11)")
-axes[1].axvspan(0, real.angle_deg(SEED_VOLTS[-1])[0], color="0.9", label="calibrated angles")
+axes[1].axvspan(0, real.angle_deg(PAPER_VOLTS[-1])[0], color="0.9", label="calibrated angles")
 for ax in axes:
     ax.grid(alpha=0.3, which="both")
     ax.legend()
@@ -841,8 +872,10 @@ print(
 # specification's $a$ both errors are tens of times larger, and the thickness error grows
 # steadily with the angle: the paper's correction of $a$ is not a detail.
 #
-# <details><summary><b>Self-check:</b> why does the gauge thickness barely depend on where
-# the calibration puts the origin $O_G$?</summary>
+# **Self-check.** Why does the gauge thickness barely depend on where
+# the calibration puts the origin $O_G$?
+#
+# <details><summary>Answer</summary>
 #
 # The thickness is a difference of two depths measured with the same laser plane: a
 # shifted plane moves both faces' points almost alike. It is sensitive to the plane's
@@ -857,15 +890,16 @@ print(
 # a galvo over a serial line (`labkit.capture.GalvoController`, the protocol of
 # `docs/galvo-protocol.md`, the reference Arduino firmware in `firmware/`) and records
 # every frame with the voltage the D/A converter really applied. Here the galvo is
-# `SimulatedGalvo`, which speaks the same protocol on a real pseudo-terminal; the command
-# line does the same thing:
+# `SimulatedGalvo`, which speaks the same protocol on a real pseudo-terminal. To keep the
+# notebook quick the cell below scans three of the six stage positions (0, 10 and 20 mm);
+# the command line does the paper's whole scan:
 #
 # ```
-# labkit capture scan --port sim --source virtual --bench seed \
+# labkit capture scan --port sim --source virtual --bench paper \
 #     --voltages -5:5:6 --positions 0:25:6 --settle 0 --out galvo_scan/
 # ```
 #
-# On a real bench, replace `--port sim --source virtual --bench seed` by your galvo's
+# On a real bench, replace `--port sim --source virtual --bench paper` by your galvo's
 # port (`--port /dev/ttyACM0`), your camera (`--source 0`) and `--manual-stage` (the
 # command then asks you to move the stage at each position); calibrate the camera first
 # with `labkit capture camera`, taking the last view with the board on the stage.
@@ -877,9 +911,9 @@ from labkit.capture.scan import read_scan, scan
 
 
 def scan_simulated_galvo(out):
-    """Run the seed's scan through SimulatedGalvo (a pseudo-terminal); None without one."""
+    """Scan through SimulatedGalvo (a pseudo-terminal), 3 stage positions; None without one."""
     try:
-        bench_hw = VirtualScanner(bench="seed", noise_std=2.0, rng=3)
+        bench_hw = VirtualScanner(bench="paper", noise_std=2.0, rng=3)
     except OSError as exc:  # e.g. a sandbox without /dev/ptmx
         print(f"no pseudo-terminal here ({exc.strerror}): the hardware path is skipped")
         return None
@@ -888,8 +922,8 @@ def scan_simulated_galvo(out):
         scan(
             galvo,
             vs.camera,
-            SEED_VOLTS,
-            positions=SEED_POSITIONS,
+            PAPER_VOLTS,
+            positions=PAPER_POSITIONS[::2],
             stage=vs.stage,
             settle_s=0.0,
             out=out,
@@ -952,9 +986,23 @@ galvo_bench_explorer()
 # you measured a ball and gauge blocks with it. The scale factor came out below the
 # specification for the reason the paper gives, and the paper's two accuracy trends
 # appeared with their causes.
+
+# %% [markdown]
+# ## Your progress and handing in
 #
-# **Next:** Lab 06, a motion-capture camera with two linear sensors — a camera that sees
-# one coordinate per sensor, calibrated by the same differential correction as Lab 01.
+# `labkit.check()` lists every exercise of this lab with its points: passed, failed or
+# still to do. Before you hand in, save the notebook and, in JupyterLab's terminal (which
+# opens in the labs folder), run
+#
+# ```
+# labkit check 05_galvo_scanner.ipynb
+# ```
+#
+# It runs the whole notebook in a fresh kernel, as the grader does, and checks every
+# exercise: code that only worked because of a cell you ran earlier shows up there.
+
+# %%
+labkit.check()
 
 # %%
 print(f"notebook ran in {time.perf_counter() - t_start:.1f} s")

@@ -26,7 +26,7 @@
 # their slides as you would read any talk: the equations were images and are lost, the
 # "true camera" table is blank, one formula is misprinted. We rebuild all of it.
 #
-# **You will learn to**
+# **Learning objectives.** After this lab you can
 #
 # 1. derive the projection of a linear sensor from its geometry and check it two independent
 #    ways;
@@ -37,14 +37,18 @@
 # 5. calibrate a whole system of cameras and a moving beacon rig, and find the directions no
 #    measurement can see (the gauge).
 #
-# **You need** lab 01 (GLSDC, $\Delta x = (H^\top W H)^{-1} H^\top W \Delta y$, covariance
-# $(H^\top W H)^{-1}$), numpy, and rotations $b = R u + t$.
+# **Prerequisites.** Lab 01 (GLSDC, $\Delta x = (H^\top W H)^{-1} H^\top W \Delta y$,
+# covariance $(H^\top W H)^{-1}$), NumPy, and rotations $b = R u + t$ (Lab 00). About two
+# hours.
+#
+# The notebook cites the talk's slides by number ("slide 10"), but you do not need the
+# slides: every number used is quoted here.
 #
 # Lengths are in inches and angles in degrees, as in the talk. Each exercise is a function:
 # write it, run the `labkit.check("name")` cell under it, and ask `labkit.hint("name")` when
-# stuck. The cells between exercises use the library's implementation, so the notebook runs
-# from top to bottom at any time; cells that show *your* result say so in one line until
-# your function is written.
+# stuck. The cells between exercises use the library's implementation, so *Run All* reaches
+# the end at any time; cells that show *your* result say so in one line until your function
+# is written. The last section shows your progress and how to hand in.
 
 # %%
 # %matplotlib inline
@@ -207,8 +211,10 @@ display(fig)
 plt.close("all")
 
 # %% [markdown]
-# <details><summary><b>Self-check.</b> A beacon moves 10 in along the slit direction
-# $e_\perp$. How does the reading change? And what if the sensor is moved along $e_\perp$?</summary>
+# **Self-check.** A beacon moves 10 in along the slit direction
+# $e_\perp$. How does the reading change? And what if the sensor is moved along $e_\perp$?
+#
+# <details><summary>Answer</summary>
 #
 # Neither changes anything. The slit spreads the light along $e_\perp$, so only the
 # section coordinates $(b \cdot e, b_z)$ enter $\xi$. This is also why slide 7 gives the
@@ -216,7 +222,9 @@ plt.close("all")
 # and in depth. A position across the axis would be a parameter no reading could see.
 # </details>
 #
-# <details><summary><b>Self-check.</b> Why does a camera need <i>two</i> sensors?</summary>
+# **Self-check.** Why does a camera need *two* sensors?
+#
+# <details><summary>Answer</summary>
 #
 # One reading places the beacon on a plane, so two readings place it on a line. Two sensors
 # at $\alpha = \mp 45°$ act like the two image coordinates of an ordinary camera. A second
@@ -241,12 +249,13 @@ plt.close("all")
 # | $p_z$ | 0.556 % | 1.630 % |
 #
 # The ideal values are $\alpha = \mp 45°$, $\beta = 0$, $s_{x'} = p_{x'} = 1.77$ in,
-# $s_z = 0.100$ in and $p_z = 1.81$ in (slide 9). With $e$ = percent / 100,
-# $|{\rm ideal} - {\rm true}| = e\,|{\rm true}|$ has two solutions: the truth lies below or
-# above the ideal value.
+# $s_z = 0.100$ in and $p_z = 1.81$ in (slide 9). With the fraction $\varepsilon$ = percent / 100,
+# $|{\rm ideal} - {\rm true}| = \varepsilon\,|{\rm true}|$ has two solutions: the truth lies
+# below or above the ideal value.
 #
 # **Exercise 2.** Write `true_value_candidates(ideal, percent)` for `(N,)` arrays. Return the
-# `(N, 2)` array of both candidates, ${\rm ideal}/(1 + e)$ and ${\rm ideal}/(1 - e)$.
+# `(N, 2)` array of both candidates, ${\rm ideal}/(1 + \varepsilon)$ and
+# ${\rm ideal}/(1 - \varepsilon)$ (either column order is accepted).
 
 
 # %%
@@ -288,15 +297,16 @@ for name in PARAMS:
                 f"<b>{value:g}</b> ({places} decimal{'' if places == 1 else 's'})",
             ]
         )
-table(["parameter, sensor", "ideal", "slide 10", "ideal/(1+e)", "ideal/(1−e)", "true"], rows)
+table(["parameter, sensor", "ideal", "slide 10", "ideal/(1+ε)", "ideal/(1−ε)", "true"], rows)
 
 # %% [markdown]
 # Most choices are clear: 42 against 48.4615, or 1.81 against 1.73173. One is less clear.
 # Sensor 1's $\alpha$ could be $-47.5°$ (one decimal) or $-42.75°$ (two). We take the rounder
 # one, which is a reading, not a proof. $\beta$ cannot be recovered at all: against an ideal
 # $\beta = 0$, *every* nonzero truth is "100.0 %" wrong. We assume
-# $\beta = 1.5°$ for both sensors. It is round, and section 4 shows that it gives about the
-# talk's 0.34 % error in the noisy study.
+# $\beta = 1.5°$ for both sensors. It is round, and section 4 shows that over 300 noisy
+# trials it gives about the talk's 0.34 % average error (five trials scatter too much to
+# tell).
 #
 # Now rebuild slide 10 from the recovered camera. Every percentage should come back to the
 # printed decimals.
@@ -318,8 +328,10 @@ for j, name in enumerate(PARAMS):
 table(["", "true (sensor 1, 2)", "slide 10 (%)", "recomputed (%)", ""], rows)
 
 # %% [markdown]
-# <details><summary><b>Self-check.</b> A paper reports "error 4.762 %" for a value whose
-# estimate is 0.100. List the possible true values. Which extra information would decide?</summary>
+# **Self-check.** A paper reports "error 4.762 %" for a value whose
+# estimate is 0.100. List the possible true values. Which extra information would decide?
+#
+# <details><summary>Answer</summary>
 #
 # $0.100 / 1.04762 = 0.09545$ or $0.100 / 0.95238 = 0.105$. A round number decides it here
 # (0.105). So could a physical bound, the sign of a bias, or a second table that uses the same
@@ -345,8 +357,11 @@ W = np.eye(H.shape[0])
 print("(H^T W H)^-1:", np.linalg.inv(H.T @ W @ H).shape, "  W:", W.shape, "  H^T:", H.T.shape)
 try:
     np.linalg.inv(H.T @ W @ H) @ W @ H.T @ np.zeros(16)
-except ValueError as exc:
-    print("slide 17's order:", str(exc).split(" (")[0])
+except ValueError:
+    print(
+        "slide 17's order: NumPy refuses the product (H^T W H)^-1 W, a (12, 12) matrix "
+        "times a (16, 16) one"
+    )
 print("correct order: dx has shape", (np.linalg.inv(H.T @ W @ H) @ H.T @ W @ np.zeros(16)).shape)
 
 # %% [markdown]
@@ -403,7 +418,8 @@ labkit.check("reading_jacobian")
 # %% [markdown]
 # **Exercise 4.** Write `calibrate_sensor(points_cam, readings, start)`: GLSDC for one sensor.
 # Start from `x = start` (the ideal sensor). In every iteration, simulate the readings and
-# take $\Delta y$ = readings − simulated. Linearise to get $H$, correct with
+# take $\Delta y$ = readings − simulated (observed − predicted, the residual sign labkit uses
+# everywhere). Linearise to get $H$, correct with
 # `glsdc_step(H, dy)` (from lab 01, imported above; equal weights), and stop when the
 # simulated readings no longer change: $\|\Delta y_k - \Delta y_{k-1}\| < 10^{-13}$, or
 # after 50 iterations. Return the `(6,)` parameters. To simulate and linearise, use the
@@ -481,8 +497,10 @@ print(
 # the pinhole law above is the distortion, which a real calibration would add as a
 # polynomial in $\xi$.
 #
-# <details><summary><b>Self-check.</b> Your loop stops when $\Delta y$ stops changing, not when
-# $\Delta y = 0$. Why?</summary>
+# **Self-check.** Your loop stops when $\Delta y$ stops changing, not when
+# $\Delta y = 0$. Why?
+#
+# <details><summary>Answer</summary>
 #
 # With noise, the readings never fit exactly. The minimum leaves residuals of the size of the
 # noise. What stops changing at the minimum is the simulated readings, which is slide 16's
@@ -573,7 +591,8 @@ ax1.set_yticks(range(6), labels)
 for i in range(6):
     for j in range(6):
         shade = "white" if abs(rho[i, j]) > 0.6 else "black"
-        ax1.text(j, i, f"{rho[i, j]:.4f}", ha="center", va="center", fontsize=9, color=shade)
+        value = f"{rho[i, j]:.4f}".replace("-0.0000", "0.0000")
+        ax1.text(j, i, value, ha="center", va="center", fontsize=9, color=shade)
 ax1.set_title("correlations of sensor 1's parameters", fontsize=11)
 fig.colorbar(im, ax=ax1, label="correlation ρ", shrink=0.85)
 draws = []  # signed errors, for the scatter
@@ -613,8 +632,10 @@ if mine is not None:
     print("your correlation matrix agrees:", np.allclose(mine, cal.correlation, atol=1e-8))
 
 # %% [markdown]
-# <details><summary><b>Self-check.</b> In inches, which is known better: the depth of the slit
-# $p_z$ or that of the sensor $s_z$? And in percent?</summary>
+# **Self-check.** In inches, which is known better: the depth of the slit
+# $p_z$ or that of the sensor $s_z$? And in percent?
+#
+# <details><summary>Answer</summary>
 #
 # In inches about equally well (badly): their errors nearly cancel in $f$, so they are almost
 # the same size. In percent $s_z$ is far worse, because $s_z$ is 18 times smaller. A percent
@@ -637,8 +658,10 @@ from labkit.widgets.linear_sensor import linear_sensor_explorer
 linear_sensor_explorer()
 
 # %% [markdown]
-# <details><summary><b>Self-check.</b> You may redesign the calibration: what would make
-# $p_z$ and $s_z$ separable?</summary>
+# **Self-check.** You may redesign the calibration: what would make
+# $p_z$ and $s_z$ separable?
+#
+# <details><summary>Answer</summary>
 #
 # Beacons whose depths differ a lot and, above all, beacons close to the camera. $p_z$ enters
 # through $g_z = b_z - p_z$, and its effect relative to $b_z$ grows as $b_z$ shrinks. Without
@@ -657,7 +680,8 @@ linear_sensor_explorer()
 # \qquad \text{plane: } n \cdot x + c = 0 .$$
 #
 # **Exercise 6.** Write `reading_plane(sensor, xi)`, returning the `(N, 4)` planes
-# `[n_x, n_y, n_z, c]` (camera frame, unit normals) of the `(N,)` readings.
+# `[n_x, n_y, n_z, c]` (camera frame, unit normals) of the `(N,)` readings. A plane and its
+# negative, $(-n, -c)$, are the same plane: either sign of each row is accepted.
 
 
 # %%
@@ -726,8 +750,10 @@ except ValueError as exc:
     print("one camera only:", exc)
 
 # %% [markdown]
-# <details><summary><b>Self-check.</b> The planes of one camera are nearly parallel to its line
-# of sight. How should the second camera be placed for the best fix in depth?</summary>
+# **Self-check.** The planes of one camera are nearly parallel to its line
+# of sight. How should the second camera be placed for the best fix in depth?
+#
+# <details><summary>Answer</summary>
 #
 # At a wide angle from the first, ideally 90°. Its planes then cut the first camera's line of
 # sight steeply. Two cameras side by side at a small angle locate a beacon well across the
@@ -810,7 +836,7 @@ print(
     f"with the gauge free; predicted: {N.shape[1]}; |J N| / (|J| |N|) = "
     f"{np.abs(J @ N).max() / (np.abs(J).max() * np.abs(N).max()):.1e}"
 )
-print("predicted null directions:", "; ".join(labels[:7]), "; ...")
+print("predicted null directions:", "; ".join(labels[:7]) + "; ...")
 fig, ax = plt.subplots(figsize=(7.5, 3.6))
 ax.semilogy(
     np.arange(1, s_free.size + 1),
@@ -849,7 +875,7 @@ plt.show()
 # %%
 start = initialize_system(IDEAL, system.rig_points, y_sys)
 res = calibrate_system(start, y_sys)
-print(res)
+print(res, f"(rms in inches: {res.rms:.1e} in, exact readings)")
 mine = yours(
     rig_residuals,
     np.stack([c.params for c in res.cameras]),
@@ -908,17 +934,21 @@ print(
 )
 
 # %% [markdown]
-# <details><summary><b>Self-check.</b> A colleague calibrates with <code>anchor=None</code> and
-# nothing fixed. What happens, and what does the error message list?</summary>
+# **Self-check.** A colleague calibrates with `anchor=None` and
+# nothing fixed. What happens, and what does the error message list?
+#
+# <details><summary>Answer</summary>
 #
 # GLSDC refuses to start: the free parameters still contain the 18 null directions, and no
 # correction is defined. The message names them (world translations and rotations, each
 # camera's origin and roll) and suggests fixing a gauge.
 # </details>
 #
-# <details><summary><b>Self-check.</b> Which of these can two labs compare after calibrating
+# **Self-check.** Which of these can two labs compare after calibrating
 # the same camera with different gauges: $p_z$, $f$, the mount position, the distance between
-# two cameras' slits?</summary>
+# two cameras' slits?
+#
+# <details><summary>Answer</summary>
 #
 # $f$ and the distance between the slits (a physical distance). $p_z$ and the mount position
 # depend on the gauge.
@@ -936,9 +966,23 @@ print(
 #    $\sigma(f)$ against $\sigma(p_z)$.
 # 4. The gauge: how many directions are unobservable for your system, what they are, and
 #    which quantities you can compare with another calibration.
+
+# %% [markdown]
+# ## Your progress and handing in
 #
-# **Next:** [Lab 07](07_surround_view.ipynb) stitches the views of several wide-angle cameras
-# into one surround view.
+# `labkit.check()` lists every exercise of this lab with its points: passed, failed or
+# still to do. Before you hand in, save the notebook and, in JupyterLab's terminal (which
+# opens in the labs folder), run
+#
+# ```
+# labkit check 06_linear_sensor_camera.ipynb
+# ```
+#
+# It runs the whole notebook in a fresh kernel, as the grader does, and checks every
+# exercise: code that only worked because of a cell you ran earlier shows up there.
+
+# %%
+labkit.check()
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the references on fresh random cases.

@@ -54,17 +54,17 @@ def _bench(case: str, tilt: float) -> Any:
 
 @lru_cache(maxsize=8)
 def _exact_pixels(case: str, tilt: float) -> list[NDArray[np.float64]]:
-    from labkit.exercises.lab05.scene import noisy_pixels, seed_scan
+    from labkit.exercises.lab05.scene import noisy_pixels, paper_scan
 
-    return noisy_pixels(_bench(case, tilt), *seed_scan())
+    return noisy_pixels(_bench(case, tilt), *paper_scan())
 
 
 @lru_cache(maxsize=16)
 def _calibration(case: str, tilt: float, noise_px: float, seed: int) -> Any:
-    from labkit.exercises.lab05.scene import calibrate_from_pixels, noisy_pixels, seed_scan
+    from labkit.exercises.lab05.scene import calibrate_from_pixels, noisy_pixels, paper_scan
 
     bench = _bench(case, tilt)
-    U, s = seed_scan()
+    U, s = paper_scan()
     rng = np.random.default_rng(seed)
     exact = _exact_pixels(case, tilt)
     px = noisy_pixels(bench, U, s, noise_px=noise_px, rng=rng, exact=exact)
@@ -93,7 +93,7 @@ def galvo_bench_state(
     stage_tilt_deg: float = 0.0,
     noise_px: float = 0.1,
     use_spec_a: bool = False,
-    case: str = "seed",
+    case: str = "paper",
     seed: int = 0,
 ) -> GalvoBenchState:
     """Calibrate (cached) and measure for one setting of the explorer's controls.
@@ -169,7 +169,7 @@ def _planes_panel(ax3: Any, cal: Any) -> None:
     ax3.set_zlabel("Z_W (mm)", fontsize=10)
     ax3.tick_params(labelsize=9)
     ax3.set_title("stripe points and fitted laser planes", fontsize=11)
-    ax3.legend(fontsize=9, loc="upper left", ncol=2)
+    ax3.legend(fontsize=10, loc="center left", bbox_to_anchor=(1.02, 0.5), title="voltage")
     ax3.view_init(elev=18, azim=-60)
 
 
@@ -189,8 +189,10 @@ def draw_galvo_bench(state: GalvoBenchState, *, part: str = "both") -> Any:
 
     if part not in ("both", "image", "planes"):
         raise ValueError(f"expected part='both', 'image' or 'planes', got {part!r}")
-    width = 11.0 if part == "both" else 5.5
-    fig = Figure(figsize=(width, 4.2), dpi=72)
+    from labkit.plots.style import WIDGET_DPI
+
+    width = 12.0 if part == "both" else 6.4
+    fig = Figure(figsize=(width, 4.2), dpi=WIDGET_DPI)
     if part in ("both", "image"):
         _stripe_panel(fig.add_subplot(1, 2 if part == "both" else 1, 1), state)
     if part in ("both", "planes"):
@@ -198,7 +200,7 @@ def draw_galvo_bench(state: GalvoBenchState, *, part: str = "both") -> Any:
             1, 2 if part == "both" else 1, 2 if part == "both" else 1, projection="3d"
         )
         _planes_panel(ax3, state.calibration)
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.12, top=0.9, wspace=0.15)
+    fig.subplots_adjust(left=0.06, right=0.8, bottom=0.12, top=0.9, wspace=0.15)
     return fig
 
 
@@ -247,7 +249,7 @@ def _readout(st: GalvoBenchState) -> str:
     )
 
 
-def galvo_bench_explorer(*, case: str = "seed", seed: int = 0) -> Any:
+def galvo_bench_explorer(*, case: str = "paper", seed: int = 0) -> Any:
     """Build the explorer: sliders, a reset button, live readouts and the redrawn figure.
 
     Returns

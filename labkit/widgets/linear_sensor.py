@@ -95,7 +95,11 @@ def draw_sensor_section(
     ax1.set_ylim(S[1] - 0.4, P[1] + 0.6)
     ax1.set_xlabel("x′ along the sensor axis (in)")
     ax1.set_ylabel("z (in)")
-    state = "on the sensor" if on else ("misses the sensor" if np.isfinite(xi) else "not visible")
+    state = (
+        "the ray hits the sensor"
+        if on
+        else ("the ray misses the sensor" if np.isfinite(xi) else "the beacon is not visible")
+    )
     ax1.set_title(
         f"inside: f = {sensor.f:.3f} in, δ = {sensor.delta:+.3f} in; {state}", fontsize=10
     )
@@ -150,7 +154,9 @@ def draw_section_figure(
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(9.6, 4.0), dpi=72)
+    from labkit.plots.style import WIDGET_DPI
+
+    fig = Figure(figsize=(9.6, 4.0), dpi=WIDGET_DPI)
     a0 = fig.add_subplot(1, 2, 1)
     a1 = fig.add_subplot(1, 2, 2)
     xi = draw_sensor_section(sensor, beacon_cam, (a0, a1), half_length=half_length)
@@ -171,7 +177,9 @@ def draw_study_figure(
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(5.6, 4.0), dpi=72)
+    from labkit.plots.style import WIDGET_DPI
+
+    fig = Figure(figsize=(5.6, 4.0), dpi=WIDGET_DPI)
     ax = fig.add_subplot(1, 1, 1)
     draw_noise_study(errors, talk, ax, sigma_um=sigma_um)
     fig.subplots_adjust(left=0.15, right=0.98, bottom=0.1, top=0.91)
@@ -301,7 +309,15 @@ def linear_sensor_explorer(
                 f"study: mean error of s_z {errs[..., 3].mean():.3g} %, of p_z "
                 f"{errs[..., 5].mean():.3g} % (the talk: 2.896 % and 0.160 %)"
             )
-        read = f"reading ξ = {xi:+.5f} in" if np.isfinite(xi) else "the beacon is not visible"
+        if not np.isfinite(xi):
+            read = "the beacon is not visible (it is not beyond the slit)"
+        elif abs(xi) > scene.SENSOR_HALF_LENGTH:
+            read = (
+                f"the ray misses the sensor: ξ = {xi:+.5f} in is off its ends "
+                f"(±{scene.SENSOR_HALF_LENGTH:g} in), so the sensor reads nothing"
+            )
+        else:
+            read = f"reading ξ = {xi:+.5f} in"
         status.value = f"{read}; {shown['line']}"
 
     def do_reset(_button: Any = None) -> None:
