@@ -125,7 +125,11 @@ class CheckReport:
         n_ok = sum(c.passed for c in self.cases)
         n = len(self.cases)
         if self.passed:
-            cases = "the public case passes" if n == 1 else f"all {n} public cases pass"
+            cases = (
+                "the public case passes"
+                if n == 1
+                else ("both public cases pass" if n == 2 else f"all {n} public cases pass")
+            )
             if self.has_hidden:
                 return (
                     f"{cases}. Hidden cases will also be graded when you hand in: make sure "
@@ -845,6 +849,8 @@ def hint(name: str) -> TextCard:
     if ex.why and ex.name not in _WHY_SHOWN:
         _WHY_SHOWN.add(ex.name)
         body += f"\nWhy it matters: {ex.why}"
+    if k + 1 == len(ex.hints):
+        body += "\n(That was the last hint.)"
     return TextCard(f"Hint {k + 1} of {len(ex.hints)} for {ex.name}", body)
 
 
