@@ -583,7 +583,7 @@ labkit.check("parameter_correlation")
 # %%
 cal = calibrate_linear_camera(IDEAL, BEACONS_WORLD, y_true, sigma=NOISE_SIGMA)
 rho = cal.correlation[:6, :6]  # sensor 1 (the two sensors are independent)
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.5, 4.4))
+fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.4))
 im = ax1.imshow(rho, cmap="RdBu_r", vmin=-1, vmax=1)
 labels = [SYMBOL[n] for n in PARAMS]
 ax1.set_xticks(range(6), labels)
@@ -594,6 +594,8 @@ for i in range(6):
         value = f"{rho[i, j]:.4f}".replace("-0.0000", "0.0000")
         ax1.text(j, i, value, ha="center", va="center", fontsize=9, color=shade)
 ax1.set_title("correlations of sensor 1's parameters", fontsize=11)
+ax1.set_xlabel("parameter")
+ax1.set_ylabel("parameter")
 fig.colorbar(im, ax=ax1, label="correlation ρ", shrink=0.85)
 draws = []  # signed errors, for the scatter
 g = np.random.default_rng(7)
@@ -617,7 +619,7 @@ ax2.set_ylim(-lim, lim)
 ax2.set_xlabel("error of p_z (in)")
 ax2.set_ylabel("error of s_z (in)")
 ax2.set_title("sensor 1: depth errors move together", fontsize=11)
-ax2.legend(fontsize=9)
+ax2.legend(fontsize=10)
 fig.tight_layout()
 plt.show()
 C = cal.covariance

@@ -134,6 +134,7 @@ def draw_noise_study(
     ax.yaxis.set_minor_locator(NullLocator())
     ax.set_yticklabels(["0.0001", "0.001", "0.01", "0.1", "1", "10", "100"])  # no mathtext
     ax.set_xticks(x, [_LABELS[n] for n in SENSOR_PARAM_NAMES])
+    ax.set_xlabel("parameter (both sensors)")
     ax.set_ylabel("error against the true camera (%)")
     ax.set_title(f"{errors.shape[0]} calibrations, noise σ = {sigma_um:.2f} µm", fontsize=10)
     ax.legend(fontsize=9, loc="upper left", ncol=2)
