@@ -169,7 +169,9 @@ def _planes_panel(ax3: Any, cal: Any) -> None:
     ax3.set_zlabel("Z_W (mm)", fontsize=10)
     ax3.tick_params(labelsize=9)
     ax3.set_title("stripe points and fitted laser planes", fontsize=11)
-    ax3.legend(fontsize=10, loc="center left", bbox_to_anchor=(1.02, 0.5), title="voltage")
+    ax3.figure.legend(
+        *ax3.get_legend_handles_labels(), fontsize=10, loc="center right", title="voltage"
+    )
     ax3.view_init(elev=18, azim=-60)
 
 

@@ -83,7 +83,8 @@ def draw_sensor_section(
         hit = S + xi * d
         top = P + (P - hit) / max(P[1] - hit[1], 1e-9) * 0.5  # on towards the beacon
         ax1.plot([top[0], hit[0]], [top[1], hit[1]], "-", color="tab:orange", lw=1.5, label="ray")
-        ax1.plot([hit[0]], [hit[1]], "o", color="tab:red", ms=6, label=f"reading ξ = {xi:+.4f} in")
+        where = "" if abs(xi) <= half_length else " (off the sensor)"
+        ax1.plot([hit[0]], [hit[1]], "o", color="tab:red", ms=6, label=f"ξ = {xi:+.4f} in{where}")
         ax1.annotate(
             "",
             xy=(hit[0], hit[1] - 0.12),
