@@ -32,7 +32,6 @@ _FIGURES_NOT_FIXED: dict[str, str] = {
     "marked as images, the right panel without axis labels",
     "04": "6 of 8 figures: star names and the sky chart below 9 pt, star and rectified images "
     "without labels (not marked as images), refraction panel without a title",
-    "06": "4 of 5 figures: the widgets render at 72 dpi (every text shown at 6.8-7.5 pt)",
 }
 
 _START = (
