@@ -37,7 +37,7 @@ class CgroupLimits:
 
 def _mounts() -> list[tuple[str, str, set[str]]]:
     """(mount point, fstype, super options) of every cgroup file system."""
-    out = []
+    out: list[tuple[str, str, set[str]]] = []
     try:
         text = Path("/proc/self/mountinfo").read_text()
     except OSError:
@@ -172,6 +172,43 @@ class Cgroup:
 
 def _write(path: Path, value: str) -> None:
     path.write_text(value)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def sweep_stale() -> int:
+    """Remove empty sandbox groups left by graders that died (``sbx-<pid>-*``, pid gone)."""
+    removed = 0
+    for _ctrl, (base, _kind) in _bases().items():
+        parent = base / "labkit"
+        if not parent.is_dir():
+            continue
+        for d in parent.glob("sbx-*-*"):
+            try:
+                pid = int(d.name.split("-")[1])
+            except (IndexError, ValueError):
+                continue
+            if _alive(pid):
+                continue
+            try:
+                if not (d / "cgroup.procs").read_text().split():
+                    d.rmdir()
+                    removed += 1
+            except OSError:
+                pass
+        try:
+            parent.rmdir()
+        except OSError:
+            pass
+    return removed
 
 
 def create(limits: CgroupLimits, name: str | None = None) -> Cgroup:

@@ -20,8 +20,22 @@ from labkit.grading.judge import (
     make_plan,
 )
 from labkit.grading.sandbox import Limits, probe
+from labkit.grading.shards import Shard, entry_names, parse_shard, select_shard
 
 __all__ = ["add_arguments", "run", "grade_folder", "spec_fingerprint", "options_from_args"]
+
+#: ``labkit grade merge ...`` and ``labkit grade export ...`` (see :mod:`labkit.cli`)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "merge": ("labkit.grading.shards", "merge the folders of `labkit grade --shard K/N` runs"),
+    "export": ("labkit.grading.export", "write a grading folder's gradebook for Canvas or Moodle"),
+}
+
+
+def _shard_arg(text: str) -> Shard:
+    try:
+        return parse_shard(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix(f"--shard {text}: ")) from None
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -75,7 +89,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="seed of the hidden cases (default: the one recorded in OUT, else a fresh one)",
     )
+    parser.add_argument(
+        "--shard",
+        type=_shard_arg,
+        default=None,
+        metavar="K/N",
+        help="grade only slice K of N (1 <= K <= N; needs --seed), into its own --out; "
+        "combine the slices with `labkit grade merge DIR... --out OUT`",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.epilog = (
+        "Also: `labkit grade merge DIR... --out OUT` (combine --shard folders) and "
+        "`labkit grade export OUT --format canvas|moodle --out FILE` (gradebook for an LMS)."
+    )
 
 
 def spec_fingerprint(lab: Any) -> str:
@@ -121,8 +147,11 @@ def grade_folder(
     seed: int | None = None,
     opts: Options | None = None,
     progress: bool = False,
+    shard: Shard | None = None,
 ) -> list[SubmissionResult]:
     """Grade every submission in ``submissions`` into ``out`` (``labkit grade`` as a function).
+
+    With ``shard``, only that slice of the submissions (:mod:`labkit.grading.shards`).
 
     Results are written as each submission finishes (its feedback, and the gradebook and
     manifest so far), so a crash loses nothing already graded. Unchanged submissions
@@ -143,11 +172,20 @@ def grade_folder(
     opts = opts or Options(secure=secure)
     items = find_submissions(Path(submissions))
     _check_unique_ids(items)
+    entries = entry_names(Path(submissions), items)
+    items = select_shard(items, shard)
     previous = manifest.get("submissions", {}) if same_spec and manifest.get("seed") == seed else {}
     reused, todo = _split_reused(items, previous, force, Path(submissions))
     writer = _IncrementalWriter(out, lab, seed, items, reused, fp, opts.secure)
+    writer.extra["entries"] = {s: entries[s] for s, _ in items}  # the merge's sort key
+    if shard is not None:
+        writer.extra["shard"] = str(shard)
     results = _grade_todo(todo, lab, seed, opts, workers, progress, writer, Path(submissions))
-    return writer.finish(results)
+    ordered = writer.finish(results)
+    from labkit.grading import similarity
+
+    similarity.write_for_batch(out, lab, items)  # never changes a score
+    return ordered
 
 
 def _split_reused(
@@ -191,7 +229,7 @@ class _IncrementalWriter:
         self.out, self.lab, self.seed, self.items = out, lab, seed, items
         self.done: dict[str, SubmissionResult] = dict(reused)
         self.n_reused = len(reused)
-        self.extra = {
+        self.extra: dict[str, Any] = {
             "fingerprint": fingerprint,
             "sandbox": "on" if secure else "OFF (--insecure)",
         }
@@ -291,19 +329,42 @@ def run(args: argparse.Namespace) -> int:
     secure = _sandbox_decision(args.insecure)
     if secure is None:
         return 3
-    results = grade_folder(
-        args.submissions,
-        args.lab,
-        args.out,
-        secure=secure,
-        force=args.force,
-        workers=args.workers,
-        seed=args.seed,
-        opts=options_from_args(args, secure=secure),
-        progress=not args.no_progress,
-    )
+    _stop_on_sigterm()
+    try:
+        results = grade_folder(
+            args.submissions,
+            args.lab,
+            args.out,
+            secure=secure,
+            force=args.force,
+            workers=args.workers,
+            seed=args.seed,
+            opts=options_from_args(args, secure=secure),
+            progress=not args.no_progress,
+            shard=getattr(args, "shard", None),
+        )
+    except KeyboardInterrupt:
+        print(
+            f"labkit grade: interrupted; what was graded is kept in {args.out}: run the same "
+            "command again to grade only the rest",
+            file=sys.stderr,
+        )
+        return 130
     _print_summary(results, lab.number, args.submissions, args.out)
     return 0
+
+
+def _stop_on_sigterm() -> None:
+    """Make SIGTERM (a batch engine's preemption or time limit) stop like Ctrl-C.
+
+    The kernels are then shut down and what was graded stays in ``--out``; a SIGKILL gives
+    no such chance.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
 
 
 def _check_request(args: argparse.Namespace) -> str | None:
@@ -462,6 +523,11 @@ def _check_options(args: argparse.Namespace) -> str | None:
             return f"{flag} must be positive, got {value:g}"
     if args.memory < 0.25:
         return f"--memory is in GiB; {args.memory:g} GiB is too little for a Python kernel"
+    if getattr(args, "shard", None) is not None and args.seed is None:
+        return (
+            f"--shard {args.shard} needs --seed: every shard of a batch must use the same "
+            "hidden-case seed (pick any whole number, e.g. --seed 2026, and give it to all)"
+        )
     return None
 
 

@@ -42,6 +42,18 @@ BUILTIN_ERRORS = frozenset(
     for n in dir(builtins)
     if isinstance(getattr(builtins, n), type) and issubclass(getattr(builtins, n), BaseException)
 )
+_PROCESS_EVENTS = frozenset(
+    {
+        "os.fork",
+        "os.forkpty",
+        "os.system",
+        "os.exec",
+        "os.posix_spawn",
+        "os.spawn",
+        "subprocess.Popen",
+        "pty.spawn",
+    }
+)
 _TAMPER_TEXT = {
     "sys.setprofile": "switched the call monitor off (sys.setprofile)",
     "sys.settrace": "installed a tracer (sys.settrace)",
@@ -235,7 +247,7 @@ def _case_outcome(
         return out, None
     if r.get("bad_value") is not None:
         detail = f": {code(r.get('bad_value'), 120)}" if public else ""
-        return Outcome(False, f"returned a value that is not plain data{detail}"), None
+        return Outcome(False, f"returned a value that is not plain data{detail}"), "bad value"
     err = r.get("error")
     if err == "interrupted":
         return Outcome(False, "timed out (interrupted at the time limit)"), "interrupted"
@@ -272,7 +284,8 @@ def _records(records: list[Any], pe: PlannedExercise) -> tuple[list[str], list[s
         elif kind == "tamper":
             tamper.append(_TAMPER_TEXT.get(what, "tried to switch off or inspect the grader"))
         elif kind == "process":
-            tamper.append(f"started a process ({code(what, 40)})")
+            known = what if what in _PROCESS_EVENTS else "a process"
+            tamper.append(f"started a process ({code(known, 40)})")
     return hits, tamper
 
 
@@ -300,6 +313,9 @@ def score_exercise(
     pub_results, pub_records, pub_problem = _parse(public, n_pub)
     hid_results, hid_records, hid_problem = _parse(hidden, n_hid) if n_hid else (None, [], None)
     hits, tamper = _records(pub_records + hid_records, pe)
+    if "\0unknown" in refused:
+        tamper.append("asked the grader for a function it does not compute")
+        refused = [n for n in refused if n != "\0unknown"]
     names = sorted(set(static_hits) | set(refused) | set(hits))
     if names:
         res.status = "banned call"
@@ -326,14 +342,17 @@ def score_exercise(
             "0 points: the function did not return within the time limit (an endless loop?)."
         )
         return res
-    if public is None or public.status in ("died", "skipped") or public.text is None:
+    first = public if n_pub else hidden  # an exercise may have hidden cases only
+    if n_pub == 0:
+        pub_results = []
+    if first is None or first.status in ("died", "skipped") or first.text is None:
         res.status = fallback if fallback != "not graded" else "no result"
         res.message = _FALLBACK.get(fallback, f"0 points: {fallback}.")
         if res.status == "no result":
             res.message = "0 points: the grader received no usable result for this exercise."
         return res
     if pub_results is None or (
-        n_hid and (hid_results is None and hidden is not None and hidden.text)
+        n_hid and hid_results is None and hidden is not None and hidden.text is not None
     ):
         res.status = "no result"
         res.message = "0 points: the grader received no usable result for this exercise" + (
