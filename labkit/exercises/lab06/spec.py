@@ -144,8 +144,8 @@ def _candidates_compare(got: Any, expected: Any, case: Case) -> Outcome:
         return Outcome(False, msg)
     if exp.ndim == 2:
         exp, g = np.sort(exp, axis=1), np.sort(g, axis=1)
-    out = compare_outputs(g, exp, rtol=1e-10, atol=1e-12)
-    if out.passed:
+    out = compare_outputs(g, exp, rtol=1e-10, atol=1e-12, explain=False)  # sorted rows:
+    if out.passed:  # the generic diagnosis (transposed, row factors...) would mislead
         return out
     return Outcome(
         False,
