@@ -498,10 +498,10 @@ def _library_versions() -> dict[str, Callable[..., Any]]:
     from labkit.stripes import stripe_centres
 
     def cam(K: Any, dist: Any) -> PinholeCamera:
-        return PinholeCamera.from_K(np.asarray(K, float), dist_coeffs=np.asarray(dist, float))
+        return PinholeCamera.from_K(K, dist_coeffs=dist)
 
     def pose(T: Any) -> RigidTransform:
-        return RigidTransform.from_matrix(np.asarray(T, float))
+        return RigidTransform.from_matrix(np.asarray(T, dtype=float))
 
     def scale(volts: Any, normals: Any, R: Any) -> tuple[float, float]:
         fit = fit_scale_factor(volts, plane_angles_deg(normals, R))
