@@ -187,7 +187,7 @@ def _rays_to_planes(
 def stage_sign(T_cam_world: RigidTransform, *, moves: str = "away") -> float:
     r"""Sign of :math:`Z_W` per unit of stage travel, from the extrinsics of the stage view.
 
-    The seed's Eq. 12 writes :math:`Z_W = Z_i - Z_0`, true when :math:`Z_W` points the way
+    The paper's Eq. 12 writes :math:`Z_W = Z_i - Z_0`, true when :math:`Z_W` points the way
     the stage moves. :math:`Z_W` is the target's normal, fixed by its corner order and the
     right-hand rule, so whether moving the stage by +5 mm moves the target to
     :math:`Z_W = +5` or :math:`-5` depends on how it stands. The camera tells: it sits on
@@ -288,7 +288,7 @@ def galvo_origin(normals: ArrayLike, offsets: ArrayLike) -> NDArray[np.float64]:
     normals : (m, 3) array_like
         Plane normals :math:`n_i` (unit length), ``m >= 2``.
     offsets : (m,) array_like
-        :math:`d_i` of :math:`n_i \cdot p = d_i` (the seed's :math:`-D`).
+        :math:`d_i` of :math:`n_i \cdot p = d_i` (the paper's :math:`-D`).
 
     Returns
     -------
@@ -875,7 +875,7 @@ def calibrate_galvo_scanner(
         calibration): the world frame.
     stage_axis_world : (3,) array_like, keyword-only
         Unit direction the target moves per unit of stage reading, in the world frame.
-        The seed assumes the target normal, ``(0, 0, 1)`` (``(0, 0, -1)`` when the stage
+        The paper assumes the target normal, ``(0, 0, 1)`` (``(0, 0, -1)`` when the stage
         moves the other way: :func:`stage_sign`). Only its :math:`Z_W` component
         matters (the target plane at reading :math:`s` is
         :math:`Z_W = (s - s_0)\,\mathrm{axis}_z`); a misaligned stage biases the result.
@@ -946,7 +946,7 @@ def calibrate_galvo_scanner(
     if m < 3:
         raise DegenerateConfigurationError(
             f"stripes at {m} voltage(s): the shaft, origin and scale factor need planes at 3 "
-            "or more voltages (the seed uses 6)"
+            "or more voltages (the paper uses 6)"
         )
     normals = np.empty((m, 3))
     offsets = np.empty(m)

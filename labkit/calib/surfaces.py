@@ -8,11 +8,11 @@ What a laser scanner's calibration and its accuracy tests fit to point clouds:
 - :func:`fit_sphere_algebraic` the linear (algebraic) sphere fit, and :func:`fit_sphere`
   the geometric one (orthogonal distances, Levenberg-Marquardt on the shared engine
   :mod:`labkit.calib.bundle`, started from the algebraic fit);
-- :func:`gauge_thickness` the distance between two parallel faces, as the seed measures a
+- :func:`gauge_thickness` the distance between two parallel faces, as the paper measures a
   gauge block.
 
 A plane is ``(n, d)``: unit normal ``n`` and offset ``d`` with ``n . p = d`` for its points
-(the seed's ``A x + B y + C z + D = 0`` is ``n = (A, B, C) / |(A, B, C)|``, ``d = -D / |(A,
+(the paper's ``A x + B y + C z + D = 0`` is ``n = (A, B, C) / |(A, B, C)|``, ``d = -D / |(A,
 B, C)|``). Residuals are observed minus predicted, as everywhere in labkit.
 """
 
@@ -310,7 +310,7 @@ def gauge_thickness(
 ) -> tuple[float, NDArray[np.float64]]:
     r"""Thickness of a gauge block: mean distance of one face's points to the other face.
 
-    The seed's method (Yang et al. 2018, sec. 4.2): fit a plane to the points of the
+    The paper's method (Yang et al. 2018, sec. 4.2): fit a plane to the points of the
     reference face (plane 1, all scans together), then average the distances (Eq. 21) of
     the points of the parallel face (plane 2) to it.
 

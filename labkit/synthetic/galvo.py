@@ -7,7 +7,7 @@ software, with everything its calibration model leaves out available as a knob:
 - :class:`GalvoMirror` the **physics** of a one-mirror scanner: a line laser reflected by a
   mirror on the galvo shaft. The mirror turns by ``U_gal / (V per mechanical degree)``;
   the reflected light sheet turns by **twice** that; the voltage reaching the galvo is the
-  commanded one times a **D/A gain** (the seed blames its D/A card for measuring
+  commanded one times a **D/A gain** (the paper blames its D/A card for measuring
   0.958 V/° against an ideal 1 V/°); the mirror surface can sit a distance **off the
   shaft** (then the planes do not all contain one line).
 - :class:`GalvoBench` camera (pinhole with radial distortion) + target on a linear stage
@@ -23,11 +23,11 @@ software, with everything its calibration model leaves out available as a knob:
 :func:`make_galvo_bench` builds the named cases: ``"seed"`` (D/A gain error, aligned
 stage), ``"ideal"`` (no gain error: ``a`` equals the galvo's specification),
 ``"misaligned_stage"`` (the stage moves along the camera axis while the target is tilted
-by 10°, breaking the seed's assumption that it moves along the target normal) and
+by 10°, breaking the paper's assumption that it moves along the target normal) and
 ``"mirror_offset"`` (2 mm between mirror surface and shaft).
 
 Frames: camera ``cam`` (x right, y down, z forward), world ``W`` (the target at the
-reference stage position, z away from the camera), galvo ``G`` (the seed's: ``Y_G`` up
+reference stage position, z away from the camera), galvo ``G`` (the paper's: ``Y_G`` up
 the shaft, ``X_G`` the plane normal at ``U_0`` facing the camera, origin where the shaft
 meets ``Y_W = 0``).
 """
@@ -68,7 +68,7 @@ __all__ = [
     "make_gauge_blocks",
 ]
 
-#: The seed's protocol: six voltages (planes) ...
+#: The paper's protocol: six voltages (planes) ...
 SEED_VOLTS: tuple[float, ...] = (-5.0, -3.0, -1.0, 1.0, 3.0, 5.0)
 #: ... at six stage positions 5 mm apart ("move six times ... 5 mm each time").
 SEED_POSITIONS: tuple[float, ...] = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0)
@@ -284,7 +284,7 @@ class GalvoBench:
         The target at the reference stage position: the world frame.
     mirror : GalvoMirror
     stage_axis_world : (3,) array_like
-        Unit direction the target moves per mm of stage reading (world frame); the seed's
+        Unit direction the target moves per mm of stage reading (world frame); the paper's
         assumption is ``(0, 0, 1)``.
     u0 : float
         The voltage that defines the true ``X_G``.
@@ -351,7 +351,7 @@ class GalvoBench:
 
     @property
     def T_world_galvo(self) -> RigidTransform:
-        """The true galvo frame (the seed's R2, T2) in the world frame.
+        """The true galvo frame (the paper's R2, T2) in the world frame.
 
         ``Y_G`` the shaft (up), ``X_G`` the sheet normal at :attr:`u0` facing the camera
         (made perpendicular to the shaft), ``Z_G = X_G x Y_G``; the origin where the
@@ -506,7 +506,7 @@ class GalvoBench:
         """Render a chessboard capture through the bench's camera; the last view is the stage.
 
         ``n_views - 1`` random well-conditioned poses, then the target on the stage at the
-        reference position (``T_cam_world``): the seed's twenty images.
+        reference position (``T_cam_world``): the paper's twenty images.
 
         Returns
         -------
@@ -907,7 +907,7 @@ def make_gauge_blocks(
     front_size: tuple[float, float] = (35.0, 9.0),
     back_size: tuple[float, float, float] = (35.0, 35.0, 20.0),
 ) -> tuple[Box, Box]:
-    """Two gauge blocks as the seed stacks them: a thin one on the face of a larger one.
+    """Two gauge blocks as the paper stacks them: a thin one on the face of a larger one.
 
     The back block's front face (plane 2) faces the camera (``-Z_W``); the front block, of
     ``thickness`` mm, is wrung onto its middle, so its front face (plane 1) is
