@@ -184,7 +184,7 @@ def draw_study_figure(
     fig = Figure(figsize=(5.6, 4.0), dpi=WIDGET_DPI)
     ax = fig.add_subplot(1, 1, 1)
     draw_noise_study(errors, talk, ax, sigma_um=sigma_um)
-    fig.subplots_adjust(left=0.15, right=0.98, bottom=0.1, top=0.91)
+    fig.subplots_adjust(left=0.15, right=0.98, bottom=0.14, top=0.91)
     return fig
 
 
@@ -281,7 +281,7 @@ def linear_sensor_explorer(
     section_img = widgets.Image(format="png")
     study_img = widgets.Image(format="png")
     out = widgets.Output()
-    out.append_display_data(widgets.HBox([section_img, study_img]))
+    out.append_display_data(widgets.VBox([section_img, study_img]))  # too wide side by side
     cache: dict[float, NDArray[np.float64]] = {}
 
     def study(sig_um: float) -> NDArray[np.float64]:
