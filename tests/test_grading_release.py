@@ -23,10 +23,13 @@ def test_stub_keeps_indentation_and_names_the_hint():
     src = "def f(x):\n    y = 1\n    ### BEGIN SOLUTION\n    return 2 * x\n    ### END SOLUTION\n"
     out, n = strip_solutions(src)
     assert n == 1
-    assert out.splitlines()[2] == (
-        '    raise NotImplementedError("not implemented yet: write your code here '
-        "(stuck? run labkit.hint('f'))\")"
-    )
+    assert out.splitlines()[2:5] == [
+        "    raise NotImplementedError(",
+        "        \"not implemented yet: write your code here (stuck? run labkit.hint('f'))\"",
+        "    )",
+    ]  # wrapped: a released stub never runs off the cell (lines <= 100)
+    short, _ = strip_solutions("def f(x):\n  ### BEGIN SOLUTION\n  return x\n  ### END SOLUTION\n")
+    assert max(map(len, short.splitlines())) <= 100
     assert "2 * x" not in out and "y = 1" in out
 
 

@@ -60,7 +60,11 @@ def _stub_line(indent: str, name: str | None, markdown: bool) -> str:
         return f"{indent}_Write your answer here._"
     where = f"labkit.hint({name!r})" if name else "labkit.hint(...) with the exercise name"
     msg = f"not implemented yet: write your code here (stuck? run {where})"
-    return f'{indent}raise NotImplementedError("{msg}")'
+    line = f'{indent}raise NotImplementedError("{msg}")'
+    if len(line) <= 100:
+        return line
+    # wrapped as ruff format would, so that the stub fits a cell (lines <= 100)
+    return f'{indent}raise NotImplementedError(\n{indent}    "{msg}"\n{indent})'
 
 
 def _enclosing_name(
