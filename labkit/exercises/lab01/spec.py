@@ -15,8 +15,10 @@ from numpy.typing import ArrayLike, NDArray
 from labkit.calib import dlt as _dlt
 from labkit.calib import glsdc as _glsdc
 from labkit.calib import refine as _refine
+from labkit.exercises.lab01 import mistakes as _m
 from labkit.exercises.lab01.scene import look_at, make_scene, rig_points, true_params
-from labkit.labformat import Case, Exercise, Lab, Outcome, compare_outputs
+from labkit.labformat import Case, Exercise, Lab, Mistake, Outcome, compare_outputs
+from labkit.labformat.answers import accept_either_sign
 
 __all__ = [
     "LAB",
@@ -93,6 +95,36 @@ def _up_to_scale_and_sign(got: Any, expected: Any, case: Case) -> Outcome:
     return out
 
 
+def _rows_up_to_sign(got: Any, expected: Any, case: Case) -> Outcome:
+    """Compare the DLT matrix row by row, each row up to its sign (the same equations).
+
+    Multiplying an equation by -1 changes neither its solutions nor the SVD's answer, so
+    ``-A`` (the u-row written as ``[-Xh, 0, u Xh]``) is accepted; everything else is compared
+    as it is (row order included: row ``2i`` is point ``i``'s u-equation).
+    """
+    out = compare_outputs(got, expected, rtol=1e-12, atol=1e-9)
+    if out.passed:
+        return out
+    try:
+        g = np.asarray(got, dtype=float)
+        e = np.asarray(expected, dtype=float)
+    except (TypeError, ValueError):
+        return out
+    if g.shape != e.shape or g.ndim != 2:
+        return out
+    flip = np.where(np.sum(g * e, axis=1) < 0, -1.0, 1.0)
+    if (
+        not np.any(flip < 0)
+        or not compare_outputs(g * flip[:, None], e, rtol=1e-12, atol=1e-9).passed
+    ):
+        return out
+    return Outcome(
+        True,
+        "some rows have the opposite sign to the reference's (an equation times -1): "
+        "the same equations, the same null space, accepted",
+    )
+
+
 # ------------------------------------------------------------------------------- cases
 def _random_camera_case(
     rng: np.random.Generator,
@@ -163,9 +195,16 @@ def _A_public() -> Sequence[Case]:
 
 def _A_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
-    for n in (1, int(rng.integers(6, 12)), int(rng.integers(20, 60))):
+    categories = (
+        "a single point (N=1)",
+        "6 to 11 points of a random camera, 0.3 px noise",
+        "20 to 59 points of a random camera, 0.3 px noise",
+    )
+    for n, category in zip(
+        (1, int(rng.integers(6, 12)), int(rng.integers(20, 60))), categories, strict=True
+    ):
         X, q, _ = _random_camera_case(rng, noise_px=0.3)
-        out.append(Case(args=_subset(X, q, rng, n)))
+        out.append(Case(args=_subset(X, q, rng, n), category=category))
     return out
 
 
@@ -184,15 +223,17 @@ def _T_hidden(rng: np.random.Generator) -> Sequence[Case]:
             args=(
                 rng.normal(size=(int(rng.integers(6, 50)), 2)) * rng.uniform(10, 300)
                 + rng.uniform(-500, 900, 2),
-            )
+            ),
+            category="2-D points with their centroid far from the origin",
         ),
         Case(
             args=(
                 rng.normal(size=(int(rng.integers(6, 50)), 3)) * rng.uniform(10, 300)
                 + rng.uniform(-500, 900, 3),
-            )
+            ),
+            category="3-D points with their centroid far from the origin",
         ),
-        Case(args=(_random_camera_case(rng)[0],)),
+        Case(args=(_random_camera_case(rng)[0],), category="a random rig's 3-D points (mm)"),
     ]
 
 
@@ -221,9 +262,14 @@ def _solve_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for noise in (0.0, 0.3, 1.0):
         X, q, _ = _random_camera_case(rng, noise_px=noise)
-        out.append(Case(args=(_normalized_A(X, q),)))
+        out.append(
+            Case(
+                args=(_normalized_A(X, q),),
+                category=f"normalised A of a random camera, {noise:g} px noise",
+            )
+        )
     B = rng.normal(size=(9, 5))
-    out.append(Case(args=(B,), label="a random (9, 5) matrix"))
+    out.append(Case(args=(B,), label="a random (9, 5) matrix", category="a random (9, 5) matrix"))
     return out
 
 
@@ -236,6 +282,7 @@ def _cal_public() -> Sequence[Case]:
         Case(
             args=(Xn, qn),
             label="right camera, distorted lens, 0.5 px noise (skipping normalisation fails here)",
+            requires=("normalisation",),
         ),
     )
 
@@ -244,7 +291,14 @@ def _cal_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for noise, dist in ((0.0, False), (0.5, False), (1.0, True)):
         X, q, _ = _random_camera_case(rng, noise_px=noise, distortion=dist)
-        out.append(Case(args=(X, q)))
+        lens = "distorted lens" if dist else "ideal lens"
+        out.append(
+            Case(
+                args=(X, q),
+                category=f"a random camera, {lens}, {noise:g} px noise",
+                requires=("normalisation",) if noise else (),
+            )
+        )
     return out
 
 
@@ -263,6 +317,7 @@ def _dec_public() -> Sequence[Case]:
         Case(
             args=(_P_any_rotation(np.random.default_rng(1)),),
             label="a camera turned upside down and rolled (the RQ signs need fixing)",
+            requires=("RQ sign fix",),
         ),
     )
 
@@ -294,8 +349,20 @@ def _dec_hidden(rng: np.random.Generator) -> Sequence[Case]:
     for _ in range(3):
         _, _, x = _random_camera_case(rng)
         x[4] = rng.uniform(-3.0, 3.0)
-        out.append(Case(args=(rng.choice([-1.0, 1.0]) * rng.uniform(1e-4, 10.0) * _P_from(x),)))
-    out.extend(Case(args=(_P_any_rotation(rng),)) for _ in range(2))
+        out.append(
+            Case(
+                args=(rng.choice([-1.0, 1.0]) * rng.uniform(1e-4, 10.0) * _P_from(x),),
+                category="a camera with skew looking at the rig, P of any scale and sign",
+            )
+        )
+    out.extend(
+        Case(
+            args=(_P_any_rotation(rng),),
+            category="an arbitrarily oriented camera (the RQ signs need fixing)",
+            requires=("RQ sign fix",),
+        )
+        for _ in range(2)
+    )
     return out
 
 
@@ -320,7 +387,12 @@ def _rep_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for noise in (0.2, 1.0):
         X, q, _ = _random_camera_case(rng, noise_px=noise, distortion=True)
-        out.append(Case(args=(_dlt.calibrate_dlt(X, q).P, X, q)))
+        out.append(
+            Case(
+                args=(_dlt.calibrate_dlt(X, q).P, X, q),
+                category=f"the DLT's P of a random distorted camera, {noise:g} px noise",
+            )
+        )
     return out
 
 
@@ -349,7 +421,10 @@ def _step_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for m, n in ((int(rng.integers(5, 12)), 3), (int(rng.integers(20, 60)), 6)):
         out.append(
-            Case(args=(_well_posed_H(rng, m, n), rng.normal(size=m), rng.uniform(0.1, 5.0, size=m)))
+            Case(
+                args=(_well_posed_H(rng, m, n), rng.normal(size=m), rng.uniform(0.1, 5.0, size=m)),
+                category=f"a random H with {n} parameters, unequal weights",
+            )
         )
     # a real one: the camera Jacobian at the DLT start (columns scaled to similar size)
     X, q, x = _random_camera_case(rng, noise_px=0.5, distortion=True)
@@ -357,7 +432,12 @@ def _step_hidden(rng: np.random.Generator) -> Sequence[Case]:
     x0 = _refine.params_from_dlt(_dlt.calibrate_dlt(X, q))
     H = _refine.jacobian_from_params(x0, X)[:, [0, 1, 2, 3, 5, 6]]
     dy = q.ravel() - _refine.pixels_from_params(x0, X).ravel()
-    out.append(Case(args=(H, dy, np.full(dy.shape[0], 4.0))))
+    out.append(
+        Case(
+            args=(H, dy, np.full(dy.shape[0], 4.0)),
+            category="a camera Jacobian at the DLT start (6 intrinsics), equal weights of 4",
+        )
+    )
     return out
 
 
@@ -387,6 +467,7 @@ def _loop_hidden(rng: np.random.Generator) -> Sequence[Case]:
             Case(
                 args=(X, q, _refine.params_from_dlt(_dlt.calibrate_dlt(X, q))),
                 kwargs={"tol": 1e-10, "max_iter": 50},
+                category=f"a random distorted camera from its DLT, {noise:g} px noise",
             )
         )
     return out
@@ -404,7 +485,12 @@ def _loop_compare(got: Any, expected: Any, case: Case) -> Outcome:
             False, f"expected shape {exp.shape} (all 16 parameters), got shape {g.shape}"
         )
     if not np.all(np.isfinite(g)):
-        return Outcome(False, "output contains NaN or inf: did a step diverge?")
+        return Outcome(
+            False,
+            "output contains NaN or inf: did a step diverge?",
+            diagnosis="Your result contains NaN or inf: a step diverged (add dx, not subtract).",
+            kind="nan",
+        )
     X, q = case.args[0], case.args[1]
     H = _refine.jacobian_from_params(exp, X)
     r = _refine.pixels_from_params(exp, X).ravel() - np.asarray(q, dtype=float).ravel()
@@ -417,10 +503,17 @@ def _loop_compare(got: Any, expected: Any, case: Case) -> Outcome:
     if np.any(bad):
         j = int(np.argmax(bad))
         name = _refine.PARAM_NAMES[j]
+        far = float(np.max(np.abs(g - exp) / sd))
+        diagnosis = (
+            f"{int(np.sum(bad))} of 16 parameters are off by up to {far:.2g} predicted sigmas: "
+            "keep iterating until the change in dy is below tol (and add dx, not subtract)."
+        )
         return Outcome(
             False,
             f"parameter {j} ({name}): expected {exp[j]:.10g}, got {g[j]:.10g}; "
             f"keep iterating until the change in dy is below tol (and add dx, not subtract)",
+            diagnosis=diagnosis,
+            kind="values",
         )
     return Outcome(True)
 
@@ -446,7 +539,10 @@ def _std_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out = []
     for m, n in ((int(rng.integers(8, 15)), 2), (int(rng.integers(30, 80)), 5)):
         out.append(
-            Case(args=(_well_posed_H(rng, m, n), rng.normal(size=m), rng.uniform(0.2, 3.0, size=m)))
+            Case(
+                args=(_well_posed_H(rng, m, n), rng.normal(size=m), rng.uniform(0.2, 3.0, size=m)),
+                category=f"a random H with {n} parameters, unequal weights",
+            )
         )
     return out
 
@@ -461,6 +557,39 @@ LAB = Lab(
             name="build_dlt_matrix",
             title="Build the DLT matrix A",
             points=2.0,
+            compare=_rows_up_to_sign,
+            mistakes=(
+                Mistake(
+                    "negated",
+                    _m.build_dlt_matrix__negated,
+                    loses_points=False,
+                    note="-A has the same null space, so the DLT gives the same camera.",
+                ),
+                Mistake(
+                    "blocks",
+                    _m.build_dlt_matrix__blocks,
+                    names=("interleave",),
+                    explain="These are the right equations in another order: all u-rows, then "
+                    "all v-rows. The exercise wants them interleaved (row 2i the u-equation of "
+                    "point i, row 2i + 1 its v-equation), so that rows 2i and 2i + 1 belong to "
+                    "point i.",
+                ),
+                Mistake(
+                    "uv_swapped",
+                    _m.build_dlt_matrix__uv_swapped,
+                    names=("u and v",),
+                    explain="u and v are swapped in the last four columns: the u-row ends with "
+                    "-u Xh (u = points_2d[:, 0]) and the v-row with -v Xh.",
+                ),
+                Mistake(
+                    "plus_u",
+                    _m.build_dlt_matrix__plus_u,
+                    names=("-u",),
+                    explain="The last four columns have the wrong sign: p1.X - u p3.X = 0 puts "
+                    "-u Xh there (and -v Xh in the v-row).",
+                ),
+                Mistake("transposed", _m.build_dlt_matrix__transposed, names=("transpose",)),
+            ),
             reference=_dlt.dlt_design_matrix,
             public_cases=_A_public,
             hidden_cases=_A_hidden,
@@ -483,6 +612,24 @@ LAB = Lab(
             name="solve_dlt",
             title="Solve A p = 0 with ||p|| = 1 by the SVD",
             points=1.0,
+            mistakes=(
+                Mistake(
+                    "first_row",
+                    _m.solve_dlt__first_row,
+                    names=("largest singular value",),
+                    explain="This is Vt[0], the singular vector of the largest singular value "
+                    "(np.linalg.svd sorts them in decreasing order): take the last row, Vt[-1].",
+                ),
+                Mistake(
+                    "last_column",
+                    _m.solve_dlt__last_column,
+                    names=("last column",),
+                    explain="This is Vt[:, -1], the last column of Vt: the right singular "
+                    "vectors are the ROWS of Vt (the columns of V), so take Vt[-1].",
+                ),
+                Mistake("negated", _m.solve_dlt__negated, loses_points=False),
+                Mistake("last_entry_one", _m.solve_dlt__last_entry_one, loses_points=False),
+            ),
             reference=_dlt.solve_homogeneous,
             public_cases=_solve_public,
             hidden_cases=_solve_hidden,
@@ -502,6 +649,53 @@ LAB = Lab(
             name="hartley_normalization",
             title="Hartley normalisation",
             points=1.0,
+            mistakes=(
+                Mistake(
+                    "always_sqrt2",
+                    _m.hartley_normalization__always_sqrt2,
+                    names=("sqrt(d)",),
+                    explain="This is sqrt(2) for every point set: the mean distance is sqrt(d), "
+                    "sqrt(3) for 3-D points.",
+                ),
+                Mistake(
+                    "rms_distance",
+                    _m.hartley_normalization__rms_distance,
+                    names=("mean distance",),
+                    explain="This scales by the RMS distance from the centroid: Hartley's "
+                    "scale uses the mean distance, s = sqrt(d) / mean(||x_i - c||).",
+                ),
+                Mistake(
+                    "inverse_scale",
+                    _m.hartley_normalization__inverse_scale,
+                    names=("upside down",),
+                    explain="The scale is upside down: s = sqrt(d) / (mean distance), not "
+                    "(mean distance) / sqrt(d).",
+                ),
+                Mistake(
+                    "unscaled_shift",
+                    _m.hartley_normalization__unscaled_shift,
+                    names=("-s c",),
+                    explain="The translation column is -c: T scales after translating, "
+                    "x_n = s (x - c), so the last column is -s c.",
+                ),
+                Mistake(
+                    "plus_shift",
+                    _m.hartley_normalization__plus_shift,
+                    names=("-s c",),
+                    explain="The translation column has the wrong sign: x_n = s (x - c), so "
+                    "the last column is -s c.",
+                ),
+                Mistake(
+                    "per_axis",
+                    _m.hartley_normalization__per_axis,
+                    names=("same scale",),
+                    explain="Each coordinate has its own scale here: Hartley's T is a "
+                    "similarity, the same scale s for every coordinate.",
+                ),
+                Mistake(
+                    "in_place", _m.hartley_normalization__in_place, names=("in place", "`points`")
+                ),
+            ),
             reference=_dlt.normalization_transform,
             public_cases=_T_public,
             hidden_cases=_T_hidden,
@@ -522,6 +716,40 @@ LAB = Lab(
             name="dlt_calibrate",
             title="The normalised DLT",
             points=2.0,
+            mistakes=(
+                Mistake(
+                    "no_normalisation",
+                    _m.dlt_calibrate__no_normalisation,
+                    names=("normalis",),
+                    lacks=("normalisation",),
+                    explain="This is what the DLT gives without Hartley normalisation: right "
+                    "for exact data, off with noise. Normalise both point sets (T, U), solve, "
+                    "then P = inv(T) @ Pn @ U.",
+                ),
+                Mistake(
+                    "pixels_only",
+                    _m.dlt_calibrate__pixels_only,
+                    names=("3-D points",),
+                    lacks=("normalisation",),
+                    explain="This is what normalising only the pixels gives: normalise the "
+                    "3-D points too (U), and undo both, P = inv(T) @ Pn @ U.",
+                ),
+                Mistake(
+                    "denormalised_backwards",
+                    _m.dlt_calibrate__denormalised_backwards,
+                    names=("inv(T) @ Pn @ U",),
+                    explain="The normalisation is undone the wrong way round: from "
+                    "T q ~ Pn U X, P = inv(T) @ Pn @ U (not T @ Pn @ inv(U)).",
+                ),
+                Mistake(
+                    "column_major",
+                    _m.dlt_calibrate__column_major,
+                    names=("row by row",),
+                    explain="p was reshaped column by column: A was built for p = P.ravel(), "
+                    "the entries row by row, so use p.reshape(3, 4).",
+                ),
+                Mistake("no_unit_norm", _m.dlt_calibrate__no_unit_norm, loses_points=False),
+            ),
             reference=dlt_calibrate_reference,
             public_cases=_cal_public,
             hidden_cases=_cal_hidden,
@@ -549,6 +777,49 @@ LAB = Lab(
             name="decompose_projection_matrix",
             title="Decompose P into K, R and t",
             points=2.0,
+            mistakes=(
+                Mistake(
+                    "no_sign_fix",
+                    _m.decompose_projection_matrix__no_sign_fix,
+                    names=("sign",),
+                    lacks=("RQ sign fix",),
+                    explain="This is plain RQ without the sign fix: RQ is unique only up to "
+                    "signs; with D = diag(sign(diag(K))) take K D and D R, so that the focal "
+                    "lengths are positive and det R = +1.",
+                ),
+                Mistake(
+                    "no_det_fix",
+                    _m.decompose_projection_matrix__no_det_fix,
+                    names=("det",),
+                    explain="P was not flipped when det(P[:, :3]) < 0: P has an arbitrary "
+                    "sign, and only with det(M) > 0 do positive focal lengths give det R = +1.",
+                ),
+                Mistake(
+                    "t_after_scaling",
+                    _m.decompose_projection_matrix__t_after_scaling,
+                    names=("before dividing",),
+                    explain="t was computed with K already divided by K[2, 2]: compute "
+                    "t = inv(K) P[:, 3] with the K of the decomposition, before dividing K.",
+                ),
+                Mistake(
+                    "K_unscaled",
+                    _m.decompose_projection_matrix__K_unscaled,
+                    names=("K[2, 2]",),
+                    explain="K still carries the scale of P: divide it by K[2, 2] at the end.",
+                ),
+                Mistake(
+                    "R_transposed",
+                    _m.decompose_projection_matrix__R_transposed,
+                    names=("transpose",),
+                ),
+                Mistake(
+                    "camera_centre",
+                    _m.decompose_projection_matrix__camera_centre,
+                    names=("camera centre",),
+                    explain="This t is the camera centre -R^T t: the exercise wants the "
+                    "translation t of p_cam = R X + t, t = inv(K) P[:, 3].",
+                ),
+            ),
             reference=_dlt.decompose_projection,
             public_cases=_dec_public,
             hidden_cases=_dec_hidden,
@@ -573,6 +844,45 @@ LAB = Lab(
             name="reprojection_error",
             title="Reprojection error",
             points=1.0,
+            compare=accept_either_sign(rtol=1e-8, atol=1e-8, part=0),
+            mistakes=(
+                Mistake(
+                    "observed_minus_projected",
+                    _m.reprojection_error__observed_minus_projected,
+                    loses_points=False,
+                    note="The other residual convention, observed - predicted, is labkit's own "
+                    "(docs/conventions.md): both signs are accepted here because this exercise "
+                    "was graded with projected - observed in 2026.",
+                ),
+                Mistake(
+                    "mean_of_norms",
+                    _m.reprojection_error__mean_of_norms,
+                    names=("mean of the norms",),
+                    explain="Your RMS is the mean of the norms ||e_i||: the RMS is "
+                    "sqrt(sum ||e_i||^2 / N), which weights large errors more.",
+                ),
+                Mistake(
+                    "per_coordinate",
+                    _m.reprojection_error__per_coordinate,
+                    names=("per coordinate",),
+                    explain="Your RMS is per coordinate, sqrt(mean(e ** 2)) over the 2N "
+                    "numbers: the reprojection RMS is per point, sqrt(sum ||e_i||^2 / N), "
+                    "sqrt(2) times larger.",
+                ),
+                Mistake(
+                    "no_division",
+                    _m.reprojection_error__no_division,
+                    names=("divide",),
+                    explain="The projected points were not divided by their third coordinate: "
+                    "x = [X, 1] @ P.T is homogeneous; divide x[:, :2] by x[:, 2:].",
+                ),
+                Mistake(
+                    "no_sqrt",
+                    _m.reprojection_error__no_sqrt,
+                    names=("square root",),
+                    explain="Your RMS is the mean squared error: take its square root.",
+                ),
+            ),
             reference=reprojection_error_reference,
             public_cases=_rep_public,
             hidden_cases=_rep_hidden,
@@ -593,6 +903,32 @@ LAB = Lab(
             name="glsdc_step",
             title="One GLSDC correction",
             points=1.0,
+            mistakes=(
+                Mistake(
+                    "weights_not_sqrt",
+                    _m.glsdc_step__weights_not_sqrt,
+                    names=("sqrt(w)",),
+                    explain="This is what rows weighted by w instead of sqrt(w) give: in "
+                    "||sqrt(W) (H dx - dy)|| each row is multiplied by sqrt(w_i), so that its "
+                    "square is weighted by w_i.",
+                ),
+                Mistake(
+                    "unweighted",
+                    _m.glsdc_step__unweighted,
+                    names=("weights",),
+                    explain="This is the unweighted step: the weights were left out; multiply "
+                    "row i of H and entry i of dy by sqrt(w_i).",
+                ),
+                Mistake("negated", _m.glsdc_step__negated, names=("sign",)),
+                Mistake(
+                    "inverse_weights",
+                    _m.glsdc_step__inverse_weights,
+                    names=("1 / sigma^2",),
+                    explain="This divides by sqrt(w) instead of multiplying: the weights are "
+                    "already 1 / sigma^2, multiply row i by sqrt(w_i).",
+                ),
+                Mistake("normal_equations", _m.glsdc_step__normal_equations, loses_points=False),
+            ),
             reference=_glsdc.glsdc_step,
             public_cases=_step_public,
             hidden_cases=_step_hidden,
@@ -610,6 +946,25 @@ LAB = Lab(
             name="glsdc_loop",
             title="The GLSDC loop for the camera",
             points=2.0,
+            mistakes=(
+                Mistake("in_place", _m.glsdc_loop__in_place, names=("in place", "`x0`")),
+                Mistake(
+                    "subtracts",
+                    _m.glsdc_loop__subtracts,
+                    names=("ValueError",),
+                    note="Subtracting dx walks away from the optimum until the model puts "
+                    "the points behind the camera; the library's error says so and the "
+                    "hints (add dx) say why.",
+                ),
+                Mistake(
+                    "two_iterations",
+                    _m.glsdc_loop__two_iterations,
+                    names=("tol",),
+                    explain="This stops after a fixed two corrections: iterate until the "
+                    "change in dy is below tol (or max_iter).",
+                ),
+                Mistake("one_extra_step", _m.glsdc_loop__one_extra_step, loses_points=False),
+            ),
             reference=glsdc_loop_reference,
             public_cases=_loop_public,
             hidden_cases=_loop_hidden,
@@ -630,7 +985,8 @@ LAB = Lab(
                 "correcting again (or after max_iter corrections), and return x.",
                 "In each iteration: y_hat = pixels_from_params(x, points_3d).ravel(), "
                 "dy = y - y_hat, H = jacobian_from_params(x, points_3d), dx = glsdc_step(H, dy, "
-                "np.ones_like(dy)), x = x + dx.",
+                "np.ones_like(dy)), x = x + dx. A ValueError about points behind the camera means "
+                "a step went the wrong way: add dx, do not subtract it.",
             ),
             why=(
                 "The loop turns the DLT's algebraic answer into the maximum-likelihood camera, "
@@ -641,6 +997,29 @@ LAB = Lab(
             name="parameter_std",
             title="From the covariance to standard deviations",
             points=1.0,
+            mistakes=(
+                Mistake(
+                    "divide_by_m",
+                    _m.parameter_std__divide_by_m,
+                    names=("m - n",),
+                    explain="The variance factor was divided by m: the n fitted parameters "
+                    "absorb part of the residuals, so divide by m - n.",
+                ),
+                Mistake("variances", _m.parameter_std__variances, names=("np.sqrt",)),
+                Mistake(
+                    "no_variance_factor",
+                    _m.parameter_std__no_variance_factor,
+                    names=("variance factor",),
+                    explain="The variance factor sigma2 = r^T W r / (m - n) is missing: "
+                    "without it the noise is assumed to be 1.",
+                ),
+                Mistake(
+                    "unweighted_sigma2",
+                    _m.parameter_std__unweighted_sigma2,
+                    names=("r^T W r",),
+                    explain="The variance factor ignores the weights: it is r^T W r / (m - n).",
+                ),
+            ),
             reference=_glsdc.parameter_std,
             public_cases=_std_public,
             hidden_cases=_std_hidden,
