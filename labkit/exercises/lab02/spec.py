@@ -29,9 +29,10 @@ from labkit.calib.zhang import (
     residuals_from_params,
     zhang_v_matrix,
 )
+from labkit.exercises.lab02 import mistakes as _m
 from labkit.exercises.lab02.scene import make_case_scene
 from labkit.geometry import R_from_rvec
-from labkit.labformat import Case, Exercise, Lab, Outcome
+from labkit.labformat import Case, Exercise, Lab, Mistake, Outcome
 
 __all__ = [
     "LAB",
@@ -93,13 +94,22 @@ def _homography_of(K, rvec, t):
 # ------------------------------------------------------------------------------- 1 homography
 
 
+#: How far (px) the student's H may map a board point from the reference H's image of it.
+_H_TRANSFER_TOL_PX = 0.005
+
+
 def _compare_homography(got, expected, case: Case) -> Outcome:
     """Pass if the student's H fits the corners as well as the reference (transfer RMS)."""
     g = np.asarray(got, dtype=float)
     if g.shape != (3, 3):
         return Outcome(False, f"expected a (3, 3) homography, got shape {g.shape}")
     if not np.all(np.isfinite(g)) or abs(g[2, 2]) < 1e-300:
-        return Outcome(False, "your H has NaN/inf or H[2, 2] = 0; scale H so that H[2, 2] = 1")
+        return Outcome(
+            False,
+            "your H has NaN/inf or H[2, 2] = 0; scale H so that H[2, 2] = 1",
+            diagnosis="Your H has NaN/inf or H[2, 2] = 0.",
+            kind="nan",
+        )
     src = np.asarray(case.args[0], dtype=float)[:, :2]
     dst = np.asarray(case.args[1], dtype=float)
     err_got = float(
@@ -115,18 +125,52 @@ def _compare_homography(got, expected, case: Case) -> Outcome:
             f"your H maps the board points {err_got:.3g} px (RMS) from the detected "
             f"corners, the reference {err_ref:.3g} px (tolerance {tol:.3g} px); check "
             f"the two rows per point and the de-normalisation inv(Td) @ Hn @ Ts",
+            diagnosis="Your H maps the board points far from the detected corners: check the "
+            "two rows per point, the reshape (row by row) and the de-normalisation "
+            "inv(Td) @ Hn @ Ts.",
+            kind="values",
+        )
+    # The exercise asks for the normalised DLT: with noise, a DLT without (isotropic)
+    # Hartley normalisation fits the corners about as well but gives another H, so the
+    # student's H must also map the board like the reference's (variants of the isotropic
+    # normalisation, e.g. the RMS instead of the mean distance, differ by < 1e-3 px).
+    moved = float(
+        np.max(
+            np.linalg.norm(
+                apply_homography(g / g[2, 2], src) - apply_homography(np.asarray(expected), src),
+                axis=1,
+            )
+        )
+    )
+    if moved > _H_TRANSFER_TOL_PX:
+        return Outcome(
+            False,
+            f"your H fits the corners ({err_got:.3g} px RMS, the reference {err_ref:.3g} px) "
+            f"but maps the board up to {moved:.2g} px away from the normalised DLT's H "
+            f"(tolerance {_H_TRANSFER_TOL_PX} px): this exercise asks for the DLT with "
+            "Hartley normalisation (centroid to 0, mean distance sqrt(2), the same scale for "
+            "both axes, for board points and pixels)",
+            diagnosis="Your H fits the corners but is not the normalised DLT's solution: "
+            "normalise both point sets (centroid to 0, mean distance sqrt(2)) before the SVD.",
+            kind="values",
         )
     if abs(g[2, 2] - 1.0) > 1e-9:
         return Outcome(
             False,
             f"right up to scale, but return H scaled so that H[2, 2] == 1 (yours is {g[2, 2]:.4g})",
+            diagnosis="Your H is right up to scale: return it scaled so that H[2, 2] == 1.",
+            kind="values",
         )
     return Outcome(True)
 
 
 def _h_cases(rng: np.random.Generator, noise: float) -> Case:
     K, board, poses, views = make_case_scene(rng, 1, noise_px=noise)
-    return Case(args=(board[:, :2].copy(), views[0]))
+    return Case(
+        args=(board[:, :2].copy(), views[0]),
+        category=f"a 7x5 board, {noise:g} px noise",
+        requires=("normalisation",) if noise else (),
+    )
 
 
 def _h_public() -> Sequence[Case]:
@@ -135,7 +179,11 @@ def _h_public() -> Sequence[Case]:
     b = _h_cases(rng, 0.5)
     return (
         Case(a.args, label="7x5 board corners, no noise"),
-        Case(b.args, label="7x5 board corners, 0.5 px noise (needs the normalisation)"),
+        Case(
+            b.args,
+            label="7x5 board corners, 0.5 px noise (needs the normalisation)",
+            requires=("normalisation",),
+        ),
     )
 
 
@@ -161,8 +209,13 @@ def _v_public() -> Sequence[Case]:
 
 def _v_hidden(rng: np.random.Generator) -> Sequence[Case]:
     return [
-        Case(args=(_hs(rng, int(rng.integers(2, 8))),)),
-        Case(args=([rng.normal(size=(3, 3)) for _ in range(3)],)),
+        Case(
+            args=(_hs(rng, int(rng.integers(2, 8))),), category="2 to 7 views of a virtual camera"
+        ),
+        Case(
+            args=([rng.normal(size=(3, 3)) for _ in range(3)],),
+            category="three random matrices (not scaled to H[2, 2] = 1)",
+        ),
     ]
 
 
@@ -197,7 +250,12 @@ def _b_hidden(rng: np.random.Generator) -> Sequence[Case]:
                 [0, 0, 1.0],
             ]
         )
-        out.append(Case(args=(_b_of(K, float(rng.choice([-1, 1]) * 10 ** rng.uniform(-8, 2))),)))
+        out.append(
+            Case(
+                args=(_b_of(K, float(rng.choice([-1, 1]) * 10 ** rng.uniform(-8, 2))),),
+                category="B of a random camera with skew, any scale and sign",
+            )
+        )
     return out
 
 
@@ -210,7 +268,8 @@ def _pose_case(rng: np.random.Generator, perturb: float) -> Case:
     H = _homography_of(K, rvec, t) * rng.choice([-1.0, 1.0]) * rng.uniform(0.001, 10)
     if perturb:
         H = H * (1 + rng.normal(scale=perturb, size=(3, 3)))
-    return Case(args=(K, H))
+    noise = f"perturbed by {perturb:g} (relative)" if perturb else "exact"
+    return Case(args=(K, H), category=f"H of any scale and sign, {noise}")
 
 
 def _pose_public() -> Sequence[Case]:
@@ -218,7 +277,11 @@ def _pose_public() -> Sequence[Case]:
     a, b = _pose_case(rng, 0.0), _pose_case(rng, 2e-3)
     return (
         Case(a.args, label="exact H (any scale and sign)"),
-        Case(b.args, label="H from noisy corners: [r1 r2 r1 x r2] is not quite a rotation"),
+        Case(
+            b.args,
+            label="H from noisy corners: [r1 r2 r1 x r2] is not quite a rotation",
+            requires=("nearest rotation",),
+        ),
     )
 
 
@@ -232,7 +295,10 @@ def _pose_hidden(rng: np.random.Generator) -> Sequence[Case]:
 def _dist_case(rng: np.random.Generator, k: tuple[float, float], noise: float) -> Case:
     K, board, poses, views = make_case_scene(rng, 3, noise_px=noise, dist=k)
     ideal = np.vstack([project_points(board, K, None, r, t) for r, t in poses])
-    return Case(args=(K, ideal, np.vstack(views)))
+    return Case(
+        args=(K, ideal, np.vstack(views)),
+        category=f"three views, random k1 and k2, {noise:g} px noise",
+    )
 
 
 def _dist_public() -> Sequence[Case]:
@@ -262,14 +328,21 @@ def _res_case(rng: np.random.Generator, n_views: int) -> Case:
     for r, t in poses:  # a slightly wrong estimate, as in the middle of the refinement
         params += list(r + rng.normal(scale=1e-3, size=3)) + list(t + rng.normal(scale=0.5, size=3))
     params = np.array(params) * np.r_[1 + rng.normal(scale=1e-3, size=6), np.ones(6 * n_views)]
-    return Case(args=(params, board, views))
+    return Case(
+        args=(params, board, views),
+        category=f"{n_views} views, distorted lens, parameters near the optimum",
+    )
 
 
 def _res_public() -> Sequence[Case]:
     rng = np.random.default_rng(2026)
     return (
         Case(_res_case(rng, 1).args, label="one view (observed minus predicted, du dv per corner)"),
-        Case(_res_case(rng, 3).args, label="three views, concatenated view after view"),
+        Case(
+            _res_case(rng, 3).args,
+            label="three views, concatenated view after view",
+            requires=("several views",),
+        ),
     )
 
 
@@ -286,6 +359,40 @@ LAB = Lab(
             name="fit_board_homography",
             title="Fit the board-to-image homography (normalised DLT)",
             points=2.0,
+            mistakes=(
+                Mistake(
+                    "no_normalisation",
+                    _m.fit_board_homography__no_normalisation,
+                    names=("normalis",),
+                    lacks=("normalisation",),
+                    explain="This is what the DLT gives without Hartley normalisation: with "
+                    "noise its H differs from the normalised DLT's. Normalise both point sets "
+                    "first, then H = inv(Td) @ Hn @ Ts.",
+                ),
+                Mistake(
+                    "denormalised_backwards",
+                    _m.fit_board_homography__denormalised_backwards,
+                    names=("inv(Td) @ Hn @ Ts",),
+                    explain="The normalisation is undone the wrong way round: from "
+                    "Td q ~ Hn Ts X, H = inv(Td) @ Hn @ Ts (not Td @ Hn @ inv(Ts)).",
+                ),
+                Mistake("not_scaled", _m.fit_board_homography__not_scaled, names=("H[2, 2]",)),
+                Mistake(
+                    "transposed",
+                    _m.fit_board_homography__transposed,
+                    names=("transpose",),
+                    explain="This is H transposed: h lists H row by row, so H = "
+                    "h.reshape(3, 3), without .T.",
+                ),
+                Mistake(
+                    "inverse",
+                    _m.fit_board_homography__inverse,
+                    names=("pixels to the board",),
+                    explain="This H maps the pixels to the board: src (the board points) and "
+                    "dst (the pixels) are swapped.",
+                ),
+                Mistake("in_place", _m.fit_board_homography__in_place, names=("in place", "`dst`")),
+            ),
             reference=fit_homography,
             public_cases=_h_public,
             hidden_cases=_h_hidden,
@@ -315,6 +422,40 @@ LAB = Lab(
             name="build_zhang_v",
             title="Stack Zhang's constraints V b = 0",
             points=2.0,
+            mistakes=(
+                Mistake(
+                    "rows_of_H",
+                    _m.build_zhang_v__rows_of_H,
+                    names=("columns",),
+                    explain="This uses the rows of H: Zhang's h_i are the COLUMNS, h_i = H[:, i].",
+                ),
+                Mistake(
+                    "rows_swapped",
+                    _m.build_zhang_v__rows_swapped,
+                    names=("v_12 first",),
+                    explain="Each view's two rows are in the other order: the exercise wants "
+                    "v_12 first, then v_11 - v_22 (Zhang's equation 8), so that row 2k is view "
+                    "k's orthogonality constraint.",
+                ),
+                Mistake(
+                    "rescaled",
+                    _m.build_zhang_v__rescaled,
+                    public=False,
+                    note="The public homographies already have H[2, 2] = 1; the hidden "
+                    "random matrices do not.",
+                    names=("as given",),
+                    explain="Each H was rescaled (H / H[2, 2]) first: use each H as given; "
+                    "the scale of a view's rows does not change b, and the exercise compares "
+                    "the rows as they are.",
+                ),
+                Mistake(
+                    "no_symmetric_terms",
+                    _m.build_zhang_v__no_symmetric_terms,
+                    names=("hi1 hj0",),
+                    explain="The mixed terms are missing their mirror halves: B is symmetric, "
+                    "so v_ij has hi0 hj1 + hi1 hj0 (and the same for 2-0 and 2-1).",
+                ),
+            ),
             reference=zhang_v_matrix,
             public_cases=_v_public,
             hidden_cases=_v_hidden,
@@ -338,6 +479,25 @@ LAB = Lab(
             name="K_from_conic",
             title="Intrinsics from the absolute conic B",
             points=2.0,
+            mistakes=(
+                Mistake("in_place_sign", _m.K_from_conic__in_place_sign, names=("in place", "`B`")),
+                Mistake("transposed", _m.K_from_conic__transposed, names=("transpose",)),
+                Mistake(
+                    "no_skew_term",
+                    _m.K_from_conic__no_skew_term,
+                    names=("gamma v0 / beta",),
+                    explain="u0 is missing its skew term: u0 = gamma v0 / beta - B13 alpha^2 / "
+                    "lambda (the formula without gamma is right only with zero skew).",
+                ),
+                Mistake(
+                    "focals_swapped",
+                    _m.K_from_conic__focals_swapped,
+                    names=("alpha and beta",),
+                    explain="alpha and beta are swapped: K[0, 0] = alpha = sqrt(lambda / B11), "
+                    "K[1, 1] = beta.",
+                ),
+                Mistake("cholesky", _m.K_from_conic__cholesky, loses_points=False),
+            ),
             reference=K_from_B,
             public_cases=_b_public,
             hidden_cases=_b_hidden,
@@ -362,6 +522,41 @@ LAB = Lab(
             name="pose_from_homography",
             title="Board pose from K and H",
             points=2.0,
+            mistakes=(
+                Mistake(
+                    "no_sign_fix",
+                    _m.pose_from_homography__no_sign_fix,
+                    names=("in front of the camera",),
+                    explain="With -H this puts the board behind the camera: flip the sign of "
+                    "lambda when lambda * M[2, 2] < 0, so that t[2] > 0 (the board in front of "
+                    "the camera).",
+                ),
+                Mistake(
+                    "no_orthogonalisation",
+                    _m.pose_from_homography__no_orthogonalisation,
+                    names=("nearest rotation",),
+                    lacks=("nearest rotation",),
+                    explain="This is [r1 r2 r1 x r2] as it is, right only without noise: "
+                    "replace it by the nearest rotation, U diag(1, 1, det(U Wt)) Wt from its "
+                    "SVD.",
+                ),
+                Mistake(
+                    "R_transposed", _m.pose_from_homography__R_transposed, names=("transpose",)
+                ),
+                Mistake(
+                    "H_not_K_inverse",
+                    _m.pose_from_homography__H_not_K_inverse,
+                    names=("inv(K) @ H",),
+                    explain="This uses H itself: [r1 r2 t] is proportional to M = inv(K) @ H.",
+                ),
+                Mistake(
+                    "unnormalised_t",
+                    _m.pose_from_homography__unnormalised_t,
+                    names=("t = lam M[:, 2]",),
+                    explain="t is not scaled like r1 and r2: t = lam M[:, 2] with the same "
+                    "lam = 1 / ||M[:, 0]||.",
+                ),
+            ),
             reference=extrinsics_from_homography,
             public_cases=_pose_public,
             hidden_cases=_pose_hidden,
@@ -392,6 +587,29 @@ LAB = Lab(
             name="init_radial_distortion",
             title="Initialise k1, k2 by linear least squares",
             points=2.0,
+            mistakes=(
+                Mistake(
+                    "r_from_observed",
+                    _m.init_radial_distortion__r_from_observed,
+                    names=("ideal",),
+                    explain="r was computed from the observed (distorted) pixels: Zhang's "
+                    "equations use r of the IDEAL point, x = (u - u0) / fx with q_ideal.",
+                ),
+                Mistake("rhs_reversed", _m.init_radial_distortion__rhs_reversed, names=("sign",)),
+                Mistake(
+                    "r_in_pixels",
+                    _m.init_radial_distortion__r_in_pixels,
+                    names=("normalised",),
+                    explain="r^2 was computed in pixels: r^2 = x^2 + y^2 with the normalised "
+                    "x = (u - u0) / fx, y = (v - v0) / fy.",
+                ),
+                Mistake(
+                    "centre_swapped",
+                    _m.init_radial_distortion__centre_swapped,
+                    names=("u0 = K[0, 2]",),
+                    explain="u0 and v0 are swapped: u0 = K[0, 2], v0 = K[1, 2].",
+                ),
+            ),
             reference=init_radial_distortion_reference,
             public_cases=_dist_public,
             hidden_cases=_dist_hidden,
@@ -416,6 +634,49 @@ LAB = Lab(
             name="zhang_residuals",
             title="The residual vector of the refinement",
             points=3.0,
+            mistakes=(
+                Mistake(
+                    "predicted_minus_observed",
+                    _m.zhang_residuals__predicted_minus_observed,
+                    names=("observed - predicted",),
+                ),
+                Mistake(
+                    "no_distortion",
+                    _m.zhang_residuals__no_distortion,
+                    names=("ideal lens",),
+                    explain="This is the prediction without distortion, right only for an "
+                    "ideal lens: multiply x and y by s = 1 + k1 r^2 + k2 r^4.",
+                ),
+                Mistake(
+                    "u_then_v",
+                    _m.zhang_residuals__u_then_v,
+                    names=("du dv per corner",),
+                    explain="Each view's residuals are ordered all du, then all dv: the "
+                    "exercise wants du dv per corner, (q - q_hat).ravel().",
+                ),
+                Mistake(
+                    "R_not_transposed",
+                    _m.zhang_residuals__R_not_transposed,
+                    names=("board @ R.T",),
+                    explain="This is what board @ R + t gives: with one point per row, R X for "
+                    "every row is board @ R.T.",
+                ),
+                Mistake(
+                    "first_pose_only",
+                    _m.zhang_residuals__first_pose_only,
+                    names=("own rvec",),
+                    lacks=("several views",),
+                    explain="Every view uses the first view's pose: view j has its own rvec "
+                    "params[6+6j : 9+6j] and tvec params[9+6j : 12+6j].",
+                ),
+                Mistake(
+                    "r_not_squared",
+                    _m.zhang_residuals__r_not_squared,
+                    names=("r^2",),
+                    explain="The distortion factor uses r and r^2: it is s = 1 + k1 r^2 + "
+                    "k2 r^4, with r^2 = x^2 + y^2.",
+                ),
+            ),
             reference=zhang_residuals_reference,
             public_cases=_res_public,
             hidden_cases=_res_hidden,
