@@ -344,10 +344,12 @@ def test_dlt_noise_widget_builds_and_updates():
     from labkit.widgets import MAIN_WIDGET_CLASS
     from labkit.widgets.dlt_noise import dlt_noise_explorer
 
-    box = dlt_noise_explorer(trials=2)
+    box = dlt_noise_explorer(trials=2, offset_mm=0)
     assert MAIN_WIDGET_CLASS in box._dom_classes
     assert "normalised" in box.readout.value and "3.9" in box.readout.value
     box.normalize.value = False
     assert "raw" in box.readout.value and "e+05" in box.readout.value
     box.offset.value = 2000
     assert "e+07" in box.readout.value
+    box.reset.click()  # the explorer's own start: normalised, origin 0 mm here
+    assert box.normalize.value and box.offset.value == 0 and "3.9" in box.readout.value

@@ -92,9 +92,14 @@ def test_pinhole_widget_has_main_class_and_redraws():
 
     box = pinhole_explorer()
     assert MAIN_WIDGET_CLASS in box._dom_classes
-    sliders, out = box.children[:3], box.children[3]
+    sliders, out = box.sliders, box.children[-1]
     assert [s.description for s in sliders] == ["focal length (px)", "camera x (m)", "camera z (m)"]
     assert type(out).__name__ == "Output"
+    sliders[0].value = 900.0
+    sliders[2].value = -2.0
+    box.reset.click()  # back to the start, redrawn once
+    assert [s.value for s in sliders] == [500.0, 0.0, -3.0]
+    assert "Try this" in box.children[0].value
     a, b = _png(draw_pinhole_view(500.0)), _png(draw_pinhole_view(900.0))
     assert a[:8] == b"\x89PNG\r\n\x1a\n" and a != b
 

@@ -35,7 +35,21 @@
 # The exercises work as in lab 00: write the function, run the `labkit.check("name")` cell under
 # it, ask `labkit.hint("name")` when stuck. The cells between exercises use the library's own
 # implementation, so the notebook runs from top to bottom at any time; only the last check
-# (section 10), which runs *your* functions end to end, waits for all of them.
+# (section 10), which runs *your* functions end to end, waits for all of them (until then it
+# says, in one line, which exercise it still needs). It takes about three hours.
+#
+# **Learning objectives.** After this lab you can
+#
+# - write the DLT as a homogeneous linear system $A p = 0$ and solve it with the SVD;
+# - explain what Hartley normalisation does to the condition number, and when it matters;
+# - split a camera matrix $P$ into $K$, $R$, $t$ with an RQ decomposition and fix its signs;
+# - compute reprojection residuals and the RMS reprojection error the way OpenCV reports it;
+# - refine a camera (distortion included) by Gauss–Newton / GLSDC and give every parameter a
+#   standard deviation, and check those standard deviations by simulation.
+#
+# **Prerequisites.** Lab 00 (homogeneous coordinates, $K$, $q \sim K (R X + t)$); linear
+# least squares and the SVD at the level of a first linear-algebra course
+# (`np.linalg.svd`, `np.linalg.lstsq`).
 
 # %%
 # %matplotlib inline
@@ -111,7 +125,7 @@ for ax, q, name in zip(axes, (q_left, q_right), ("left", "right"), strict=True):
     ax.set_aspect("equal")
     ax.set_title(f"{name} camera (640 x 480)")
     ax.set_xlabel("u (px)")
-axes[0].set_ylabel("v (px)")
+    ax.set_ylabel("v (px)")
 fig.colorbar(sc, ax=axes, label="Z (mm)", shrink=0.8)
 plt.show()
 
@@ -136,7 +150,9 @@ plt.show()
 # $$\begin{pmatrix} \tilde X_i^\top & 0^\top & -u_i \tilde X_i^\top \\
 # 0^\top & \tilde X_i^\top & -v_i \tilde X_i^\top \end{pmatrix}.$$
 #
-# Then $A p = 0$ for exact data, with $p$ = `P.ravel()`.
+# Then $A p = 0$ for exact data, with $p$ = `P.ravel()`. (An equation times $-1$ is the same
+# equation, so $-A$, or any row with the opposite sign, is accepted; the row order is not free:
+# row `2i` belongs to point `i`.)
 
 
 # %%
@@ -292,6 +308,12 @@ labkit.check("decompose_projection_matrix")
 # is the **RMS reprojection error** $\sqrt{\frac1N \sum_i \|e_i\|^2}$ — per point, which is what
 # OpenCV's `calibrateCamera` returns (not the mean of $\|e_i\|$, and not per coordinate).
 #
+# **The sign of a residual.** labkit's own functions (and every later lab) use **observed minus
+# predicted**, $q_i - \hat q_i$, as in differential correction (section 5: $\Delta y = y -
+# \hat y$, the correction that moves the model towards the data). This exercise was set in 2026
+# with projected minus observed, so **both signs are accepted** here: the RMS is the same and
+# so is every conclusion; only the arrows of a residual plot flip.
+#
 # **Exercise 6.** Write `reprojection_error(P, points_3d, points_2d)` returning the `(N, 2)`
 # residuals and the RMS, a plain number (`float(...)`), as a tuple `(e, rms)`.
 
@@ -335,6 +357,27 @@ baseline = np.linalg.norm(dlt["left"].camera_center - dlt["right"].camera_center
 print(f"baseline {baseline:.1f} mm (true 120.0 mm)")
 
 # %% [markdown]
+# **Check yourself.**
+#
+# 1. Why does every point give *two* rows of $A$, and how many points does the DLT need at least?
+# 2. `np.linalg.svd(A)` returns `U, S, Vt`. Which row or column is the solution, and why not
+#    `Vt[:, -1]`?
+# 3. Your `dlt_calibrate` returns $P$ and the library $-P$. Is one of them wrong?
+#
+# <details><summary>Answers</summary>
+#
+# 1. A pixel has two coordinates, each giving one equation ($u$ and $v$). $P$ has 12 entries
+#    but only 11 degrees of freedom (its scale is free), so at least 6 points (12 equations),
+#    not all on one plane.
+# 2. The last row, `Vt[-1]`: the right singular vectors are the *rows* of `Vt` (the columns
+#    of $V$), sorted by decreasing singular value. `Vt[:, -1]` is the last entry of every one
+#    of them.
+# 3. No: $P$ and $-P$ project every point to the same pixel. The library picks the sign that
+#    puts the rig in front of the camera; `decompose_projection_matrix` makes that choice too.
+#
+# </details>
+
+# %% [markdown]
 # ## 3. Why normalise?
 #
 # The **condition number** of the design matrix, $\kappa = s_1 / s_{11}$ (largest over
@@ -347,7 +390,7 @@ print(f"baseline {baseline:.1f} mm (true 120.0 mm)")
 
 # %%
 X0, q0, x0_true = make_scene("left", distortion=False)
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
 for ax, offset in zip(axes, (0.0, 2000.0), strict=True):
     study = dlt_noise_study(
         X0, q0, x0_true[0], trials=10, world_offset=(offset, 0.5 * offset, 0.0), rng=3
@@ -393,6 +436,19 @@ for normalize in (True, False):
     )
 
 # %% [markdown]
+# **Check yourself.** Moving the world origin 5 m away changes neither the camera nor the
+# pixels. Why does it change the raw DLT's result at all, and why not the normalised one's?
+#
+# <details><summary>Answer</summary>
+#
+# The raw DLT works on the coordinates as given: a far origin makes the entries of $A$ huge
+# next to the column of ones, so $A$'s condition number grows and round-off is amplified more.
+# The normalised DLT first moves each point set to its centroid and a standard scale, so it
+# sees the same normalised numbers wherever the origin is.
+#
+# </details>
+
+# %% [markdown]
 # ## 4. What the linear model cannot describe
 #
 # Back to the real (distorted) left camera. The DLT's RMS reprojection error is several times the
@@ -427,12 +483,24 @@ glsdc_left = refine_camera(X, q_left, initial=dlt["left"], fixed=FIXED)
 plot_residual_field(q_left, glsdc_left.residuals, axes[1], title="GLSDC (section 5):")
 for ax in axes:
     ax.set_xlabel("u (px)")
-axes[0].set_ylabel("v (px)")
+    ax.set_ylabel("v (px)")
 print(
     f"RMS reprojection error: DLT {dlt['left'].rms:.3f} px, GLSDC {glsdc_left.rms:.3f} px, "
     f"corner noise {NOISE_PX} px per coordinate = {NOISE_PX * np.sqrt(2):.3f} px per point"
 )
 
+
+# %% [markdown]
+# **Check yourself.** The DLT's residuals on the left camera are a smooth pattern several times
+# larger than the 0.3 px noise. What would you expect to see if the model were right?
+#
+# <details><summary>Answer</summary>
+#
+# Residuals without structure, about as large as the noise: an RMS of about
+# $0.3\sqrt 2 \approx 0.42$ px per point (a little less, as the fit absorbs some noise), with
+# arrows pointing every which way — which is what GLSDC's panel shows.
+#
+# </details>
 
 # %% [markdown]
 # ## 5. Gaussian least-squares differential correction (GLSDC)
@@ -589,10 +657,12 @@ hist = glsdc_left.fit.history
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3))
 ax1.semilogy([h.iteration for h in hist], [np.sqrt(h.cost / len(X)) for h in hist], "o-")
 ax1.set_ylabel("RMS reprojection error (px)")
+ax1.set_title("misfit")
 ax2.semilogy(
     [h.iteration for h in hist[1:]], [h.step_norm for h in hist[1:]], "o-", color="tab:orange"
 )
 ax2.set_ylabel("size of the correction ||dx||\n(mixed units)")
+ax2.set_title("correction")
 for ax in (ax1, ax2):
     ax.set_xlabel("iteration")
     ax.grid(True, alpha=0.3)
@@ -603,6 +673,24 @@ fig.suptitle(
 )
 fig.tight_layout()
 plt.show()
+
+# %% [markdown]
+# **Check yourself.**
+#
+# 1. Why solve $\min \|\sqrt W (H \Delta x - \Delta y)\|$ with `lstsq` rather than invert
+#    $H^\top W H$?
+# 2. Why is $\hat\sigma^2$ divided by $m - n$ and not by $m$?
+#
+# <details><summary>Answers</summary>
+#
+# 1. Forming $H^\top W H$ squares the condition number (the same trap as $A^\top A$ in
+#    section 3); `lstsq` works on $\sqrt W H$ directly. Multiplying the rows by $\sqrt{w_i}$
+#    weights their *squares* by $w_i$, which is what $W$ means.
+# 2. The $n$ parameters were fitted to these same residuals and absorb part of the noise:
+#    $r^\top W r$ has only $m - n$ degrees of freedom, so dividing by $m$ would underestimate
+#    $\sigma^2$.
+#
+# </details>
 
 # %% [markdown]
 # ## 6. The simulation study
@@ -704,8 +792,22 @@ ax.plot(
 )
 ax.set_xlabel("fx (px)")
 ax.set_ylabel("probability density (1/px)")
-ax.legend(fontsize=8)
+ax.set_title("fx over 100 calibrations")
+ax.legend(fontsize=9)
 plt.show()
+
+# %% [markdown]
+# **Check yourself.** One predicted σ in the table is 15 % off the Monte-Carlo σ. Is the
+# covariance formula wrong?
+#
+# <details><summary>Answer</summary>
+#
+# Not necessarily: a standard deviation estimated from 100 trials is itself uncertain by about
+# $1/\sqrt{2 \cdot 99} \approx 7\,\%$, so an odd ratio 15 % from 1 is a two-sigma event among
+# nine. A formula error (a missing $\hat\sigma^2$, $m$ instead of $m - n$, a missing model
+# term) would move *every* ratio the same way.
+#
+# </details>
 
 # %% [markdown]
 # ## 8. Statistical efficiency: DLT versus GLSDC
@@ -764,8 +866,10 @@ display(HTML(f"<p>{sig:g} px noise, 150 trials, ideal lens</p><table>{head}{body
 #
 # Move the noise level, switch normalisation on and off, and move the world origin away from
 # the rig; the curve shows the DLT's focal-length error for both settings (the active one bold).
-# Where does normalisation start to matter? How does the floor of the raw curve move with the
-# origin?
+# It starts with the origin 2 m from the rig, where the two curves part below about
+# $10^{-3}$ px. **Try this:** set the origin to 0 mm and watch the raw curve's floor drop
+# towards the normalised one; then 5000 mm, and find the noise level below which normalisation
+# starts to matter. *Reset* brings the starting values back.
 
 # %%
 from labkit.widgets.dlt_noise import dlt_noise_explorer
@@ -777,18 +881,30 @@ dlt_noise_explorer()
 #
 # The last check runs *your* functions end to end on the left camera's measurements and compares
 # them with the library: your DLT (exercises 1–5) and your GLSDC loop (exercises 7–8, all 16
-# parameters free, so the library frees them too). Until every exercise is written, this cell
-# stops with the `NotImplementedError` of an exercise still missing — everything above has
-# already run.
+# parameters free, so the library frees them too). Until those exercises pass their checks,
+# each part says in one line which exercise it still needs.
 
 # %%
-K_mine, R_mine, t_mine = decompose_projection_matrix(dlt_calibrate(X, q_left))
-print("your DLT agrees with the library:", np.allclose(K_mine, dlt["left"].K, rtol=1e-6))
-e_mine, rms_mine = reprojection_error(dlt_calibrate(X, q_left), X, q_left)
-print(f"your DLT's RMS reprojection error: {rms_mine:.3f} px (library {dlt['left'].rms:.3f} px)")
-x_mine = glsdc_loop(X, q_left, params_from_dlt(dlt["left"]))
-x_lib = refine_camera(X, q_left, initial=dlt["left"]).x
-print("your GLSDC agrees with the library:", np.allclose(x_mine, x_lib, rtol=1e-6, atol=1e-6))
+if labkit.ready(
+    "build_dlt_matrix",
+    "solve_dlt",
+    "hartley_normalization",
+    "dlt_calibrate",
+    "decompose_projection_matrix",
+    "reprojection_error",
+):
+    K_mine, R_mine, t_mine = decompose_projection_matrix(dlt_calibrate(X, q_left))
+    print("your DLT agrees with the library:", np.allclose(K_mine, dlt["left"].K, rtol=1e-6))
+    e_mine, rms_mine = reprojection_error(dlt_calibrate(X, q_left), X, q_left)
+    print(
+        f"your DLT's RMS reprojection error: {rms_mine:.3f} px (library {dlt['left'].rms:.3f} px)"
+    )
+
+# %%
+if labkit.ready("glsdc_step", "glsdc_loop"):
+    x_mine = glsdc_loop(X, q_left, params_from_dlt(dlt["left"]))
+    x_lib = refine_camera(X, q_left, initial=dlt["left"]).x
+    print("your GLSDC agrees with the library:", np.allclose(x_mine, x_lib, rtol=1e-6, atol=1e-6))
 
 # %% [markdown]
 # ## 11. What to write in your report
@@ -814,6 +930,15 @@ print("your GLSDC agrees with the library:", np.allclose(x_mine, x_lib, rtol=1e-
 #   agreement (e.g. wrong noise level in $W$ with absolute weights, or a model missing a term)?
 # * the efficiency table (section 8): is the DLT a good *estimator*, or only a good *start*?
 # * the steps of your implementation, in your own words.
+#
+# **Your progress.** The cell below checks every exercise of this lab and adds up the points of
+# the public checks. Then save the notebook and, in JupyterLab's terminal (*File > New >
+# Terminal*; it opens in the labs folder), run `labkit check 01_least_squares_calibration.ipynb`
+# — it runs the whole notebook in a fresh kernel, as the grader does — and hand it in as your
+# course asks.
+
+# %%
+labkit.check()
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the library on fresh random cases.

@@ -32,6 +32,22 @@
 #
 # Reference: Z. Zhang, *A flexible new technique for camera calibration*, IEEE TPAMI 22(11), 2000,
 # https://doi.org/10.1109/34.888718.
+#
+# **Learning objectives.** After this lab you can
+#
+# - fit the homography of a view of a flat board by the normalised DLT;
+# - derive $K$ in closed form from two constraints per view on $B = K^{-T} K^{-1}$;
+# - recover each board's pose from $K$ and $H$, with the nearest rotation;
+# - start the distortion linearly and write the residuals that Levenberg–Marquardt minimises;
+# - judge a calibration by its per-view errors, residual patterns, pose variety and σ, and read
+#   published ± values correctly.
+#
+# **Prerequisites.** Lab 01 (the DLT, Hartley normalisation, the SVD, reprojection error, least
+# squares with standard deviations). About three hours.
+#
+# As in lab 01, every cell between the exercises uses the library's own implementation, so the
+# notebook runs from top to bottom at any time; a cell that needs one of *your* functions says so
+# in one line until that exercise passes its check.
 
 # %%
 # %matplotlib inline
@@ -40,6 +56,7 @@ import numpy as np
 
 import labkit
 from labkit.calib import zhang
+from labkit.plots import label_image_axes, legend_not_needed
 from labkit.plots.calibration import plot_extrinsics, plot_per_view_rms, plot_residuals, plot_std
 from labkit.synthetic import make_board_poses, make_camera, make_chessboard, synthesize_views
 
@@ -69,7 +86,9 @@ ax.set_xlim(-0.5, IMAGE_SIZE[0] - 0.5)
 ax.set_ylim(IMAGE_SIZE[1] - 0.5, -0.5)
 ax.set_aspect("equal")
 ax.set_title("What the virtual camera sees (6 of 12 views)")
-ax.legend(fontsize=7)
+ax.set_xlabel("u (px)")
+ax.set_ylabel("v (px)")
+ax.legend(fontsize=9, ncol=2, loc="lower right")
 plt.show()
 
 
@@ -130,14 +149,14 @@ labkit.check("fit_board_homography")
 
 # %% [markdown]
 # Your function on the first view, next to the library's `zhang.fit_homography` (until Exercise 1
-# is done this cell stops with the stub's `NotImplementedError`; the cells after it do not need
-# your code):
+# passes its check, this cell says so in one line; the cells after it do not need your code):
 
 # %%
-H_mine = fit_board_homography(board[:, :2], views[0])
-print("your H for view 1 =\n", H_mine)
-H_lib = zhang.fit_homography(board, views[0])
-print(f"largest difference from the library's: {np.abs(H_mine - H_lib).max():.1e}")
+if labkit.ready("fit_board_homography"):
+    H_mine = fit_board_homography(board[:, :2], views[0])
+    print("your H for view 1 =\n", H_mine)
+    H_lib = zhang.fit_homography(board, views[0])
+    print(f"largest difference from the library's: {np.abs(H_mine - H_lib).max():.1e}")
 
 # %% [markdown]
 # From here on the notebook uses the library's versions of the six bricks (the same algorithms),
@@ -151,6 +170,19 @@ err_H = max(
     np.abs(H - Ht / Ht[2, 2]).max() / np.abs(H).max() for H, Ht in zip(Hs, H_true, strict=True)
 )
 print(f"largest relative difference from K [r1 r2 t]: {err_H:.1e}")
+
+# %% [markdown]
+# **Check yourself.** Why does `labkit.check` reject an H that fits the noisy corners just as
+# well as the reference's, when it was computed without the normalisation?
+#
+# <details><summary>Answer</summary>
+#
+# With noise there is no exact solution, and the DLT minimises an *algebraic* error whose
+# weighting depends on the coordinates: raw millimetres and pixels give a different (and
+# worse-conditioned) problem than normalised ones, hence a different $H$. The exercise asks for
+# the normalised DLT, so its $H$ must map the board like the normalised DLT's, to 0.005 px.
+#
+# </details>
 
 
 # %% [markdown]
@@ -222,6 +254,17 @@ print(
     "singular values of V / the largest:",
     np.array2string(sv_V / sv_V[0], formatter={"float": "{:.1e}".format}),
 )
+
+# %% [markdown]
+# **Check yourself.** How many views does Zhang's method need for $K$ with skew, and without?
+#
+# <details><summary>Answer</summary>
+#
+# $b$ has 6 entries and one free scale, so 5 unknowns; each view gives 2 equations. With skew
+# that takes 3 views; with zero skew (the extra row $B_{12} = 0$) 2 views are enough — as long
+# as the boards are not parallel (section 4's last example).
+#
+# </details>
 
 
 # %% [markdown]
@@ -320,6 +363,20 @@ t_err_mm = max(np.abs(t - T.t).max() for (R, t), T in zip(poses_closed, poses, s
 print(f"largest rotation error: {rot_err_deg:.1e} deg")
 print(f"largest translation error: {t_err_mm:.1e} mm")
 
+# %% [markdown]
+# **Check yourself.** $K^{-1} H$ gives $r_1, r_2, t$ up to one factor $\lambda$. Why must
+# $\lambda$ sometimes be negative, and why is $[r_1\; r_2\; r_1 \times r_2]$ not returned as
+# it is?
+#
+# <details><summary>Answer</summary>
+#
+# $H$ is known only up to scale, sign included; the sign that gives $t_z > 0$ puts the board in
+# front of the camera, the other one behind it (and mirrors $r_1, r_2$). With noise, $r_1$ and
+# $r_2$ are not exactly orthonormal, so the stacked matrix is not a rotation; the SVD gives the
+# nearest one.
+#
+# </details>
+
 
 # %% [markdown]
 # ## 5. Lens distortion: a linear start
@@ -400,6 +457,17 @@ print("linear, closed-form start:", k_lin_closed)
 print(f"closed-form fx = {K_closed_d[0, 0]:.2f} (true {cam_d.fx:.2f}): distortion biases it")
 
 # %% [markdown]
+# **Check yourself.** Why is $r$ computed from the *ideal* pixels, not the observed ones?
+#
+# <details><summary>Answer</summary>
+#
+# The model distorts the ideal point: $x_d = x\,(1 + k_1 r^2 + k_2 r^4)$ with $r$ the radius of
+# the undistorted $x$. With $r$ from the observed point the equations describe another model,
+# and the fitted $k_1, k_2$ come out wrong.
+#
+# </details>
+
+# %% [markdown]
 # ## 6. Refinement: the residual function
 #
 # The final step minimises the reprojection error over every parameter at once — the intrinsics
@@ -424,6 +492,11 @@ print(f"closed-form fx = {K_closed_d[0, 0]:.2f} (true {cam_d.fx:.2f}): distortio
 # Return the `(2NV,)` vector of **observed minus predicted** pixels, $(u - \hat u, v - \hat v)$ per
 # corner, corner after corner, view after view (numpy: `(q - q_hat).ravel()` per view, then
 # concatenate). Use `labkit.geometry.R_from_rvec` for the rotation.
+#
+# Observed minus predicted is labkit's sign for every residual (lab 01's `reprojection_error`,
+# set in 2026 the other way round, accepted both); from here on only this sign passes, and the
+# residual arrows of the figures below point from where the model puts a corner to where it was
+# seen.
 
 # %%
 from labkit.geometry import R_from_rvec
@@ -496,6 +569,18 @@ for name, value in zip(cal_n.param_names, cal_n.params, strict=True):
 print(f"RMS = {cal_n.rms:.3f} px")
 
 # %% [markdown]
+# **Check yourself.** The refinement reports σ(fx) = 0.5 px. Another calibration of the same
+# camera gives an fx 2 px away. Are the two consistent?
+#
+# <details><summary>Answer</summary>
+#
+# Probably not: the difference of two independent estimates has σ ≈ 0.5·√2 ≈ 0.7 px, so 2 px is
+# nearly 3σ. Before blaming the camera, check what changed — the views, the corner detector, the
+# lens model, or the square size (only $t$ depends on it).
+#
+# </details>
+
+# %% [markdown]
 # ### Diagnostics
 #
 # Four pictures judge a calibration. **Per-view error**: a view far above the others (drawn in red
@@ -509,9 +594,11 @@ print(f"RMS = {cal_n.rms:.3f} px")
 # of a percent.
 
 # %%
-fig = plt.figure(figsize=(12, 8.5))
-plot_per_view_rms(cal_n, fig.add_subplot(2, 2, 1))
-plot_residuals(cal_n, fig.add_subplot(2, 2, 2))
+fig = plt.figure(figsize=(10, 8.5))
+plot_per_view_rms(cal_n, fig.add_subplot(2, 2, 1), view_colors=True)
+legend_not_needed(
+    plot_residuals(cal_n, fig.add_subplot(2, 2, 2)), "arrows coloured by view, like the bars"
+)
 plot_extrinsics(cal_n, fig.add_subplot(2, 2, 3, projection="3d"), frame="camera")
 plot_extrinsics(cal_n, fig.add_subplot(2, 2, 4, projection="3d"), frame="board")
 fig.tight_layout()
@@ -578,10 +665,10 @@ print(f"{len(left)} pairs with the board found in both images")
 img = cv2.imread(str(folder / "left01.jpg"), cv2.IMREAD_GRAYSCALE)
 fig, ax = plt.subplots(figsize=(6, 4.5))
 ax.imshow(img, cmap="gray")
-ax.plot(left[0][:, 0], left[0][:, 1], "r.-", ms=4, lw=0.6)
-ax.plot(*left[0][0], "yo", ms=7)
-ax.set_title("left01: detected corners (first corner in yellow)")
-ax.axis("off")
+ax.plot(left[0][:, 0], left[0][:, 1], "r.-", ms=4, lw=0.6, label="detected corners, in order")
+ax.plot(*left[0][0], "yo", ms=7, label="first corner")
+label_image_axes(ax, "left01: detected corners (first corner in yellow)")
+ax.legend(loc="lower right", fontsize=9)
 plt.show()
 
 # %% [markdown]
@@ -592,8 +679,8 @@ plt.show()
 # `calibrate_stereo` refines both cameras' intrinsics, the relative pose
 # `T_right_left` $= (R, t)$ with $p_\text{right} = R\,p_\text{left} + t$ (OpenCV's $R, T$),
 # and every board pose jointly. Because the two cameras
-# then share each board pose, the intrinsics differ slightly (a fraction of a pixel) from the
-# single-camera ones printed first.
+# then share each board pose, the intrinsics differ from the single-camera ones printed first:
+# by up to about a pixel here (the last lines print each difference and its single-camera σ).
 
 # %%
 board30 = make_chessboard((9, 6), square_size=30.0)
@@ -603,6 +690,14 @@ st = calibrate_stereo(board30, left, right, IMAGE_SIZE, distortion="brown4")
 print(cal_l)
 print(cal_r)
 print(st)
+for c, single in (("left", cal_l), ("right", cal_r)):
+    single_value = dict(zip(single.param_names, single.params, strict=True))
+    diffs = ", ".join(
+        f"{p} {st.params[st.param_names.index(f'{c}.{p}')] - single_value[p]:+.2f}"
+        f" (σ {single.std[p]:.2f})"
+        for p in ("fx", "fy", "cx", "cy")
+    )
+    print(f"{c}: stereo minus single-camera, px: {diffs}")
 
 # %% [markdown]
 # ### Side by side with Bouguet and OpenCV
@@ -726,9 +821,11 @@ print(f"largest difference in k1 k2 p1 p2: {dk:.1e}")
 # ### Diagnostics of the real calibration (left camera)
 
 # %%
-fig = plt.figure(figsize=(12, 8.5))
-plot_per_view_rms(cal_l, fig.add_subplot(2, 2, 1), labels=names)
-plot_residuals(cal_l, fig.add_subplot(2, 2, 2))
+fig = plt.figure(figsize=(10, 8.5))
+plot_per_view_rms(cal_l, fig.add_subplot(2, 2, 1), labels=names, view_colors=True)
+legend_not_needed(
+    plot_residuals(cal_l, fig.add_subplot(2, 2, 2)), "arrows coloured by view, like the bars"
+)
 plot_extrinsics(cal_l, fig.add_subplot(2, 2, 3, projection="3d"), frame="camera")
 plot_extrinsics(cal_l, fig.add_subplot(2, 2, 4, projection="3d"), frame="board")
 fig.tight_layout()
@@ -737,9 +834,13 @@ print(cal_l.summary())
 # %% [markdown]
 # ### Explore: which views matter?
 #
-# Toggle views off and on; every change recalibrates the left camera. Try: keep only 2–3 views and
-# watch the σ of $c_x, c_y$ grow; switch the lens model to `none` and see the residual vectors
-# organise into a pattern; raise the added noise and see all σ grow in proportion.
+# Toggle views off and on (a view in use is blue with a tick, a view left out grey with a cross);
+# every change recalibrates the left camera. Try: keep only 2–3 views and watch the σ of
+# $c_x, c_y$ grow; switch the lens model to `none` and see the residual vectors organise into a
+# pattern; raise the added noise and see all σ grow in proportion. *Reset* brings every view
+# back. The buttons carry the image numbers: there is no 10 because the board was not found in
+# both images of pair 10 (the detection cell above printed which image and why). The bars and
+# the residual arrows share one colour per view.
 
 # %%
 from labkit.widgets.zhang_views import zhang_views_explorer

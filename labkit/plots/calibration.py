@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from labkit.geometry import R_from_rvec
+from labkit.plots.style import legend_not_needed
 
 __all__ = ["plot_per_view_rms", "plot_residuals", "plot_extrinsics", "plot_std"]
 
@@ -47,6 +48,7 @@ def plot_per_view_rms(
     rms: float | None = None,
     labels: Sequence[str] | None = None,
     highlight: float | None = 2.0,
+    view_colors: bool = False,
 ) -> Any:
     """Bar chart of the RMS reprojection error of each view, with the overall RMS.
 
@@ -63,6 +65,10 @@ def plot_per_view_rms(
     highlight : float or None
         Views above ``highlight x rms`` are drawn in red: the first suspects for a bad
         detection or a blurred image.
+    view_colors : bool, keyword-only
+        Colour each bar like its view's arrows in :func:`plot_residuals` and boards in
+        :func:`plot_extrinsics` (the bars then serve as their legend); views above
+        ``highlight x rms`` get a thick red edge instead.
 
     Returns
     -------
@@ -84,14 +90,23 @@ def plot_per_view_rms(
         overall = float(np.sqrt(np.mean(e**2)))
     ax = axes_or_new(ax)
     x = np.arange(len(e))
-    colors = ["tab:red" if highlight and v > highlight * overall else "tab:blue" for v in e]
-    ax.bar(x, e, color=colors)
+    bad = [bool(highlight) and v > highlight * overall for v in e]
+    if view_colors:
+        ax.bar(
+            x,
+            e,
+            color=_colors(len(e)),
+            edgecolor=["tab:red" if b else "none" for b in bad],
+            linewidth=2.5,
+        )
+    else:
+        ax.bar(x, e, color=["tab:red" if b else "tab:blue" for b in bad])
     ax.axhline(overall, color="k", ls="--", lw=1, label=f"overall RMS {overall:.3f} px")
     ax.set_xticks(x)
     ax.set_xticklabels(list(labels) if labels is not None else [str(i + 1) for i in x])
     ax.set_xlabel("view")
     ax.set_ylabel("RMS reprojection error (px)")
-    ax.legend(loc="upper right", fontsize="small")
+    ax.legend(loc="upper right", fontsize=9)
     ax.set_title("Reprojection error per view")
     return ax
 
@@ -206,6 +221,7 @@ def plot_extrinsics(
     K: ArrayLike | None = None,
     image_size: tuple[int, int] | None = None,
     views: Sequence[int] | None = None,
+    unit: str = "mm",
 ) -> Any:
     """Draw the calibration's geometry in 3-D.
 
@@ -225,6 +241,8 @@ def plot_extrinsics(
     K : (3, 3) array_like, optional
     image_size : (width, height), optional
     views : sequence of int, optional
+    unit : str, keyword-only
+        Length unit of the board points (axis labels).
 
     Returns
     -------
@@ -269,7 +287,7 @@ def plot_extrinsics(
             R = R_from_rvec(rv[i])
             show(outline @ R.T + tv[i], color=cols[i], lw=1.5)
             c = _board_outline(np.asarray(obj[i], float))[:4].mean(0) @ R.T + tv[i]
-            ax.text(c[0], c[2], -c[1], str(i + 1), color=cols[i], fontsize=8)
+            ax.text(c[0], c[2], -c[1], str(i + 1), color=cols[i], fontsize=9, fontweight="bold")
         ax.set_title("Boards seen from the camera (camera-centred)")
     else:
         show(outline, color="k", lw=2)
@@ -278,11 +296,12 @@ def plot_extrinsics(
             Rt, tb = R.T, -R.T @ tv[i]  # T_board_cam
             for seg in frus:
                 show(seg @ Rt.T + tb, color=cols[i], lw=1)
-            ax.text(tb[0], tb[2], -tb[1], str(i + 1), color=cols[i], fontsize=8)
+            ax.text(tb[0], tb[2], -tb[1], str(i + 1), color=cols[i], fontsize=9, fontweight="bold")
         ax.set_title("Camera positions around the board (board-centred)")
-    ax.set_xlabel("x")
-    ax.set_ylabel("z")
-    ax.set_zlabel("-y")
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"z ({unit})")
+    ax.set_zlabel(f"-y ({unit})")
+    legend_not_needed(ax, "one colour per view, numbered on the plot")
     try:
         ax.set_box_aspect((1, 1, 1))
         lims = np.array([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()])
@@ -314,9 +333,15 @@ def plot_std(result: Any, ax: Any = None, *, relative: bool = True) -> Any:
     val = 100 * s / np.maximum(np.abs(v), 1e-300) if relative else s
     ax = axes_or_new(ax, figsize=(5, 0.35 * len(names) + 1))
     ax.barh(np.arange(len(names)), val, color="tab:green")
+    positive = val[val > 0]
+    if positive.size and positive.max() > 100 * positive.min():
+        ax.set_xscale("log")  # small and large sigmas side by side: every bar stays visible
+    for k, v_k in enumerate(val):
+        ax.text(v_k, k, f" {v_k:.2g}", va="center", fontsize=9)
     ax.set_yticks(np.arange(len(names)))
     ax.set_yticklabels(names)
     ax.invert_yaxis()
+    ax.set_ylabel("parameter")
     ax.set_xlabel("1 sigma (% of value)" if relative else "1 sigma")
     ax.set_title("Parameter uncertainty")
     return ax

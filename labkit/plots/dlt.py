@@ -119,11 +119,11 @@ def plot_dlt_noise_study(
     ref = noise / noise[-1] * max(max(e[-1] for e in study["error"].values()), floor)
     ax.loglog(noise, ref, ":", color="0.5", label="proportional to the noise")
     if noise_marker is not None:
-        ax.axvline(noise_marker, color="0.3", lw=1, ls="--")
+        ax.axvline(noise_marker, color="0.3", lw=1, ls="--", label="current noise")
     ax.set_xlabel("pixel noise sigma (px)")
     ax.set_ylabel("RMS error of fx (%)")
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=9, loc="upper left")
     return ax
 
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from labkit.plots.dlt import dlt_noise_study, plot_dlt_noise_study
+from labkit.plots.style import WIDGET_DPI
 from labkit.widgets import MAIN_WIDGET_CLASS
 
 __all__ = ["dlt_noise_explorer", "NOISE_LEVELS"]
@@ -38,7 +39,7 @@ def _study(offset_mm: float, trials: int, camera: str) -> dict[str, Any]:
     )
 
 
-def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
+def dlt_noise_explorer(*, camera: str = "left", trials: int = 8, offset_mm: int = 2000) -> Any:
     """Build the explorer: an ``ipywidgets.VBox`` with class ``labkit-main-widget``.
 
     Parameters
@@ -47,6 +48,9 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
         Which camera of lab 01's virtual stereo rig (ideal lens, so only noise matters).
     trials : int
         Noisy repetitions per noise level.
+    offset_mm : int
+        Starting distance of the world origin from the rig (at 0 mm the two curves overlap
+        down to 1e-5 px, so the start shows them apart).
 
     Returns
     -------
@@ -71,7 +75,7 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
     )
     normalize = w.Checkbox(value=True, description="Hartley normalisation")
     offset = w.IntSlider(
-        value=0,
+        value=offset_mm,
         min=0,
         max=5000,
         step=500,
@@ -87,11 +91,16 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
     output = w.Output()
     output.append_display_data(figure)
     # one figure for the widget's lifetime, redrawn in place (closed so inline does not show it)
-    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=72)
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=WIDGET_DPI)
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.14, top=0.91)
     plt.close(fig)
 
+    reset = w.Button(description="Reset", tooltip="back to the starting values")
+    hold = [False]  # one redraw, not three, while Reset moves the controls
+
     def update(*_: Any) -> None:
+        if hold[0]:
+            return
         study = _study(float(offset.value), int(trials), camera)
         s = bool(normalize.value)
         err = float(
@@ -109,17 +118,30 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8) -> Any:
         ax.clear()
         plot_dlt_noise_study(study, ax, highlight=s, noise_marker=float(noise.value))
         ax.set_title(
-            f"DLT, {camera} camera, world origin {offset.value} mm from the rig", fontsize=9
+            f"DLT, {camera} camera, world origin {offset.value} mm from the rig", fontsize=10
         )
         buf = io.BytesIO()
         fig.savefig(buf, format="png")
         figure.value = buf.getvalue()
 
+    def on_reset(_button: Any = None) -> None:
+        hold[0] = True
+        try:
+            noise.value, normalize.value, offset.value = 0.3, True, offset_mm
+        finally:
+            hold[0] = False
+        update()
+
+    reset.on_click(on_reset)
     for c in (noise, normalize, offset):
         c.observe(update, names="value")
-    box = w.VBox([w.HBox([noise, normalize]), offset, readout, output])
+    try_this = w.HTML(
+        "<b>Try this:</b> with the origin 2000 mm away, slide the noise down to 1e-6 px and "
+        "toggle the normalisation; then set the origin to 0 mm and watch the raw floor drop."
+    )
+    box = w.VBox([try_this, w.HBox([noise, normalize]), w.HBox([offset, reset]), readout, output])
     box.add_class(MAIN_WIDGET_CLASS)
-    box.noise, box.normalize, box.offset = noise, normalize, offset
+    box.noise, box.normalize, box.offset, box.reset = noise, normalize, offset, reset
     box.output, box.readout, box.update = output, readout, update
     update()
     return box

@@ -125,7 +125,9 @@ def pinhole_explorer(*, focal_px: float = 500.0, cam_x: float = 0.0, cam_z: floa
     -------
     ipywidgets.VBox
         Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`; its children are
-        the three sliders and an ``Output`` holding the figure as an inline PNG.
+        a "try this" line, the three sliders with a *Reset* button, and an ``Output``
+        holding the figure (an ``ipywidgets.Image``). Attributes ``sliders``, ``reset``
+        and ``redraw`` for tests.
     """
     import ipywidgets as widgets
 
@@ -171,12 +173,33 @@ def pinhole_explorer(*, focal_px: float = 500.0, cam_x: float = 0.0, cam_z: floa
     out = widgets.Output()
     out.append_display_data(figure)
 
+    reset = widgets.Button(description="Reset", tooltip="back to the starting values")
+    defaults = {f_slider: focal_px, x_slider: cam_x, z_slider: cam_z}
+    hold = [False]  # one redraw, not three, while Reset moves the sliders
+
     def redraw(_change: Any = None) -> None:
+        if hold[0]:
+            return
         figure.value = _png(draw_pinhole_view(f_slider.value, x_slider.value, z_slider.value))
 
+    def on_reset(_button: Any = None) -> None:
+        hold[0] = True
+        try:
+            for s, v in defaults.items():
+                s.value = v
+        finally:
+            hold[0] = False
+        redraw()
+
+    reset.on_click(on_reset)
     for s in (f_slider, x_slider, z_slider):
         s.observe(redraw, names="value")
     redraw()
-    box = widgets.VBox([f_slider, x_slider, z_slider, out])
+    try_this = widgets.HTML(
+        "<b>Try this:</b> f = 500 px at z = −3 m, then f = 1000 px at z = −6 m: the front "
+        "face keeps its size, the back face and the board grow towards it."
+    )
+    box = widgets.VBox([try_this, f_slider, x_slider, widgets.HBox([z_slider, reset]), out])
     box.add_class(MAIN_WIDGET_CLASS)
+    box.sliders, box.reset, box.redraw = (f_slider, x_slider, z_slider), reset, redraw
     return box

@@ -81,12 +81,14 @@ def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None)
     from matplotlib.figure import Figure
 
     from labkit.plots.calibration import plot_per_view_rms, plot_residuals
+    from labkit.plots.style import WIDGET_DPI, legend_not_needed
 
-    fig = Figure(figsize=(10.5, 3.9), dpi=72)
+    fig = Figure(figsize=(10, 3.9), dpi=WIDGET_DPI)
     ax1 = fig.add_subplot(1, 2, 1)
     ax2 = fig.add_subplot(1, 2, 2)
-    plot_per_view_rms(cal, ax1, labels=labels)
+    plot_per_view_rms(cal, ax1, labels=labels, view_colors=True)
     plot_residuals(cal, ax2)
+    legend_not_needed(ax2, "arrows coloured by view, like the bars on the left")
     std = cal.std
     K = cal.camera.K
     fig.suptitle(
@@ -154,7 +156,7 @@ def zhang_views_explorer(
         options=list(DISTORTION_MODELS), value=distortion, description="lens model", style=style
     )
     # one shared Layout and Style for all toggles: fewer widget models to open in the browser
-    toggle_layout = widgets.Layout(width="3.6em")
+    toggle_layout = widgets.Layout(width="4.6em")
     toggles: list[Any] = []
     for n in names:
         shared = {"style": toggles[0].style} if toggles else {}
@@ -162,8 +164,9 @@ def zhang_views_explorer(
             widgets.ToggleButton(
                 value=True,
                 description=n,
-                tooltip=f"use view {n}",
+                tooltip=f"view {n} is used: click to leave it out",
                 button_style="info",
+                icon="check",
                 layout=toggle_layout,
                 **shared,
             )
@@ -176,7 +179,12 @@ def zhang_views_explorer(
     out = widgets.Output()
     out.append_display_data(figure)
 
+    reset = widgets.Button(description="Reset", tooltip="every view, no added noise, first model")
+    hold = [False]  # one recalibration, not one per control, while Reset moves them
+
     def redraw(_change: Any = None) -> None:
+        if hold[0]:
+            return
         use = [t.value for t in toggles]
         try:
             cal = recalibrate(
@@ -201,16 +209,38 @@ def zhang_views_explorer(
         figure.layout.visibility = "visible"
 
     def restyle(change: Any) -> None:  # only the toggle that changed: few messages per update
-        change["owner"].button_style = "info" if change["new"] else ""
+        t = change["owner"]
+        on = bool(change["new"])
+        # on: blue with a tick; off: plain grey with a cross, so the two states differ at a glance
+        t.button_style, t.icon = ("info", "check") if on else ("", "times")
+        t.tooltip = f"view {t.description} is {'used' if on else 'left out'}: click to toggle"
+
+    def on_reset(_button: Any = None) -> None:
+        hold[0] = True
+        try:
+            noise.value, model.value = 0.0, distortion
+            for t in toggles:
+                t.value = True
+        finally:
+            hold[0] = False
+        redraw()
+
+    reset.on_click(on_reset)
 
     for t in toggles:
         t.observe(restyle, names="value")
     for w in [noise, model, *toggles]:
         w.observe(redraw, names="value")
     redraw()
+    try_this = widgets.HTML(
+        "<b>Try this:</b> leave out all but three views and watch the σ of cx and cy grow; "
+        "set the lens model to <code>none</code> and see the residual arrows line up; raise "
+        "the added noise and see every σ grow with it."
+    )
     box = widgets.VBox(
         [
-            noise,
+            try_this,
+            widgets.HBox([noise, reset]),
             model,
             widgets.HBox(toggles, layout=widgets.Layout(flex_flow="row wrap")),
             status,

@@ -552,6 +552,17 @@ LAB = Lab(
     number="01",
     name="least_squares_calibration",
     title="Least-squares camera calibration: the DLT and GLSDC with uncertainty",
+    summary="Calibrate a camera from a known 3-D rig: the normalised DLT, P -> K, R, t, and "
+    "GLSDC (Gauss-Newton) refinement with lens distortion and standard deviations.",
+    minutes=180,
+    prerequisites=("Lab 00", "linear least squares and the SVD"),
+    objectives=(
+        "write the DLT as A p = 0 and solve it with the SVD",
+        "explain Hartley normalisation and the condition number",
+        "decompose P into K, R and t by RQ, with the signs fixed",
+        "compute reprojection residuals and the RMS reprojection error",
+        "refine a camera by GLSDC and give each parameter a standard deviation",
+    ),
     exercises=(
         Exercise(
             name="build_dlt_matrix",

@@ -354,6 +354,18 @@ LAB = Lab(
     number="02",
     name="zhang_method",
     title="Zhang's method: calibrating a camera from a flat board",
+    summary="Calibrate from views of a flat board: homographies, Zhang's closed form for K, "
+    "board poses, a linear distortion start and the refinement's residuals; then a real stereo "
+    "camera.",
+    minutes=180,
+    prerequisites=("Lab 01",),
+    objectives=(
+        "fit a board-to-image homography by the normalised DLT",
+        "derive K in closed form from two constraints per view on B = K^-T K^-1",
+        "recover each board's pose from K and H, with the nearest rotation",
+        "initialise k1, k2 linearly and write the residuals that Levenberg-Marquardt minimises",
+        "judge a calibration: per-view errors, residual patterns, pose variety, sigmas",
+    ),
     exercises=(
         Exercise(
             name="fit_board_homography",
