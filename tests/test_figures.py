@@ -25,9 +25,6 @@ MASTERS = sorted((ROOT / "instructor" / "source").glob("[0-9][0-9]_*.py"))
 
 #: lab -> what is wrong today (per-lab work of issues 14 and 19).
 _FIGURES_NOT_FIXED: dict[str, str] = {
-    "01": "6 of 6 figures: text below 9 pt (legend, annotations), titles and a y label missing",
-    "02": "6 of 6 figures: text below 9 pt (view numbers, widget at 80 dpi), axis labels "
-    "missing on the first plot, residual series without a legend",
     "03": "8 of 8 figures: text below 9 pt (contour labels, widget at 80 dpi), images not "
     "marked as images, the right panel without axis labels",
     "04": "6 of 8 figures: star names and the sky chart below 9 pt, star and rectified images "

@@ -232,7 +232,7 @@ labkit.check("project_pinhole")
 # the near face of the cube more than the far one — that difference is *perspective*, and it is
 # what lets calibration recover depth. Try f = 500 px at z = −3 m, then f = 1000 px at
 # z = −6 m: the front face keeps almost the same size, but the back face grows towards it and
-# the board's dots spread out.
+# the board's dots spread out. *Reset* brings the starting values back.
 
 # %%
 from labkit.widgets.pinhole import pinhole_explorer

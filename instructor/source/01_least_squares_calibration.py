@@ -866,10 +866,11 @@ display(HTML(f"<p>{sig:g} px noise, 150 trials, ideal lens</p><table>{head}{body
 #
 # Move the noise level, switch normalisation on and off, and move the world origin away from
 # the rig; the curve shows the DLT's focal-length error for both settings (the active one bold).
-# It starts with the origin 2 m from the rig, where the two curves part below about
-# $10^{-3}$ px. **Try this:** set the origin to 0 mm and watch the raw curve's floor drop
-# towards the normalised one; then 5000 mm, and find the noise level below which normalisation
-# starts to matter. *Reset* brings the starting values back.
+# It starts with the origin 2 m from the rig, where the raw curve stops falling at a floor
+# below about $10^{-7}$ px of noise while the normalised one goes on. **Try this:** slide the
+# noise down to $10^{-9}$ px and toggle the normalisation (read the error in the line above the
+# plot); set the origin to 0 mm and watch the raw floor drop; then 5000 mm, and find the noise
+# level below which normalisation starts to matter. *Reset* brings the starting values back.
 
 # %%
 from labkit.widgets.dlt_noise import dlt_noise_explorer

@@ -88,7 +88,7 @@ ax.set_aspect("equal")
 ax.set_title("What the virtual camera sees (6 of 12 views)")
 ax.set_xlabel("u (px)")
 ax.set_ylabel("v (px)")
-ax.legend(fontsize=9, ncol=2, loc="lower right")
+ax.legend(fontsize=9, ncol=2, loc="upper left", markerscale=3)
 plt.show()
 
 
@@ -848,6 +848,24 @@ from labkit.widgets.zhang_views import zhang_views_explorer
 zhang_views_explorer(board30, left, IMAGE_SIZE, labels=names, distortion="brown4")
 
 # %% [markdown]
+# **Check yourself.**
+#
+# 1. A paper reports $f_x = 533.5 \pm 0.8$ px. Your calibration gives $534.6 \pm 0.3$ px (1σ).
+#    Do they disagree?
+# 2. You calibrate with the wrong square size (25 mm instead of 30 mm). Which of $K$, the
+#    distortion, the board poses and the stereo baseline change?
+#
+# <details><summary>Answers</summary>
+#
+# 1. It depends on what ± means. If the paper's ± is about 3σ (as Bouguet's), its σ is about
+#    0.27 px and the difference of 1.1 px is about 1.1 / √(0.27² + 0.3²) ≈ 2.7σ: suspicious. If
+#    it is 1σ, the difference is about 1.3σ: consistent.
+# 2. Only the translations: every $t$ and the baseline scale by 25/30. $K$, the distortion and
+#    the rotations do not depend on the board's size.
+#
+# </details>
+
+# %% [markdown]
 # ## Summary
 #
 # - Each view of a flat board is a homography $H = K[r_1\,r_2\,t]$; two constraints per view on
@@ -858,6 +876,14 @@ zhang_views_explorer(board30, left, IMAGE_SIZE, labels=names, distortion="brown4
 #   published ± values carefully (1σ or 3σ?) and check the square size before trusting $T$.
 #
 # Lab 03 measures errors properly: train/test splits and errors in image and object space.
+
+# **Your progress.** The cell below checks every exercise of this lab and adds up the points of
+# the public checks. Then save the notebook and, in JupyterLab's terminal (*File > New >
+# Terminal*; it opens in the labs folder), run `labkit check 02_zhang_method.ipynb` — it runs the
+# whole notebook in a fresh kernel, as the grader does — and hand it in as your course asks.
+
+# %%
+labkit.check()
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the library on fresh random cases.

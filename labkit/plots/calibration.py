@@ -283,10 +283,16 @@ def plot_extrinsics(
     if frame == "camera":
         for seg in frus:
             show(seg, color="k", lw=1)
+        corners = {
+            i: _board_outline(np.asarray(obj[i], float))[:4] @ R_from_rvec(rv[i]).T + tv[i]
+            for i in idx
+        }
+        middle = np.mean([c.mean(0) for c in corners.values()], axis=0) if corners else 0.0
         for i in idx:
-            R = R_from_rvec(rv[i])
-            show(outline @ R.T + tv[i], color=cols[i], lw=1.5)
-            c = _board_outline(np.asarray(obj[i], float))[:4].mean(0) @ R.T + tv[i]
+            show(outline @ R_from_rvec(rv[i]).T + tv[i], color=cols[i], lw=1.5)
+            # the number at the board's corner farthest from the middle of all boards: the
+            # boards overlap near the middle, their outer corners spread out
+            c = corners[i][np.argmax(np.linalg.norm(corners[i] - middle, axis=1))]
             ax.text(c[0], c[2], -c[1], str(i + 1), color=cols[i], fontsize=9, fontweight="bold")
         ax.set_title("Boards seen from the camera (camera-centred)")
     else:

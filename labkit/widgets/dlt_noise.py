@@ -136,8 +136,9 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8, offset_mm: int 
     for c in (noise, normalize, offset):
         c.observe(update, names="value")
     try_this = w.HTML(
-        "<b>Try this:</b> with the origin 2000 mm away, slide the noise down to 1e-6 px and "
-        "toggle the normalisation; then set the origin to 0 mm and watch the raw floor drop."
+        "<b>Try this:</b> with the origin 2000 mm away, slide the noise down to 1e-9 px and "
+        "toggle the normalisation; then set the origin to 0 mm or 5000 mm and watch the raw "
+        "curve's floor move."
     )
     box = w.VBox([try_this, w.HBox([noise, normalize]), w.HBox([offset, reset]), readout, output])
     box.add_class(MAIN_WIDGET_CLASS)
