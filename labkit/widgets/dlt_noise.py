@@ -23,6 +23,23 @@ __all__ = ["dlt_noise_explorer", "NOISE_LEVELS"]
 NOISE_LEVELS = (1e-9, 1e-7, 1e-5, 1e-3, 0.03, 0.3, 1.0, 2.0)
 
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _power_of_ten(value: float, _pos: Any = None) -> str:
+    """Tick label ``10⁻⁸`` as plain text (matplotlib's mathtext labels cost ~0.1 s a draw)."""
+    if value <= 0:
+        return ""
+    exponent = int(np.round(np.log10(value)))
+    return "10" + str(exponent).translate(_SUPERSCRIPT)
+
+
+def _make_power_formatter() -> Any:
+    from matplotlib.ticker import FuncFormatter
+
+    return FuncFormatter(_power_of_ten)
+
+
 @lru_cache(maxsize=16)
 def _study(offset_mm: float, trials: int, camera: str) -> dict[str, Any]:
     from labkit.exercises.lab01.scene import make_scene
@@ -97,6 +114,7 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8, offset_mm: int 
 
     reset = w.Button(description="Reset", tooltip="back to the starting values")
     hold = [False]  # one redraw, not three, while Reset moves the controls
+    drawn: dict[str, Any] = {}  # the curves on the axes, kept while the origin stays
 
     def update(*_: Any) -> None:
         if hold[0]:
@@ -115,13 +133,31 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8, offset_mm: int 
             f"<b>{'normalised' if s else 'raw'}</b>: condition number "
             f"{cond:.3g}; fx error about {10**err:.2g} % at {noise.value:.2g} px"
         )
-        ax.clear()
-        plot_dlt_noise_study(study, ax, highlight=s, noise_marker=float(noise.value))
-        ax.set_title(
-            f"DLT, {camera} camera, world origin {offset.value} mm from the rig", fontsize=10
-        )
+        if drawn.get("study") is not study:  # a new origin: redraw the curves
+            ax.clear()
+            plot_dlt_noise_study(study, ax, highlight=s, noise_marker=float(noise.value))
+            ax.set_title(
+                f"DLT, {camera} camera, world origin {offset.value} mm from the rig", fontsize=10
+            )
+            for axis in (ax.xaxis, ax.yaxis):  # plain-text powers of ten: no mathtext per draw
+                axis.set_major_formatter(_make_power_formatter())
+            drawn.update(study=study, lines=list(ax.lines), legend=ax.get_legend())
+        else:  # same curves: move the noise marker and restyle the two curves only
+            curves = [ln for ln in drawn["lines"] if ln.get_label().startswith(("norm", "raw"))]
+            for ln in curves:
+                active = ln.get_label().startswith("norm") == s
+                ln.set_linewidth(2.5 if active else 1.0)
+                ln.set_alpha(1.0 if active else 0.35)
+            handles = {h.get_label(): h for h in drawn["legend"].legend_handles}
+            for ln in curves:  # keep the legend in step with the curves
+                handle = handles.get(ln.get_label())
+                if handle is not None:
+                    handle.set_linewidth(ln.get_linewidth())
+                    handle.set_alpha(ln.get_alpha())
+            marker = drawn["lines"][-1]
+            marker.set_xdata([noise.value, noise.value])
         buf = io.BytesIO()
-        fig.savefig(buf, format="png")
+        fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})
         figure.value = buf.getvalue()
 
     def on_reset(_button: Any = None) -> None:
@@ -143,6 +179,6 @@ def dlt_noise_explorer(*, camera: str = "left", trials: int = 8, offset_mm: int 
     box = w.VBox([try_this, w.HBox([noise, normalize]), w.HBox([offset, reset]), readout, output])
     box.add_class(MAIN_WIDGET_CLASS)
     box.noise, box.normalize, box.offset, box.reset = noise, normalize, offset, reset
-    box.output, box.readout, box.update = output, readout, update
+    box.output, box.readout, box.update, box.figure = output, readout, update, figure
     update()
     return box

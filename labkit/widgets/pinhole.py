@@ -80,30 +80,41 @@ def draw_pinhole_view(focal_px: float = 500.0, cam_x: float = 0.0, cam_z: float 
     """
     from matplotlib.figure import Figure
 
-    cube, board = scene_points()
-    qc = _project(focal_px, cam_x, cam_z, cube)
-    qb = _project(focal_px, cam_x, cam_z, board)
-    w, h = _IMAGE_SIZE
     from labkit.plots.style import WIDGET_DPI
 
+    w, h = _IMAGE_SIZE
     fig = Figure(figsize=(5.6, 4.2), dpi=WIDGET_DPI)
     ax = fig.add_subplot()
     ax.add_patch(_frame(w, h))
-    ax.plot(qb[:, 0], qb[:, 1], "o", ms=3, color="0.45", label="board corners (z = 1 m)")
-    for i, j in _EDGES:
-        ax.plot(qc[[i, j], 0], qc[[i, j], 1], "-", color="tab:blue", lw=1.8)
-    ax.plot(qc[:, 0], qc[:, 1], "o", ms=4, color="tab:blue", label="cube corners")
+    (board_line,) = ax.plot([], [], "o", ms=3, color="0.45", label="board corners (z = 1 m)")
+    (edge_line,) = ax.plot([], [], "-", color="tab:blue", lw=1.8)  # all 12 edges, NaN-separated
+    (corner_line,) = ax.plot([], [], "o", ms=4, color="tab:blue", label="cube corners")
     ax.set_xlim(-40, w + 40)
     ax.set_ylim(h + 40, -40)  # image y points down
     ax.set_aspect("equal")
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
+    ax.legend(loc="lower right", fontsize=9.5)
+    fig._labkit_pinhole = (ax, board_line, edge_line, corner_line)  # type: ignore[attr-defined]
+    _update_pinhole_view(fig, focal_px, cam_x, cam_z)
+    fig.tight_layout()  # once: the layout does not change when the sliders move
+    return fig
+
+
+def _update_pinhole_view(fig: Any, focal_px: float, cam_x: float, cam_z: float) -> None:
+    """Move the artists of a :func:`draw_pinhole_view` figure to new camera settings."""
+    ax, board_line, edge_line, corner_line = fig._labkit_pinhole
+    cube, board = scene_points()
+    qc = _project(focal_px, cam_x, cam_z, cube)
+    qb = _project(focal_px, cam_x, cam_z, board)
+    gap = np.full(2, np.nan)
+    edges = np.vstack([np.vstack([qc[i], qc[j], gap]) for i, j in _EDGES])
+    board_line.set_data(qb[:, 0], qb[:, 1])
+    edge_line.set_data(edges[:, 0], edges[:, 1])
+    corner_line.set_data(qc[:, 0], qc[:, 1])
     ax.set_title(
         f"f = {focal_px:.0f} px, camera at x = {cam_x:+.2f} m, z = {cam_z:+.2f} m", fontsize=10
     )
-    ax.legend(loc="lower right", fontsize=9.5)
-    fig.tight_layout()
-    return fig
 
 
 def _frame(w: int, h: int) -> Any:
@@ -114,7 +125,7 @@ def _frame(w: int, h: int) -> Any:
 
 def _png(fig: Any) -> bytes:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", pil_kwargs={"compress_level": 1})  # fast: redrawn live
     return buf.getvalue()
 
 
@@ -176,11 +187,13 @@ def pinhole_explorer(*, focal_px: float = 500.0, cam_x: float = 0.0, cam_z: floa
     reset = widgets.Button(description="Reset", tooltip="back to the starting values")
     defaults = {f_slider: focal_px, x_slider: cam_x, z_slider: cam_z}
     hold = [False]  # one redraw, not three, while Reset moves the sliders
+    view = draw_pinhole_view(focal_px, cam_x, cam_z)  # one figure, its artists moved per step
 
     def redraw(_change: Any = None) -> None:
         if hold[0]:
             return
-        figure.value = _png(draw_pinhole_view(f_slider.value, x_slider.value, z_slider.value))
+        _update_pinhole_view(view, f_slider.value, x_slider.value, z_slider.value)
+        figure.value = _png(view)
 
     def on_reset(_button: Any = None) -> None:
         hold[0] = True

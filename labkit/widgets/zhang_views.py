@@ -64,8 +64,13 @@ def recalibrate(
     return calibrate_zhang(sel_obj, sel_img, image_size, distortion=distortion)
 
 
-def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None) -> Any:
+def draw_zhang_views(
+    cal: ZhangCalibration, labels: Sequence[str] | None = None, *, fig: Any = None
+) -> Any:
     """Per-view RMS bars and residual vectors of a calibration; returns a ``Figure``.
+
+    ``fig``: a figure this function made before, redrawn in place (its axes, and their
+    ticks, are kept: creating ticks is most of a fresh figure's drawing time).
 
     Examples
     --------
@@ -83,10 +88,17 @@ def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None)
     from labkit.plots.calibration import plot_per_view_rms, plot_residuals
     from labkit.plots.style import WIDGET_DPI, legend_not_needed
 
-    fig = Figure(figsize=(10, 3.9), dpi=WIDGET_DPI)
-    ax1 = fig.add_subplot(1, 2, 1)
-    ax2 = fig.add_subplot(1, 2, 2)
+    if fig is None:
+        fig = Figure(figsize=(10, 3.9), dpi=WIDGET_DPI)
+        ax1 = fig.add_subplot(1, 2, 1)
+        ax2 = fig.add_subplot(1, 2, 2)
+    else:
+        ax1, ax2 = fig.axes
+        for artist in [*ax1.patches, *ax1.lines, *ax2.collections]:
+            artist.remove()
+        ax1.relim()
     plot_per_view_rms(cal, ax1, labels=labels, view_colors=True)
+    ax1.autoscale_view()
     plot_residuals(cal, ax2)
     legend_not_needed(ax2, "arrows coloured by view, like the bars on the left")
     std = cal.std
@@ -181,6 +193,7 @@ def zhang_views_explorer(
 
     reset = widgets.Button(description="Reset", tooltip="every view, no added noise, first model")
     hold = [False]  # one recalibration, not one per control, while Reset moves them
+    view: list[Any] = [None]  # the figure, made once and redrawn in place
 
     def redraw(_change: Any = None) -> None:
         if hold[0]:
@@ -204,7 +217,8 @@ def zhang_views_explorer(
             f"{cal.n_views} views, {cal.iterations} LM iterations, "
             f"RMS {cal.rms:.4f} px, model {model.value!r}"
         )
-        png = _png(draw_zhang_views(cal, labels=used))
+        view[0] = draw_zhang_views(cal, labels=used, fig=view[0])
+        png = _png(view[0])
         figure.value = png
         figure.layout.visibility = "visible"
 
