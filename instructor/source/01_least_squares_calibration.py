@@ -472,18 +472,24 @@ for normalize in (True, False):
 # times angle in radians, OpenCV's Rodrigues vector) — hence an iterative method.
 #
 # In the figure each arrow starts at a measured corner and shows its residual, magnified by the
-# factor in the panel's title (a different factor in each panel) and coloured by its length. The
-# library reports residuals as observed minus predicted (the opposite sign of exercise 6's
-# projected minus observed): each arrow points away from where the model puts the corner.
+# factor in the panel's title (a different factor in each panel) and coloured by its length on
+# one colour scale for both panels (the colour bar). The
+# library reports residuals as observed minus predicted (exercise 6's reference has the other
+# sign; both are accepted there): each arrow points from where the model puts the corner to
+# where it was measured.
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
 plot_residual_field(q_left, dlt["left"].residuals, axes[0], title="DLT, left camera:")
 glsdc_left = refine_camera(X, q_left, initial=dlt["left"], fixed=FIXED)
 plot_residual_field(q_left, glsdc_left.residuals, axes[1], title="GLSDC (section 5):")
+# one colour scale for both panels, so that equal colours mean equal residual lengths
+top = max(np.linalg.norm(r, axis=1).max() for r in (dlt["left"].residuals, glsdc_left.residuals))
 for ax in axes:
+    ax.collections[-1].set_clim(0.0, top)
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
+fig.colorbar(axes[0].collections[-1], ax=axes, label="residual length (px)", shrink=0.8)
 print(
     f"RMS reprojection error: DLT {dlt['left'].rms:.3f} px, GLSDC {glsdc_left.rms:.3f} px, "
     f"corner noise {NOISE_PX} px per coordinate = {NOISE_PX * np.sqrt(2):.3f} px per point"

@@ -90,7 +90,8 @@ def plot_per_view_rms(
         overall = float(np.sqrt(np.mean(e**2)))
     ax = axes_or_new(ax)
     x = np.arange(len(e))
-    bad = [bool(highlight) and v > highlight * overall for v in e]
+    limit = highlight * overall if highlight else np.inf
+    bad = [bool(v > limit) for v in e]
     if view_colors:
         ax.bar(
             x,
