@@ -435,7 +435,7 @@ def _step_hidden(rng: np.random.Generator) -> Sequence[Case]:
     out.append(
         Case(
             args=(H, dy, np.full(dy.shape[0], 4.0)),
-            category="a camera Jacobian at the DLT start (6 intrinsics), equal weights of 4",
+            category="a camera Jacobian at the DLT start (6 intrinsics), equal weights",
         )
     )
     return out
