@@ -876,7 +876,7 @@ zhang_views_explorer(board30, left, IMAGE_SIZE, labels=names, distortion="brown4
 #   published ± values carefully (1σ or 3σ?) and check the square size before trusting $T$.
 #
 # Lab 03 measures errors properly: train/test splits and errors in image and object space.
-
+#
 # **Your progress.** The cell below checks every exercise of this lab and adds up the points of
 # the public checks. Then save the notebook and, in JupyterLab's terminal (*File > New >
 # Terminal*; it opens in the labs folder), run `labkit check 02_zhang_method.ipynb` — it runs the
