@@ -177,3 +177,60 @@ def test_residuals_of_either_sign_are_accepted_and_nothing_else():
     both = accept_either_sign(rtol=1e-9, atol=1e-9, part=0)
     assert both((-e, 0.7), (e, 0.7), None).passed
     assert not both((-e, 0.8), (e, 0.7), None).passed  # the RMS is not sign-dependent
+
+
+def test_rounded_results_are_named_as_rounding_not_as_an_approximation():
+    ph = np.array([[3.0, 5.0, 2.0], [1.0, 2.0, 3.0], [7.0, -1.0, -4.0]])
+    e = ph[:, :-1] / ph[:, -1:]
+    for got in (ph[:, :-1] // ph[:, -1:], np.round(e), np.trunc(e)):
+        out = _cmp(got, e)
+        assert "whole numbers" in out.message and "`//`" in out.message, out.message
+        assert "approximation" not in out.message and "whole numbers" in out.diagnosis
+    assert "whole numbers" not in _cmp(np.zeros_like(e), e).message  # a placeholder is not
+    assert "pixel-origin" in _cmp(K + np.array([[0, 0, 0.5], [0, 0, 0.5], [0, 0, 0]]), K).message
+
+
+def test_a_wrong_bottom_row_is_not_called_a_missing_division():
+    for bottom in ([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], [1.0, 0.0, 1.0]):
+        got = K.copy()
+        got[2] = bottom
+        out = _cmp(got, K, rtol=1e-12, atol=1e-12)
+        assert "bottom row is wrong: it must be (0, 0, 1)" in out.message, out.message
+        assert "division is missing" not in out.message and "approximation" not in out.message
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.2, 3.0]
+    got = T.copy()
+    got[3, 3] = 0.0
+    assert "(0, 0, 0, 1)" in _cmp(got, T).message
+    rows = np.array([[1.0, 2.0, 1.0], [3.0, 4.0, 1.0]])
+    assert "times its own factor" in _cmp(rows * [[2.0], [3.0]], rows).message  # still named
+
+
+def test_rows_swapped_in_pairs_may_be_a_sign_error_on_symmetric_points():
+    cube = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    t = np.array([0.2, -0.1, 4.0])
+
+    def pixels(p):
+        return 800.0 * p[:, :2] / p[:, 2:] + [319.5, 239.5]
+
+    out = _cmp(pixels(cube - t), pixels(cube + t))  # t subtracted: behind the camera
+    assert "another order" in out.message and "negative depth" in out.message
+    assert "negative depth" not in _cmp(Q[[1, 2, 3, 0]], Q).message  # a cycle is a reordering
+
+
+def test_error_advice_fits_the_shapes_and_list_inputs():
+    from labkit.labformat.answers import error_advice
+
+    msg = "operands could not be broadcast together with shapes ({}) ({}) "
+    assert "(N, 1)" in error_advice("ValueError", msg.format("8,3", "8,"))
+    row = error_advice("ValueError", msg.format("8,3", "3,1"))
+    assert "keeps its shape (d,)" in row and "(N, 1)" not in row
+    other = error_advice("ValueError", msg.format("4,2", "3,2"))
+    assert "`.shape`" in other and "(N, 1)" not in other
+    for m in (
+        "'list' object has no attribute 'shape'",
+        "list indices must be integers or slices, not tuple",
+    ):
+        assert "np.asarray(x, dtype=float)" in error_advice("AttributeError", m)
+    for m in (msg.format("8,3", "3,1"), "'list' object has no attribute 'shape'"):
+        assert not re.search(r"\b[38]\b", error_advice("ValueError", m))  # quotes no shape

@@ -45,7 +45,7 @@
 #    write code that works for any valid input, not only the shown ones.
 # 3. Stuck? `labkit.hint("name")` shows the next hint each time you call it (type it in a new
 #    cell, or under the check). Working alone (not for a grade)?
-#    `labkit.show_solution("name")` shows the library's implementation.
+#    `labkit.show_solution("name")` shows a reference solution.
 #
 # A cell that needs an exercise you have not finished yet says so in one line ("Skipped: this
 # cell needs ...") instead of stopping: *Run All* always reaches the end of the notebook.
@@ -82,8 +82,8 @@ import labkit
 # **Exercise 1.** Write `to_homogeneous_points(p)`: it takes row-stacked points, an array of
 # shape `(N, d)` (N points with d coordinates each), and returns a new `(N, d + 1)` NumPy array
 # of floats with a 1 appended to every row. For example `[[2, 3], [5, 7]]` becomes
-# `[[2., 3., 1.], [5., 7., 1.]]`. The input may be a list: `np.asarray(p, dtype=float)` turns it
-# into an array.
+# `[[2., 3., 1.], [5., 7., 1.]]`. The input may be a list (one of the checks passes exactly that
+# list): `np.asarray(p, dtype=float)` turns it into an array of floats.
 
 
 # %%
@@ -102,9 +102,11 @@ labkit.check("to_homogeneous_points")
 # %% [markdown]
 # **Exercise 2.** Write `from_homogeneous_points(ph)`: the inverse. `ph` has shape
 # `(N, d + 1)`; divide the first `d` coordinates of each row by that row's last coordinate and
-# return the `(N, d)` result. For example `[[4, 6, 2]]` becomes `[[2., 3.]]`. The last
-# coordinate may be negative: $(3, -6, -3)$ is the point $(-1, 2)$. Do not change `ph` itself
-# (an in-place `/=` would): return a new array.
+# return the `(N, d)` result as floats. For example `[[4, 6, 2]]` becomes `[[2., 3.]]`, and
+# `[[1, 2, 3]]` becomes `[[0.333..., 0.666...]]`: the answer need not be a whole number, even for
+# an input of ints. The last coordinate may be negative: $(3, -6, -3)$ is the point $(-1, 2)$.
+# As in exercise 1 the input may be a list. Do not change `ph` itself (an in-place `/=` would):
+# return a new array.
 
 
 # %%
@@ -125,6 +127,8 @@ labkit.check("from_homogeneous_points")
 # 1. Which pixel is the homogeneous vector $(6, -4, 2)$? And $(-6, 4, -2)$?
 # 2. Why does `ph[:, :-1] / ph[:, -1]` give wrong numbers (or an error) while
 #    `ph[:, :-1] / ph[:, -1:]` is right?
+# 3. `ph[:, :-1] // ph[:, -1:]` passes a check whose answers are all whole numbers. Why is it
+#    still wrong?
 #
 # <details><summary>Answers</summary>
 #
@@ -132,6 +136,8 @@ labkit.check("from_homogeneous_points")
 #    including a negative one.
 # 2. `ph[:, -1]` has shape `(N,)`, which NumPy lines up with the *columns* of the `(N, d)`
 #    array; `ph[:, -1:]` keeps shape `(N, 1)`, which lines up with the *rows*.
+# 3. `//` is floor division: it rounds every quotient down to a whole number, so $(1, 2, 3)$
+#    would give $(0, 0)$ instead of $(1/3, 2/3)$. Pixels are real numbers; divide with `/`.
 #
 # </details>
 
@@ -172,7 +178,9 @@ labkit.check("intrinsic_matrix")
 #
 # $c_x = (1920 - 1)/2 = 959.5$ and $c_y = (1080 - 1)/2 = 539.5$, because pixel $(0, 0)$ is the
 # centre of the top-left pixel. The direction lands at $u = 1000 \cdot 0.1 + 959.5 = 1059.5$,
-# $v = 539.5$.
+# $v = 539.5$. (A calibrated principal point is wherever the lens and sensor put it, often a
+# few pixels from the centre: the check's case "principal point (960, 540)" is just such a
+# value, not the centre of an image.)
 #
 # </details>
 
@@ -241,8 +249,12 @@ pinhole_explorer()
 
 # %% [markdown]
 # Now the same with your own functions: `intrinsic_matrix` and `project_pinhole` draw a unit cube
-# 3 m in front of a 640×480 camera. Until exercises 3 and 4 pass their checks, this cell says so
-# in one line and draws nothing.
+# seen by a 640×480 camera ($f$ = 500 px, $R = I$). The cube's centre is at
+# $t = (0.3, 0.2, 3.0)$ m in the camera frame: 3 m ahead, 0.3 m to the right and 0.2 m down
+# (y points down), so its image sits right of and below the image centre and you see it a little
+# from the side (its near and far faces no longer overlap). The grey frame is the border of the
+# image. Until exercises 3 and 4 pass their checks, this cell says so in one line and draws
+# nothing.
 
 # %%
 cube = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
@@ -264,15 +276,26 @@ if labkit.ready("intrinsic_matrix", "project_pinhole"):
     K = intrinsic_matrix(500.0, 500.0, 319.5, 239.5)
     q = project_pinhole(K, np.eye(3), np.array([0.3, 0.2, 3.0]), cube)
     fig, ax = plt.subplots(figsize=(5, 3.75))
-    for i, j in edges:
-        ax.plot(q[[i, j], 0], q[[i, j], 1], "-", color="tab:blue")
-    ax.add_patch(plt.Rectangle((-0.5, -0.5), 640, 480, fill=False, color="0.5"))  # the image
+    for k, (i, j) in enumerate(edges):
+        ax.plot(
+            q[[i, j], 0],
+            q[[i, j], 1],
+            "-",
+            color="tab:blue",
+            label="cube edges" if k == 0 else None,
+        )
+    ax.add_patch(
+        plt.Rectangle(
+            (-0.5, -0.5), 640, 480, fill=False, color="0.5", label="image border (640×480)"
+        )
+    )
     ax.set_xlim(-20, 660)
     ax.set_ylim(500, -20)  # image v grows downwards
     ax.set_aspect("equal")
-    ax.set_title("a unit cube 3 m in front of the camera")
+    ax.set_title("your projection: a unit cube 3 m ahead, off-axis")
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
+    ax.legend(loc="upper left")
     plt.show()
 
 # %% [markdown]

@@ -606,10 +606,11 @@ class ReadyNotice:
     def _text(self) -> str:
         parts = self._parts()
         needs = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
-        first = self.missing[0][0]
+        checks = [f"`labkit.check({n!r})`" for n, _t, _w in self.missing]
+        when = checks[0] + " passes" if len(checks) == 1 else " and ".join(checks) + " pass"
         return (
             f"Skipped: this cell needs {needs}. The rest of the notebook still runs; come back "
-            f"to this cell when `labkit.check({first!r})` passes."
+            f"to this cell when {when}."
         )
 
     def __str__(self) -> str:

@@ -136,14 +136,16 @@ def start_page_notebook(numbers: Sequence[str]) -> Any:
             bullets = "\n".join(f"- {o}" for o in lab.objectives)
             details.append(f"### Lab {n}: {title}\n\nAfter it you can:\n\n{bullets}")
     first_nb, _ = _title(sorted(numbers)[0]) if numbers else ("", "")
+    first = _lab(sorted(numbers)[0]) if numbers else None
+    takes = f"it takes {_minutes(first.minutes)} and " if first and first.minutes > 0 else ""
     intro = (
         "# Camera calibration labs — start here\n\n"
         "These notebooks teach camera calibration by doing it: you write the key steps "
         "yourself (a few lines of NumPy each), check them as you go, and see what they do "
         "on synthetic and real images. Every lab runs without a camera.\n\n"
         + (
-            f"**New here? Open [Lab 00]({first_nb}) first:** it takes a quarter of an hour and "
-            "shows how every lab works."
+            f"**New here? Open [Lab 00]({first_nb}) first:** {takes or 'it '}shows how every "
+            "lab works."
             if first_nb
             else ""
         )

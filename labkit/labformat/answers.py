@@ -36,6 +36,7 @@ import copy
 import dataclasses
 import itertools
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -343,13 +344,20 @@ def _findings(g: np.ndarray, e: np.ndarray, rtol: float, atol: float) -> list[_F
     if e.ndim == 2 and 2 <= e.shape[0] <= 2000 and e.shape[0] != 1:
         perm = _permutation(g.T, e.T, rtol, atol)
         if perm is not None and perm != list(range(e.shape[0])):
-            out.append(
-                _Finding(
-                    "rows swapped",
-                    "Your rows are the expected rows in another order: return one row per "
-                    "input row, in the input's order (no sorting, no reordering).",
-                )
+            text = (
+                "Your rows are the expected rows in another order: return one row per "
+                "input row, in the input's order (no sorting, no reordering)."
             )
+            if all(perm[perm[i]] == i != perm[i] for i in range(len(perm))):
+                # rows swapped in pairs: on points symmetric about a centre (a cube's corners)
+                # a sign error gives exactly this, e.g. points behind the camera
+                text += (
+                    " If you reordered nothing, check a sign first: on points symmetric about "
+                    "a centre (a cube's corners) a sign error swaps the rows in pairs, e.g. "
+                    "points that end up behind the camera (negative depth, t subtracted "
+                    "instead of added) project to the pixels of the opposite points."
+                )
+            out.append(_Finding("rows swapped", text))
             return out
     # --- a constant offset
     d = g - e
@@ -400,13 +408,33 @@ def _findings(g: np.ndarray, e: np.ndarray, rtol: float, atol: float) -> list[_F
                 )
             out.append(_Finding("offset", text + tail, hidden + tail))
             return out
+    if (
+        square
+        and e.ndim == 2
+        and np.all(e[-1, :-1] == 0)
+        and e[-1, -1] == 1
+        and _near(g[:-1], e[:-1], rtol, atol)
+        and not _near(g[-1], e[-1], rtol, atol)
+    ):
+        row = ", ".join(["0"] * (e.shape[1] - 1) + ["1"])
+        out.append(
+            _Finding(
+                "bottom row",
+                f"Only the bottom row is wrong: it must be ({row}), the row that keeps the "
+                "homogeneous 1 of a point (as in K, or a 4x4 rigid transform); no division "
+                "is involved: check the last row you wrote.",
+            )
+        )
+        return out
     if e.ndim == 2 and e.shape[0] > 1 and e.shape[1] >= 2:
         num = np.sum(g * e, axis=1)
         den = np.sum(e * e, axis=1)
         if np.all(den > 0):
             s_rows = num / den
-            if np.ptp(s_rows) > 1e-6 * max(1.0, float(np.max(np.abs(s_rows)))) and _near(
-                g, s_rows[:, None] * e, rtol, atol
+            if (
+                np.all(np.abs(s_rows) > 1e-9)  # a row of zeros is no missing division
+                and np.ptp(s_rows) > 1e-6 * max(1.0, float(np.max(np.abs(s_rows))))
+                and _near(g, s_rows[:, None] * e, rtol, atol)
             ):
                 out.append(
                     _Finding(
@@ -431,6 +459,24 @@ def _findings(g: np.ndarray, e: np.ndarray, rtol: float, atol: float) -> list[_F
                 f"The wrong values are all off by {c:+g}: a pixel-origin convention? labkit's "
                 "pixel (0, 0) is the centre of the top-left pixel (not its corner, not "
                 "1-based), so a principal point or pixel is not shifted by 0.5 or 1.",
+            )
+        )
+        return out
+    # --- rounded: whole numbers within 1 of expected values that are not all whole
+    if (
+        np.all(g == np.round(g))
+        and not np.all(e == np.round(e))
+        and np.any(g != 0)
+        and np.all(np.abs(d) <= 1.0 + max(atol, 1e-9 * float(np.max(np.abs(e)))))
+    ):
+        out.append(
+            _Finding(
+                "rounded",
+                "Your values are whole numbers where the expected ones are not: something "
+                "rounds or truncates, e.g. integer division `//` instead of `/`, np.round or "
+                "int(), or an integer array (np.zeros_like of an integer input, "
+                ".astype(int)) that drops the fractions. Divide with `/` and build float "
+                "arrays (dtype=float).",
             )
         )
         return out
@@ -827,6 +873,41 @@ def accept_either_sign(
 # ----------------------------------------------------------------------- errors
 
 
+_LIST_ADVICE = (
+    "the argument is a Python list here, not a NumPy array (lists have no `.shape` and no "
+    "`[:, j]` indexing): convert it first, `x = np.asarray(x, dtype=float)`"
+)
+_BROADCAST_COLUMN = (
+    "shapes that do not line up: an (N,) array against an (N, d) one? Keep a column as "
+    "(N, 1) with `x[:, -1:]` or `x[:, None]`"
+)
+_BROADCAST_ROW = (
+    "shapes that do not line up: a (d, 1) column against (N, d) rows? With one point per "
+    "row, a vector added to every row (such as t) keeps its shape (d,), or (1, d): do not "
+    "reshape it into a column"
+)
+_BROADCAST_OTHER = (
+    "shapes that do not line up: NumPy matches shapes from the last axis, so check the "
+    "`.shape` of both operands (one point per row: (N, d))"
+)
+
+
+def _broadcast_advice(message: str) -> str:
+    """Return the fixed sentence that fits the two shapes NumPy names (quoting neither)."""
+    shapes = [
+        tuple(int(v) for v in m.split(",") if v.strip())
+        for m in re.findall(r"\(([\d,\s]*)\)", message.split("->")[0])
+    ]
+    if len(shapes) >= 2:
+        for a, b in itertools.permutations(shapes[:2]):
+            if len(a) == 2 and len(b) == 1 and b[0] == a[0] != a[1]:
+                return _BROADCAST_COLUMN
+            if len(a) == 2 and len(b) == 2 and b[1] == 1 and b[0] == a[1] != a[0]:
+                return _BROADCAST_ROW
+        return _BROADCAST_OTHER
+    return _BROADCAST_COLUMN
+
+
 _ERROR_ADVICE = (
     (
         "read-only",
@@ -834,9 +915,12 @@ _ERROR_ADVICE = (
         "e.g. `x = np.array(x, dtype=float)`",
     ),
     (
-        "could not be broadcast",
-        "shapes that do not line up: an (N,) array against an (N, d) one? Keep a column as "
-        "(N, 1) with `x[:, -1:]` or `x[:, None]`",
+        "list indices must be integers or slices, not tuple",
+        _LIST_ADVICE,
+    ),
+    (
+        "'list' object has no attribute",
+        _LIST_ADVICE,
     ),
     (
         "mismatch in its core dimension",
@@ -860,6 +944,8 @@ def error_advice(exc_type: str, message: str) -> str:
     >>> error_advice("ValueError", "operands could not be broadcast together with shapes (2,3) (2,)")
     'shapes that do not line up: an (N,) array against an (N, d) one? Keep a column as (N, 1) with `x[:, -1:]` or `x[:, None]`'
     """  # noqa: E501
+    if "could not be broadcast" in message:
+        return _broadcast_advice(message)
     for needle, advice in _ERROR_ADVICE:
         if needle in message:
             return advice

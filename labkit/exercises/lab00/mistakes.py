@@ -38,6 +38,17 @@ def to_homogeneous_points__transposed(p):
     return np.vstack([p.T, np.ones((1, p.shape[0]))])
 
 
+def to_homogeneous_points__no_asarray(p):
+    """Use ``p.shape`` without converting ``p``: fails on a Python list."""
+    return np.hstack([p, np.ones((p.shape[0], 1))])
+
+
+def to_homogeneous_points__int_output(p):
+    """Convert the result to integers (``.astype(int)``): the fractions are lost."""
+    p = np.asarray(p, dtype=float)
+    return np.hstack([p, np.ones((p.shape[0], 1))]).astype(int)
+
+
 # ----------------------------------------------------------------- from_homogeneous_points
 
 
@@ -71,6 +82,32 @@ def from_homogeneous_points__keeps_w(ph):
     return ph / ph[:, -1:]
 
 
+def from_homogeneous_points__floor_division(ph):
+    """Integer division ``//``: right only when every answer is a whole number."""
+    ph = np.asarray(ph, dtype=float)
+    return ph[:, :-1] // ph[:, -1:]
+
+
+def from_homogeneous_points__rounded(ph):
+    """Round the result (``np.round``), e.g. to get "pixels"."""
+    ph = np.asarray(ph, dtype=float)
+    return np.round(ph[:, :-1] / ph[:, -1:])
+
+
+def from_homogeneous_points__int_buffer(ph):
+    """Fill a buffer made by ``np.zeros_like`` of the input: integers for an integer input."""
+    ph = np.asarray(ph)
+    out = np.zeros_like(ph[:, :-1])
+    for i in range(ph.shape[0]):
+        out[i] = ph[i, :-1] / ph[i, -1]
+    return out
+
+
+def from_homogeneous_points__no_asarray(ph):
+    """Index ``ph[:, :-1]`` without converting ``ph``: fails on a Python list."""
+    return ph[:, :-1] / ph[:, -1:]
+
+
 # ------------------------------------------------------------------------ intrinsic_matrix
 
 
@@ -97,6 +134,14 @@ def intrinsic_matrix__corner_origin(fx, fy, cx, cy):
 def intrinsic_matrix__flat(fx, fy, cx, cy):
     """Return the nine entries as a flat array."""
     return np.array([fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0], dtype=float)
+
+
+def intrinsic_matrix__bottom_row_zero(fx, fy, cx, cy):
+    """Leave K[2, 2] at 0 (a matrix of zeros filled in, the 1 forgotten)."""
+    K = np.zeros((3, 3))
+    K[0, 0], K[0, 2] = fx, cx
+    K[1, 1], K[1, 2] = fy, cy
+    return K
 
 
 # ------------------------------------------------------------------------- project_pinhole
@@ -154,3 +199,24 @@ def project_pinhole__corner_origin(K, R, t, X):
     K, R, t, X = (np.asarray(a, dtype=float) for a in (K, R, t, X))
     q = (X @ R.T + t) @ K.T
     return q[:, :2] / q[:, 2:] + 0.5
+
+
+def project_pinhole__t_subtracted(K, R, t, X):
+    """``X @ R.T - t``: the translation subtracted, the points end up behind the camera."""
+    K, R, t, X = (np.asarray(a, dtype=float) for a in (K, R, t, X))
+    q = (X @ R.T - t) @ K.T
+    return q[:, :2] / q[:, 2:]
+
+
+def project_pinhole__floor_division(K, R, t, X):
+    """Divide with ``//`` at the end (e.g. a helper from_homogeneous_points written with ``//``)."""
+    K, R, t, X = (np.asarray(a, dtype=float) for a in (K, R, t, X))
+    q = (X @ R.T + t) @ K.T
+    return q[:, :2] // q[:, 2:]
+
+
+def project_pinhole__t_column(K, R, t, X):
+    """Reshape t into a (3, 1) column before adding it to the (N, 3) rows: a broadcast error."""
+    K, R, t, X = (np.asarray(a, dtype=float) for a in (K, R, t, X))
+    q = (X @ R.T + t.reshape(3, 1)) @ K.T
+    return q[:, :2] / q[:, 2:]

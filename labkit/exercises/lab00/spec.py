@@ -15,10 +15,48 @@ from numpy.typing import ArrayLike, NDArray
 
 from labkit.exercises.lab00 import mistakes as m
 from labkit.exercises.lab00.scene import cube_corners, make_pose
-from labkit.geometry import R_from_rvec, from_homogeneous, to_homogeneous
+from labkit.geometry import R_from_rvec
 from labkit.labformat import Case, Exercise, Lab, Mistake
 
-__all__ = ["LAB", "intrinsic_matrix_reference", "project_pinhole_reference"]
+__all__ = [
+    "LAB",
+    "to_homogeneous_points_reference",
+    "from_homogeneous_points_reference",
+    "intrinsic_matrix_reference",
+    "project_pinhole_reference",
+]
+
+
+def to_homogeneous_points_reference(p: ArrayLike) -> NDArray[np.float64]:
+    """Append a 1 to every row (reference of ``to_homogeneous_points``).
+
+    The same numbers as :func:`labkit.geometry.to_homogeneous`, written as a student would;
+    ``labkit.show_solution`` shows this function.
+
+    Examples
+    --------
+    >>> to_homogeneous_points_reference([[2, 3], [5, 7]])
+    array([[2., 3., 1.],
+           [5., 7., 1.]])
+    """
+    p = np.asarray(p, dtype=float)
+    return np.hstack([p, np.ones((p.shape[0], 1))])
+
+
+def from_homogeneous_points_reference(ph: ArrayLike) -> NDArray[np.float64]:
+    """Divide each row by its last coordinate (reference of ``from_homogeneous_points``).
+
+    The same numbers as :func:`labkit.geometry.from_homogeneous` (which also refuses points
+    at infinity), written as a student would; ``labkit.show_solution`` shows this function.
+
+    Examples
+    --------
+    >>> from_homogeneous_points_reference([[4, 6, 2], [3, -6, -3]])
+    array([[ 2.,  3.],
+           [-1.,  2.]])
+    """
+    ph = np.asarray(ph, dtype=float)
+    return ph[:, :-1] / ph[:, -1:]
 
 
 def intrinsic_matrix_reference(fx: float, fy: float, cx: float, cy: float) -> NDArray[np.float64]:
@@ -65,7 +103,12 @@ def _to_h_public() -> Sequence[Case]:
             label="3 pixels (N=3, d=2)",
         ),
         Case(args=(cube_corners(2.0)[:4],), label="4 points in 3-D (N=4, d=3)"),
-        Case(args=(cube_corners(2.0),), label="8 points in 3-D (N=8, d=3): the result is (8, 4)"),
+        Case(args=(cube_corners(2.0),), label="8 cube corners (N=8, d=3)"),
+        Case(
+            args=([[2, 3], [5, 7]],),
+            label="a Python list of ints, [[2, 3], [5, 7]] (the example in the text)",
+            requires=("list input",),
+        ),
     )
 
 
@@ -91,6 +134,16 @@ def _from_h_public() -> Sequence[Case]:
         Case(
             args=(np.array([[1.0, 2.0, 3.0, 0.5], [0.0, 0.0, 10.0, 10.0]]),),
             label="2 points in 3-D (N=2, d=3)",
+        ),
+        Case(
+            args=(np.array([[3.0, 5.0, 2.0], [1.0, 2.0, 3.0], [7.0, -1.0, -4.0]]),),
+            label="3 pixels whose coordinates are not whole numbers (1.5, 1/3, -1.75, ...)",
+            requires=("true division",),
+        ),
+        Case(
+            args=([[4, 6, 2], [1, 3, -2], [7, 2, 3]],),
+            label="a Python list of ints, [[4, 6, 2], [1, 3, -2], [7, 2, 3]]",
+            requires=("list input", "true division"),
         ),
     )
 
@@ -118,7 +171,7 @@ def _k_public() -> Sequence[Case]:
         Case(args=(800.0, 800.0, 319.5, 239.5), label="square pixels, 640x480 image"),
         Case(
             args=(1200.0, 1100.0, 960.0, 540.0),
-            label="fx != fy, 1920x1080 image",
+            label="fx != fy, principal point (960, 540)",
             requires=("fx != fy",),
         ),
     )
@@ -195,11 +248,12 @@ LAB = Lab(
             name="to_homogeneous_points",
             title="Append a 1 to every point",
             points=1.0,
-            reference=to_homogeneous,
+            reference=to_homogeneous_points_reference,
             public_cases=_to_h_public,
             hidden_cases=_to_h_hidden,
             rtol=0.0,
             atol=1e-12,
+            banned=("labkit.geometry.to_homogeneous",),
             hints=(
                 "The input is an (N, d) array, one point per row; the output is an "
                 "(N, d + 1) NumPy array of floats: the same rows with a 1 at the end.",
@@ -219,17 +273,29 @@ LAB = Lab(
                 Mistake("ones_first", m.to_homogeneous_points__ones_first, names=("order",)),
                 Mistake("flattened", m.to_homogeneous_points__flattened, names=("flat",)),
                 Mistake("transposed", m.to_homogeneous_points__transposed, names=("transposed",)),
+                Mistake(
+                    "no_asarray",
+                    m.to_homogeneous_points__no_asarray,
+                    names=("python list", "np.asarray"),
+                    lacks=("list input",),
+                    note="`p.shape` on a list raises AttributeError; the text says the input "
+                    "may be a list.",
+                ),
+                Mistake(
+                    "int_output", m.to_homogeneous_points__int_output, names=("whole numbers",)
+                ),
             ),
         ),
         Exercise(
             name="from_homogeneous_points",
             title="Divide by the last coordinate",
             points=1.0,
-            reference=from_homogeneous,
+            reference=from_homogeneous_points_reference,
             public_cases=_from_h_public,
             hidden_cases=_from_h_hidden,
             rtol=1e-12,
             atol=1e-12,
+            banned=("labkit.geometry.from_homogeneous",),
             hints=(
                 "(x, y, w) and (2x, 2y, 2w) are the same point: divide the first d "
                 "coordinates of each row by its last one (keep the sign of w). "
@@ -266,6 +332,33 @@ LAB = Lab(
                 Mistake("no_division", m.from_homogeneous_points__no_division, names=("division",)),
                 Mistake(
                     "keeps_w", m.from_homogeneous_points__keeps_w, names=("one column too many",)
+                ),
+                Mistake(
+                    "floor_division",
+                    m.from_homogeneous_points__floor_division,
+                    names=("whole numbers", "`//`"),
+                    lacks=("true division",),
+                ),
+                Mistake(
+                    "rounded",
+                    m.from_homogeneous_points__rounded,
+                    names=("whole numbers", "np.round"),
+                    lacks=("true division",),
+                ),
+                Mistake(
+                    "int_buffer",
+                    m.from_homogeneous_points__int_buffer,
+                    names=("whole numbers", "zeros_like"),
+                    lacks=("list input",),
+                    note="Only an integer input makes the buffer integer: the list case.",
+                ),
+                Mistake(
+                    "no_asarray",
+                    m.from_homogeneous_points__no_asarray,
+                    names=("python list", "np.asarray"),
+                    lacks=("list input",),
+                    note="`ph[:, :-1]` on a list raises TypeError; the text says the input "
+                    "may be a list.",
                 ),
             ),
         ),
@@ -307,6 +400,11 @@ LAB = Lab(
                     "corner_origin", m.intrinsic_matrix__corner_origin, names=("pixel-origin",)
                 ),
                 Mistake("flat", m.intrinsic_matrix__flat, names=("flat",)),
+                Mistake(
+                    "bottom_row_zero",
+                    m.intrinsic_matrix__bottom_row_zero,
+                    names=("bottom row", "(0, 0, 1)"),
+                ),
             ),
         ),
         Exercise(
@@ -369,6 +467,31 @@ LAB = Lab(
                 ),
                 Mistake("uv_swapped", m.project_pinhole__uv_swapped, names=("another order",)),
                 Mistake("corner_origin", m.project_pinhole__corner_origin, names=("pixel-origin",)),
+                Mistake(
+                    "t_subtracted",
+                    m.project_pinhole__t_subtracted,
+                    names=("behind the camera", "+ t"),
+                    explain="This is what X @ R.T - t gives: t subtracted instead of added "
+                    "puts the points behind the camera (negative depth), and their pixels "
+                    "come out (roughly) mirrored through the principal point. The camera-frame "
+                    "point is R X + t: X @ R.T + t.",
+                ),
+                Mistake(
+                    "floor_division",
+                    m.project_pinhole__floor_division,
+                    names=("whole numbers", "from_homogeneous_points"),
+                    explain="Your pixels are whole numbers, the expected ones are not: the "
+                    "last division truncates (`//`, np.round, int(), an integer array). If "
+                    "you call your from_homogeneous_points here, check that it divides with "
+                    "`/`: its own check has a case whose answers are not whole numbers.",
+                ),
+                Mistake(
+                    "t_column",
+                    m.project_pinhole__t_column,
+                    names=("keeps its shape (d,)",),
+                    note="`t.reshape(3, 1)` against (N, 3) rows: the broadcast error's advice "
+                    "must say to keep t 1-D, not to make a column.",
+                ),
             ),
         ),
     ),
