@@ -251,10 +251,10 @@ pinhole_explorer()
 # Now the same with your own functions: `intrinsic_matrix` and `project_pinhole` draw a unit cube
 # seen by a 640×480 camera ($f$ = 500 px, $R = I$). The cube's centre is at
 # $t = (0.3, 0.2, 3.0)$ m in the camera frame: 3 m ahead, 0.3 m to the right and 0.2 m down
-# (y points down), so its image sits right of and below the image centre and you see it a little
-# from the side (its near and far faces no longer overlap). The grey frame is the border of the
-# image. Until exercises 3 and 4 pass their checks, this cell says so in one line and draws
-# nothing.
+# (y points down). So its image sits right of and below the image centre, and the smaller far
+# face is shifted towards that centre: you see the cube a little from the side. The grey frame is
+# the border of the image. Until exercises 3 and 4 pass their checks, this cell says so in one
+# line and draws nothing.
 
 # %%
 cube = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
