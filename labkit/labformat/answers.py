@@ -10,7 +10,8 @@ use it, and it imports none of them.
 - :func:`diagnose` the generic diagnosis: transposed, negated, degrees/radians, right up to
   a scale (or a negative scale), inverse, columns or rows in another order, reflection
   instead of rotation, not orthonormal, a constant offset (pixel origin), squared or square
-  root, close but outside the tolerance, one row or column wrong;
+  root, a wrong bottom row (0, ..., 0, 1), whole numbers where fractions are expected
+  (integer division, rounding), close but outside the tolerance, one row or column wrong;
 - :func:`changed_values` and :func:`mutation_outcome` the "changed its input in place"
   verdict shared by ``labkit.check`` and the judge;
 - :func:`frozen` a read-only deep copy for scene data handed to notebooks.
