@@ -503,7 +503,7 @@ def check(
     ...     return np.hstack([p, np.ones((len(p), 1))])
     >>> print(check("to_homogeneous_points", to_homogeneous_points))  # doctest: +ELLIPSIS
     [PASS] to_homogeneous_points — Append a 1 to every point (1 point)
-      all 3 public cases pass. Hidden cases will also be graded ...
+      all 4 public cases pass. Hidden cases will also be graded ...
     """
     if name is None or (isinstance(name, str) and name.strip().isdigit()):
         ns = _caller_namespace()
