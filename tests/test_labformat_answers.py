@@ -234,3 +234,8 @@ def test_error_advice_fits_the_shapes_and_list_inputs():
         assert "np.asarray(x, dtype=float)" in error_advice("AttributeError", m)
     for m in (msg.format("8,3", "3,1"), "'list' object has no attribute 'shape'"):
         assert not re.search(r"\b[38]\b", error_advice("ValueError", m))  # quotes no shape
+
+
+def test_one_fraction_rounded_is_not_called_a_rounding_habit():
+    out = _cmp(np.array([1.0, 2.0]), np.array([1.0, 2.5]))
+    assert "whole numbers" not in out.message

@@ -463,10 +463,10 @@ def _findings(g: np.ndarray, e: np.ndarray, rtol: float, atol: float) -> list[_F
             )
         )
         return out
-    # --- rounded: whole numbers within 1 of expected values that are not all whole
+    # --- rounded: whole numbers within 1 of expected values of which several are not whole
     if (
         np.all(g == np.round(g))
-        and not np.all(e == np.round(e))
+        and int(np.sum(e != np.round(e))) >= 2
         and np.any(g != 0)
         and np.all(np.abs(d) <= 1.0 + max(atol, 1e-9 * float(np.max(np.abs(e)))))
     ):
