@@ -40,6 +40,8 @@ import inspect
 import io
 import json
 import keyword
+import os
+import stat
 import textwrap
 import tokenize
 from collections import Counter
@@ -213,7 +215,7 @@ def _statement_units(tree: ast.AST) -> Iterable[tuple[str, tuple[int, int], int]
             elif isinstance(node, (ast.For, ast.AsyncFor)):
                 head = ast.Tuple(elts=[node.target, node.iter], ctx=ast.Load())
             else:
-                head = node.test  # type: ignore[attr-defined]
+                head = node.test
             unit: ast.AST = head
             label = type(node).__name__
             lines = (node.lineno, node.lineno)
@@ -381,7 +383,12 @@ def extract_exercise_code(cell_sources: Sequence[str], names: Sequence[str]) -> 
 def notebook_cell_sources(path: Path, max_bytes: int = 20 * 1024**2) -> list[str]:
     """Code cell sources of a notebook file ([] when it cannot be read as one)."""
     try:
-        with open(path, "rb") as fh:
+        # never follow a link nor open a FIFO or device: the grader refuses those files, and
+        # a FIFO opened for reading would block the batch forever
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                return []
             data = fh.read(max_bytes + 1)
         if len(data) > max_bytes:
             return []
@@ -549,6 +556,11 @@ def _exercise_names(lab: Any) -> list[str]:
     return [ex.name for ex in lab.exercises if getattr(ex, "kind", "function") == "function"]
 
 
+#: notebooks beyond these sizes are not compared (an honest lab has ~100 cells, ~50 kB of code)
+MAX_CELLS = 5_000
+MAX_CODE_CHARS = 1_000_000
+
+
 def collect_sources(
     items: Sequence[tuple[str, Path | None]], lab: Any
 ) -> dict[str, dict[str, str]]:
@@ -558,8 +570,11 @@ def collect_sources(
     for student, path in items:
         if path is None:
             continue
+        cells = notebook_cell_sources(path)
+        if len(cells) > MAX_CELLS or sum(map(len, cells)) > MAX_CODE_CHARS:
+            continue  # far beyond any honest lab notebook: not compared (tokenising it is slow)
         try:
-            code = extract_exercise_code(notebook_cell_sources(path), names)
+            code = extract_exercise_code(cells, names)
         except (RecursionError, MemoryError, ValueError):
             code = {}  # code the scan cannot take in is not compared (never a crash)
         if code:
