@@ -28,6 +28,7 @@ from labkit.diagnostics.errors import (
     undistorted_pixel_residuals,
 )
 from labkit.diagnostics.views import per_view_stats, robust_outlier_flags
+from labkit.exercises.lab03 import mistakes as m
 from labkit.exercises.lab03.scene import (
     camera_from_arrays,
     make_distortion,
@@ -35,7 +36,7 @@ from labkit.exercises.lab03.scene import (
     make_intrinsics,
 )
 from labkit.geometry import RigidTransform
-from labkit.labformat import Case, Exercise, Lab
+from labkit.labformat import Case, Exercise, Lab, Mistake
 from labkit.models import BrownConrady
 
 __all__ = [
@@ -172,11 +173,22 @@ def _dist_public():
 
 
 def _dist_hidden(rng: np.random.Generator):
-    return [Case(args=(_points(rng, 30, 0.6), make_distortion(rng))) for _ in range(3)]
+    return [
+        Case(
+            args=(_points(rng, 30, 0.6), make_distortion(rng)),
+            category="a random lens (k1, k2, p1, p2, k3), points across a wide image",
+        )
+        for _ in range(3)
+    ]
 
 
-def _undist_case(rng: np.random.Generator, dist: NDArray[np.float64], r: float) -> Case:
-    return Case(args=(BrownConrady.from_coeffs(dist).distort(_points(rng, 25, r)), dist))
+def _undist_case(
+    rng: np.random.Generator, dist: NDArray[np.float64], r: float, category: str = ""
+) -> Case:
+    return Case(
+        args=(BrownConrady.from_coeffs(dist).distort(_points(rng, 25, r)), dist),
+        category=category,
+    )
 
 
 def _undist_public():
@@ -198,21 +210,40 @@ def _undist_public():
 
 
 def _undist_hidden(rng: np.random.Generator):
-    return [_undist_case(rng, make_distortion(rng), 0.55) for _ in range(3)]
+    return [
+        _undist_case(
+            rng,
+            make_distortion(rng),
+            0.55,
+            "a random lens (k1, k2, p1, p2, k3), points out to the image corners",
+        )
+        for _ in range(3)
+    ]
 
 
 def _err_public():
     g = np.random.default_rng(3033)
     return (
         Case(make_error_case(g, noise_px=0.0), label="no noise: all zero"),
-        Case(make_error_case(g, noise_px=0.3), label="0.3 px noise"),
+        Case(
+            make_error_case(g, noise_px=0.3),
+            label="0.3 px noise (the residuals' sign shows)",
+            requires=("residual sign",),
+        ),
     )
 
 
 def _err_hidden(rng: np.random.Generator):
-    return [
-        Case(make_error_case(rng, noise_px=float(rng.choice([0.1, 0.5, 1.0])))) for _ in range(3)
-    ]
+    cases = []
+    for _ in range(3):
+        noise = float(rng.choice([0.1, 0.5, 1.0]))
+        cases.append(
+            Case(
+                make_error_case(rng, noise_px=noise),
+                category=f"a random distorted camera and board pose, noise {noise:g} px",
+            )
+        )
+    return cases
 
 
 def _res_views(rng: np.random.Generator, nv: int) -> list[NDArray[np.float64]]:
@@ -234,7 +265,13 @@ def _rms_public():
 
 
 def _rms_hidden(rng: np.random.Generator):
-    return [Case(args=(_res_views(rng, int(rng.integers(3, 15))),)) for _ in range(3)]
+    return [
+        Case(
+            args=(_res_views(rng, int(rng.integers(3, 15))),),
+            category="3 to 14 views with different numbers of corners",
+        )
+        for _ in range(3)
+    ]
 
 
 _OPENCV_PER_VIEW = np.array(
@@ -262,8 +299,17 @@ def _flag_public():
     return (
         Case(args=(_OPENCV_PER_VIEW,), label="OpenCV's per-view errors of its left sample"),
         Case(args=(clean,), label="ten similar views: nothing to flag"),
-        Case(args=(_OPENCV_PER_VIEW,), kwargs={"threshold": 2.0}, label="a lower threshold"),
-        Case(args=(np.array([1.0, 1.0, 1.0, 1.0, 3.0]),), label="MAD = 0 (over half equal)"),
+        Case(
+            args=(_OPENCV_PER_VIEW,),
+            kwargs={"threshold": 2.0},
+            label="a lower threshold (uses the argument)",
+            requires=("threshold argument",),
+        ),
+        Case(
+            args=(np.array([1.0, 1.0, 1.0, 1.0, 3.0]),),
+            label="MAD = 0 (over half equal: needs the fallback)",
+            requires=("MAD = 0 fallback",),
+        ),
     )
 
 
@@ -273,16 +319,16 @@ def _flag_hidden(rng: np.random.Generator):
         v = rng.normal(0.2, 0.02, int(rng.integers(6, 20)))
         k = rng.integers(0, 3)
         v[rng.choice(v.size, k, replace=False)] += rng.uniform(0.3, 1.0, k)
-        out.append(Case(args=(v,)))
+        out.append(Case(args=(v,), category="6 to 19 similar views, none to two of them outliers"))
     return out
 
 
-def _cv_case(rng: np.random.Generator, scale: float) -> Case:
+def _cv_case(rng: np.random.Generator, scale: float, category: str = "") -> Case:
     K_a, d_a = make_intrinsics(rng), make_distortion(rng, 0.8)
     K_b = K_a + np.array([[1, 0, 1], [0, 1, 1], [0, 0, 0]]) * rng.normal(scale=scale, size=(3, 3))
     d_b = d_a + rng.normal(scale=[5e-3, 2e-2, 1e-4, 1e-4, 2e-2]) * scale
     q = np.column_stack([rng.uniform(0, 639, 30), rng.uniform(0, 479, 30)])
-    return Case(args=(K_a, d_a, K_b, d_b, q))
+    return Case(args=(K_a, d_a, K_b, d_b, q), category=category)
 
 
 def _cv_public():
@@ -300,7 +346,11 @@ def _cv_public():
 
 
 def _cv_hidden(rng: np.random.Generator):
-    return [_cv_case(rng, float(s)) for s in (0.3, 1.0, 2.0)]
+    how = {0.3: "slightly", 1.0: "moderately", 2.0: "strongly"}
+    return [
+        _cv_case(rng, float(s), f"two calibrations of a distorted camera that differ {how[s]}")
+        for s in (0.3, 1.0, 2.0)
+    ]
 
 
 _ERR_BANNED = (
@@ -337,6 +387,43 @@ LAB = Lab(
                 "Every tool (OpenCV, Bouguet, MATLAB) uses this model; you cannot judge errors "
                 "without it."
             ),
+            mistakes=(
+                Mistake(
+                    "p1_p2_swapped",
+                    m.distort_normalized__p1_p2_swapped,
+                    names=("p1 and p2",),
+                    explain="This is the tangential term with p1 and p2 exchanged: x_d gets "
+                    "2 p1 x y + p2 (r^2 + 2 x^2), y_d gets p1 (r^2 + 2 y^2) + 2 p2 x y.",
+                ),
+                Mistake(
+                    "no_tangential",
+                    m.distort_normalized__no_tangential,
+                    names=("tangential",),
+                    explain="This is the radial part alone: the tangential terms (p1, p2) "
+                    "are missing.",
+                ),
+                Mistake(
+                    "r_not_squared",
+                    m.distort_normalized__r_not_squared,
+                    names=("r^2",),
+                    explain="This uses powers of r where the model has powers of r^2: the "
+                    "radial factor is 1 + k1 r^2 + k2 r^4 + k3 r^6.",
+                ),
+                Mistake(
+                    "k3_third",
+                    m.distort_normalized__k3_third,
+                    names=("order",),
+                    explain="This reads the coefficients in the order k1, k2, k3, p1, p2; "
+                    "OpenCV's (and this lab's) order is k1, k2, p1, p2, k3.",
+                ),
+                Mistake("transposed", m.distort_normalized__transposed, names=("transpose",)),
+                Mistake(
+                    "in_place",
+                    m.distort_normalized__in_place,
+                    names=("in place", "`x_n`"),
+                    note="writing x_d into x_n corrupts the caller's points (issue 14).",
+                ),
+            ),
         ),
         Exercise(
             name="undistort_normalized",
@@ -360,6 +447,44 @@ LAB = Lab(
                 "Undistorted (ideal) coordinates are where a perfect pinhole camera would have "
                 "seen the point."
             ),
+            mistakes=(
+                Mistake(
+                    "five_iterations",
+                    m.undistort_normalized__five_iterations,
+                    names=("iterations",),
+                    explain="This is what 5 fixed-point iterations give (cv2.undistortPoints' "
+                    "default): iterate until the update is below about 1e-14.",
+                ),
+                Mistake(
+                    "one_step",
+                    m.undistort_normalized__one_step,
+                    names=("one division",),
+                    explain="This is one division by the radial factor evaluated at the "
+                    "distorted point: that factor must be re-evaluated at the improved "
+                    "estimate, again and again, and the tangential term subtracted.",
+                ),
+                Mistake(
+                    "negated_coefficients",
+                    m.undistort_normalized__negated_coefficients,
+                    names=("negated coefficients",),
+                    explain="This is the distortion applied again with negated coefficients, "
+                    "only a first-order approximation of the inverse: iterate instead.",
+                ),
+                Mistake(
+                    "no_tangential",
+                    m.undistort_normalized__no_tangential,
+                    names=("tangential",),
+                    explain="This iterates the radial part only: subtract the tangential term "
+                    "(at the current estimate) before dividing by the radial factor.",
+                ),
+                Mistake(
+                    "in_place",
+                    m.undistort_normalized__in_place,
+                    names=("in place", "`x_d`"),
+                    note="x = x_d is not a copy; the iteration then overwrites the caller's "
+                    "points.",
+                ),
+            ),
         ),
         Exercise(
             name="distorted_pixel_errors",
@@ -379,6 +504,34 @@ LAB = Lab(
                 "Return q - pixels (observed minus predicted), shape (N, 2).",
             ),
             why="This is the error every tool reports; the next two show what it hides.",
+            mistakes=(
+                Mistake(
+                    "predicted_minus_observed",
+                    m.distorted_pixel_errors__predicted_minus_observed,
+                    names=("sign",),
+                    lacks=("residual sign",),
+                    note="this exercise has graded observed - predicted since 2026.",
+                ),
+                Mistake(
+                    "no_distortion",
+                    m.distorted_pixel_errors__no_distortion,
+                    names=("distortion",),
+                    explain="This is the error of a prediction without the distortion: apply "
+                    "distort_normalized to the normalised point before K.",
+                ),
+                Mistake(
+                    "R_not_transposed",
+                    m.distorted_pixel_errors__R_not_transposed,
+                    names=("board @ R.T",),
+                    explain="This is what board @ R + tvec gives: with one point per row, "
+                    "R X for every row is board @ R.T.",
+                ),
+                Mistake(
+                    "corner_origin",
+                    m.distorted_pixel_errors__corner_origin,
+                    names=("pixel-origin",),
+                ),
+            ),
         ),
         Exercise(
             name="undistorted_pixel_errors",
@@ -398,6 +551,36 @@ LAB = Lab(
                 "Return ideal observed - ideal predicted, shape (N, 2).",
             ),
             why="Weng's and Zhang's way of comparing: both sides moved to the ideal pinhole image.",
+            mistakes=(
+                Mistake(
+                    "observation_not_undistorted",
+                    m.undistorted_pixel_errors__observation_not_undistorted,
+                    names=("undistort",),
+                    explain="This compares the raw (distorted) observation with the ideal "
+                    "prediction: undistort the observation first (K^-1, exercise 2, K).",
+                ),
+                Mistake(
+                    "normalised_units",
+                    m.undistorted_pixel_errors__normalised_units,
+                    names=("normalised",),
+                    explain="This is the difference in normalised coordinates: multiply by "
+                    "fx and fy (K's 2x2 block) to get pixels.",
+                ),
+                Mistake(
+                    "predicted_minus_observed",
+                    m.undistorted_pixel_errors__predicted_minus_observed,
+                    names=("sign",),
+                    lacks=("residual sign",),
+                ),
+                Mistake(
+                    "distort_the_prediction",
+                    m.undistorted_pixel_errors__distort_the_prediction,
+                    names=("ideal",),
+                    explain="This compares the undistorted observation with a distorted "
+                    "prediction: in the ideal image the prediction is the plain pinhole "
+                    "projection, without distortion.",
+                ),
+            ),
         ),
         Exercise(
             name="object_space_errors",
@@ -421,6 +604,35 @@ LAB = Lab(
                 "An error in millimetres on the target is what a robot or a measurement cares "
                 "about."
             ),
+            mistakes=(
+                Mistake(
+                    "distortion_ignored",
+                    m.object_space_errors__distortion_ignored,
+                    names=("undistort",),
+                    explain="This back-projects the distorted point: undistort it first "
+                    "(exercise 2), the ray goes through the ideal point.",
+                ),
+                Mistake(
+                    "wrong_inverse",
+                    m.object_space_errors__wrong_inverse,
+                    names=("R.T",),
+                    explain="This is (s d - t) @ R.T: back to the board frame is R.T (p - t), "
+                    "which with one point per row is (p - t) @ R.",
+                ),
+                Mistake(
+                    "normal_is_a_row",
+                    m.object_space_errors__normal_is_a_row,
+                    names=("normal",),
+                    explain="This takes the plane's normal as the third row of R: the board's "
+                    "z axis in the camera frame is R's third column, R[:, 2].",
+                ),
+                Mistake(
+                    "true_minus_measured",
+                    m.object_space_errors__true_minus_measured,
+                    names=("sign",),
+                    lacks=("residual sign",),
+                ),
+            ),
         ),
         Exercise(
             name="per_view_rms",
@@ -439,6 +651,30 @@ LAB = Lab(
                 "Return np.array([... for e in residuals]).",
             ),
             why="One overall RMS hides a bad view; per-view errors show it.",
+            mistakes=(
+                Mistake(
+                    "per_coordinate",
+                    m.per_view_rms__per_coordinate,
+                    names=("2N",),
+                    explain="This is the RMS per coordinate (the sum of squares divided by "
+                    "2N): OpenCV's per-view error divides the sum of squared lengths by N.",
+                ),
+                Mistake(
+                    "mean_of_norms",
+                    m.per_view_rms__mean_of_norms,
+                    names=("mean of the lengths",),
+                    explain="This is the mean of the lengths ||e||, not the root of the mean "
+                    "of the squared lengths.",
+                ),
+                Mistake(
+                    "tutorial",
+                    m.per_view_rms__tutorial,
+                    names=("tutorial",),
+                    explain="This is OpenCV's old tutorial formula, the L2 norm divided by N "
+                    "instead of sqrt(N): it shrinks with the number of corners.",
+                ),
+                Mistake("no_sqrt", m.per_view_rms__no_sqrt, names=("square",)),
+            ),
         ),
         Exercise(
             name="cross_validation_difference",
@@ -460,6 +696,28 @@ LAB = Lab(
                 "Two calibrations from different views should agree within their uncertainty; "
                 "where they do not, neither can be trusted."
             ),
+            mistakes=(
+                Mistake(
+                    "sign_flipped",
+                    m.cross_validation_difference__sign_flipped,
+                    names=("sign",),
+                    note="the exercise asks for B's pixel minus q.",
+                ),
+                Mistake(
+                    "no_undistortion",
+                    m.cross_validation_difference__no_undistortion,
+                    names=("undistort",),
+                    explain="This takes A's distorted normalised point as the ray: undistort "
+                    "it with dist_a first.",
+                ),
+                Mistake(
+                    "intrinsics_only",
+                    m.cross_validation_difference__intrinsics_only,
+                    names=("dist_b",),
+                    explain="This projects the ray through K_b without camera B's "
+                    "distortion: apply distort_normalized with dist_b before K_b.",
+                ),
+            ),
         ),
         Exercise(
             name="flag_outlier_views",
@@ -480,6 +738,42 @@ LAB = Lab(
             why=(
                 "Mean and standard deviation are dragged by the outlier itself; the median and MAD "
                 "are not."
+            ),
+            mistakes=(
+                Mistake(
+                    "mean_std",
+                    m.flag_outlier_views__mean_std,
+                    names=("median",),
+                    explain="This is the classic z-score (mean and standard deviation), which "
+                    "the outlier inflates itself: use the median and the MAD.",
+                ),
+                Mistake(
+                    "no_consistency_constant",
+                    m.flag_outlier_views__no_consistency_constant,
+                    names=("0.6745",),
+                    explain="This divides by the MAD without the factor 0.6745 that makes it "
+                    "comparable to a standard deviation: z = 0.6745 (value - median) / MAD.",
+                ),
+                Mistake(
+                    "threshold_ignored",
+                    m.flag_outlier_views__threshold_ignored,
+                    names=("threshold",),
+                    lacks=("threshold argument",),
+                    explain="This uses 3.5 whatever the threshold argument says.",
+                ),
+                Mistake(
+                    "mad_zero_flags_nothing",
+                    m.flag_outlier_views__mad_zero_flags_nothing,
+                    names=("MAD = 0",),
+                    lacks=("MAD = 0 fallback",),
+                    explain="When MAD = 0 (over half the values equal), fall back to the mean "
+                    "absolute deviation times sqrt(pi / 2) instead of flagging nothing.",
+                ),
+                Mistake(
+                    "in_place",
+                    m.flag_outlier_views__in_place,
+                    names=("in place", "`values`"),
+                ),
             ),
         ),
     ),
