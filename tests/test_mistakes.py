@@ -32,9 +32,9 @@ CATALOGUE = [(lab, ex, m) for lab in LABS for ex in lab.exercises for m in ex.mi
 
 #: Labs whose catalogue / hidden-case categories are still to be written (per-lab work of
 #: issue 14). Remove a lab when its content lands; the tests are strict xfails until then.
-_NO_CATALOGUE_YET = {"01", "02", "04", "05", "06"}  # 05 has its own interim catalogue
-_NO_CATEGORIES_YET = {"01", "02", "04", "05", "06"}
-_UNBACKED_LABELS_YET = {"01", "02", "04"}  # e.g. "(needs the normalisation)", no requires=
+_NO_CATALOGUE_YET = {"01", "02", "05", "06"}  # 05 has its own interim catalogue
+_NO_CATEGORIES_YET = {"01", "02", "05", "06"}
+_UNBACKED_LABELS_YET = {"01", "02"}  # e.g. "(needs the normalisation)", no requires=
 
 
 def _xfail_if(number: str, pending: set[str], what: str):

@@ -21,9 +21,11 @@ from labkit.calib.posture import (
     solve_wahba,
 )
 from labkit.diagnostics.depth import depth_error
+from labkit.exercises.lab04 import mistakes as m
 from labkit.exercises.lab04.scene import make_sky_directions, make_unit_vectors
 from labkit.geometry import R_from_rvec
-from labkit.labformat import Case, Exercise, Lab
+from labkit.labformat import Case, Exercise, Lab, Mistake
+from labkit.labformat.answers import accept_either_sign
 from labkit.sky.directions import enu_from_radec_simple
 
 __all__ = [
@@ -105,7 +107,12 @@ def _pix_hidden(rng: np.random.Generator) -> Sequence[Case]:
         r = 2 * f * np.sin(th / 2)
         ph = np.arctan2(v[:, 1], v[:, 0])
         q = np.column_stack([cx + r * np.cos(ph), cy + r * np.sin(ph)])
-        cases.append(Case(args=(q, f, cx, cy)))
+        cases.append(
+            Case(
+                args=(q, f, cx, cy),
+                category="a random fisheye (f, centre), rays down to 5 deg below the horizon",
+            )
+        )
     return cases
 
 
@@ -139,7 +146,8 @@ def _radec_hidden(rng: np.random.Generator) -> Sequence[Case]:
                     float(rng.uniform(-80, 80)),
                     float(rng.uniform(-180, 180)),
                     float(rng.uniform(2440000.0, 2470000.0)),
-                )
+                ),
+                category="random stars, site and date (1968-2050)",
             )
         )
     return cases
@@ -171,25 +179,47 @@ def _wahba_public() -> Sequence[Case]:
     vm, vr = _mirrored_case(rng, 6)
     return (
         Case(args=(v_cam, v_ref, np.ones(10)), label="10 noisy pairs, equal weights"),
-        Case(args=(vm, vr, np.ones(6)), label="a mirrored image (the reflection trap)"),
         Case(
-            args=(v_cam, v_ref, np.linspace(0.2, 2.0, 10)), label="the same pairs, unequal weights"
+            args=(vm, vr, np.ones(6)),
+            label="a mirrored image (the reflection trap)",
+            requires=("determinant fix",),
+        ),
+        Case(
+            args=(v_cam, v_ref, np.linspace(0.2, 2.0, 10)),
+            label="the same pairs, unequal weights",
+            requires=("weights",),
         ),
     )
 
 
 def _wahba_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
-    for noise in (0.0, 0.02):
+    for noise, category in ((0.0, "noise-free pairs"), (0.02, "noisy pairs")):
         n = int(rng.integers(4, 40))
         v_ref = make_unit_vectors(rng, n)
         v_cam = v_ref @ R_from_rvec(rng.normal(size=3)).T + noise * rng.normal(size=(n, 3))
         v_cam /= np.linalg.norm(v_cam, axis=1, keepdims=True)
-        cases.append(Case(args=(v_cam, v_ref, rng.uniform(0.1, 3.0, n))))
+        cases.append(
+            Case(
+                args=(v_cam, v_ref, rng.uniform(0.1, 3.0, n)),
+                category=f"{category}, unequal weights",
+            )
+        )
     vm, vr = _mirrored_case(rng, int(rng.integers(4, 20)))
-    cases.append(Case(args=(vm, vr, rng.uniform(0.5, 2.0, vr.shape[0]))))
+    cases.append(
+        Case(
+            args=(vm, vr, rng.uniform(0.5, 2.0, vr.shape[0])),
+            category="a mirrored image (the reflection trap)",
+            requires=("determinant fix",),
+        )
+    )
     vc, vr = _coplanar_case()
-    cases.append(Case(args=(vc @ R_from_rvec(rng.normal(size=3)).T, vr, np.ones(4))))
+    cases.append(
+        Case(
+            args=(vc @ R_from_rvec(rng.normal(size=3)).T, vr, np.ones(4)),
+            category="four directions on one great circle",
+        )
+    )
     return cases
 
 
@@ -199,16 +229,25 @@ def _wahba_hidden(rng: np.random.Generator) -> Sequence[Case]:
 def _ang_public() -> Sequence[Case]:
     a = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 0.0]])
     b = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 3.0], [0.0, 0.0, -1.0], [1.0, 1.0, 0.01]])
-    return (Case(args=(a, b), label="0, 90, 180 deg and a small angle; not all unit length"),)
+    return (
+        Case(
+            args=(a, b),
+            label="0, 90, 180 deg and a small angle; not all unit length",
+            requires=("unit length", "obtuse angles"),
+        ),
+    )
 
 
 def _ang_hidden(rng: np.random.Generator) -> Sequence[Case]:
     cases = []
-    for scale in (1.0, 1e-3):
+    for scale, category in (
+        (1.0, "random pairs of directions, not unit length"),
+        (1e-3, "nearly parallel directions (tiny angles), not unit length"),
+    ):
         n = int(rng.integers(5, 40))
         a = make_unit_vectors(rng, n) * rng.uniform(0.5, 3.0, (n, 1))
         b = a + scale * rng.normal(size=(n, 3))
-        cases.append(Case(args=(a, b)))
+        cases.append(Case(args=(a, b), category=category))
     return cases
 
 
@@ -245,7 +284,13 @@ def _res_public() -> Sequence[Case]:
 
 
 def _res_hidden(rng: np.random.Generator) -> Sequence[Case]:
-    return [Case(args=_res_case(rng, int(rng.integers(5, 60)), 0.3)) for _ in range(3)]
+    return [
+        Case(
+            args=_res_case(rng, int(rng.integers(5, 60)), 0.3),
+            category="a random posture and lens, slightly wrong parameters, 0.3 px noise",
+        )
+        for _ in range(3)
+    ]
 
 
 # ------------------------------------------------------------------- 6: depth error
@@ -266,7 +311,8 @@ def _depth_hidden(rng: np.random.Generator) -> Sequence[Case]:
                 float(rng.uniform(80, 300)),
                 float(rng.uniform(1, 20)),
                 float(rng.uniform(0.001, 1.0)),
-            )
+            ),
+            category="a random range, baseline and angular error",
         )
         for _ in range(3)
     ]
@@ -296,6 +342,46 @@ LAB = Lab(
             banned=("labkit.models.fisheye.Equisolid.unproject",),
             why="Every star measurement becomes a ray through the lens model before any "
             "posture can be solved.",
+            mistakes=(
+                Mistake(
+                    "in_place",
+                    m.equisolid_pixel_to_direction__in_place,
+                    names=("in place", "`q`"),
+                    note="q -= (cx, cy) shifts the caller's pixels (issue 14: the next plot's "
+                    "axis ran from -299 to -9).",
+                ),
+                Mistake(
+                    "equidistant",
+                    m.equisolid_pixel_to_direction__equidistant,
+                    names=("equidistant",),
+                    explain="This inverts the equidistant model (theta = r / f); the "
+                    "equisolid lens has r = 2 f sin(theta / 2), so theta = 2 arcsin(r / (2 f)).",
+                ),
+                Mistake(
+                    "half_angle",
+                    m.equisolid_pixel_to_direction__half_angle,
+                    names=("factor 2",),
+                    explain="This is theta / 2, not theta: the factor 2 in front of the "
+                    "arcsin is missing, theta = 2 arcsin(r / (2 f)).",
+                ),
+                Mistake(
+                    "atan2_swapped",
+                    m.equisolid_pixel_to_direction__atan2_swapped,
+                    names=("atan2",),
+                    explain="This is atan2(du, dv): NumPy's arctan2 takes y first, "
+                    "phi = arctan2(dv, du).",
+                ),
+                Mistake(
+                    "y_up",
+                    m.equisolid_pixel_to_direction__y_up,
+                    names=("v grows downwards",),
+                    explain="This takes v as growing upwards: image v grows downwards, like "
+                    "the camera's y axis, so dv = v - cy.",
+                ),
+                Mistake(
+                    "transposed", m.equisolid_pixel_to_direction__transposed, names=("transpose",)
+                ),
+            ),
         ),
         Exercise(
             name="radec_to_enu",
@@ -321,6 +407,36 @@ LAB = Lab(
             ),
             why="The reference directions of Wahba's problem come from the catalogue, the site "
             "and the clock.",
+            mistakes=(
+                Mistake(
+                    "degrees",
+                    m.radec_to_enu__degrees,
+                    names=("radians",),
+                    explain="This is what np.sin and np.cos give on angles in degrees: convert "
+                    "every angle (hour angle, declination, latitude) with np.radians first.",
+                ),
+                Mistake(
+                    "hour_angle_reversed",
+                    m.radec_to_enu__hour_angle_reversed,
+                    names=("hour angle",),
+                    explain="This uses RA - LST as the hour angle, which exchanges east and "
+                    "west: H = LST - RA.",
+                ),
+                Mistake(
+                    "no_longitude",
+                    m.radec_to_enu__no_longitude,
+                    names=("longitude",),
+                    explain="This uses the Greenwich sidereal time as the local one: "
+                    "LST = GMST + longitude.",
+                ),
+                Mistake("neu_order", m.radec_to_enu__neu_order, names=("another order",)),
+                Mistake(
+                    "gmst_wrapped",
+                    m.radec_to_enu__gmst_wrapped,
+                    loses_points=False,
+                    note="reducing the sidereal time modulo 360 deg changes no sine or cosine.",
+                ),
+            ),
         ),
         Exercise(
             name="wahba_svd",
@@ -345,6 +461,36 @@ LAB = Lab(
             ),
             why="The posture is the rotation that best maps catalogue directions onto measured "
             "ones.",
+            mistakes=(
+                Mistake(
+                    "no_determinant_fix",
+                    m.wahba_svd__no_determinant_fix,
+                    names=("reflection",),
+                    lacks=("determinant fix",),
+                ),
+                Mistake("B_transposed", m.wahba_svd__B_transposed, names=("transpose",)),
+                Mistake(
+                    "weights_ignored",
+                    m.wahba_svd__weights_ignored,
+                    names=("weights",),
+                    lacks=("weights",),
+                    explain="This is the rotation with equal weights: multiply each pair by "
+                    "its weight when building B.",
+                ),
+                Mistake(
+                    "sqrt_weights",
+                    m.wahba_svd__sqrt_weights,
+                    names=("sqrt(w)",),
+                    explain="This weights each pair by sqrt(w): Wahba's B = sum_k w_k b_k r_k^T "
+                    "uses w itself (sqrt(w) is for scaling the rows of a least-squares system).",
+                ),
+                Mistake(
+                    "normalised_weights",
+                    m.wahba_svd__normalised_weights,
+                    loses_points=False,
+                    note="scaling every weight by the same factor does not change R.",
+                ),
+            ),
         ),
         Exercise(
             name="angular_error_deg",
@@ -362,6 +508,33 @@ LAB = Lab(
             ),
             why="The paper's Table IV reports the mean angle between measured and predicted "
             "star directions.",
+            mistakes=(
+                Mistake(
+                    "not_normalised",
+                    m.angular_error_deg__not_normalised,
+                    names=("unit length",),
+                    lacks=("unit length",),
+                    explain="This is arccos of the plain dot product, right only for vectors "
+                    "of unit length: normalise the rows, or use atan2(|a x b|, a . b).",
+                ),
+                Mistake("radians", m.angular_error_deg__radians, names=("degrees are expected",)),
+                Mistake(
+                    "abs_dot",
+                    m.angular_error_deg__abs_dot,
+                    names=("90",),
+                    lacks=("obtuse angles",),
+                    explain="This folds every angle into 0-90 deg (an absolute value of the "
+                    "dot product): directions more than 90 deg apart need the signed dot "
+                    "product.",
+                ),
+                Mistake(
+                    "arccos_clipped",
+                    m.angular_error_deg__arccos_clipped,
+                    loses_points=False,
+                    note="arccos of the clipped dot product of normalised rows is within the "
+                    "tolerance even for the tiny angles of the hidden cases.",
+                ),
+            ),
         ),
         Exercise(
             name="star_residuals",
@@ -372,6 +545,7 @@ LAB = Lab(
             hidden_cases=_res_hidden,
             rtol=1e-8,
             atol=1e-7,
+            compare=accept_either_sign(rtol=1e-8, atol=1e-7),
             hints=(
                 "params = (rx, ry, rz, f, cx, cy): R from the rotation vector (scipy "
                 "Rotation.from_rotvec or "
@@ -388,6 +562,44 @@ LAB = Lab(
             ),
             why="Refining f and the centre together with R is what removes the paper's "
             "radially growing errors.",
+            mistakes=(
+                Mistake(
+                    "observed_minus_predicted",
+                    m.star_residuals__observed_minus_predicted,
+                    loses_points=False,
+                    note="labkit's residuals are observed - predicted (docs/conventions.md); "
+                    "the 2026 reference is predicted - observed. A least-squares fit does not "
+                    "care about the sign, so both are accepted.",
+                ),
+                Mistake(
+                    "not_flattened",
+                    m.star_residuals__not_flattened,
+                    names=("ravel",),
+                    explain="This is the (N, 2) array: least_squares wants one flat vector, "
+                    "(predicted - pixels).ravel(), shape (2N,).",
+                ),
+                Mistake(
+                    "column_major",
+                    m.star_residuals__column_major,
+                    names=("(u0, v0, u1, v1",),
+                    explain="This is flattened column by column (all u, then all v): "
+                    ".ravel() of the (N, 2) array gives the order (u0, v0, u1, v1, ...).",
+                ),
+                Mistake(
+                    "R_transposed",
+                    m.star_residuals__R_transposed,
+                    names=("directions @ R.T",),
+                    explain="This is what directions @ R gives (R.T m): with one direction per "
+                    "row, p = R m for every row is directions @ R.T.",
+                ),
+                Mistake(
+                    "equidistant",
+                    m.star_residuals__equidistant,
+                    names=("equisolid",),
+                    explain="This projects with the equidistant model r = f theta; the "
+                    "equisolid lens has r = 2 f sin(theta / 2).",
+                ),
+            ),
         ),
         Exercise(
             name="stereo_depth_error",
@@ -408,6 +620,29 @@ LAB = Lab(
             ),
             why="An angular error of a few tenths of a degree becomes tens of kilometres at "
             "100 km.",
+            mistakes=(
+                Mistake("degrees", m.stereo_depth_error__degrees, names=("radians",)),
+                Mistake(
+                    "no_b_squared",
+                    m.stereo_depth_error__no_b_squared,
+                    names=("b^2",),
+                    explain="This is R^2 / b times the angle: keep the b^2, (R^2 + b^2) / b.",
+                ),
+                Mistake(
+                    "exact_near",
+                    m.stereo_depth_error__exact_near,
+                    names=("first-order",),
+                    explain="This is the exact triangulation error (B's ray tilted towards "
+                    "A); the exercise asks for the first-order formula (R^2 + b^2) / b delta.",
+                ),
+                Mistake(
+                    "baseline_over_range",
+                    m.stereo_depth_error__baseline_over_range,
+                    names=("(R^2 + b^2) / b",),
+                    explain="This is b / R times the angle (the parallax): the range error is "
+                    "(R^2 + b^2) / b times the angle.",
+                ),
+            ),
         ),
     ),
 )
