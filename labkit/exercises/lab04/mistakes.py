@@ -303,7 +303,7 @@ def stereo_depth_error__no_b_squared(range_km, baseline_km, angular_error_deg):
 
 
 def stereo_depth_error__exact_near(range_km, baseline_km, angular_error_deg):
-    """The exact error with B's ray tilted towards A instead of the first-order formula."""
+    """Compute the exact error (B's ray tilted towards A), not the first-order one."""
     beta = np.arctan(range_km / baseline_km)
     return float(range_km - baseline_km * np.tan(beta - np.radians(angular_error_deg)))
 
