@@ -29,9 +29,29 @@
 #    **uncertainty** of the calibration over the image and check it by **cross-validation**;
 # 5. do it all on OpenCV's own sample images, where one view is bad and nobody flagged it.
 #
-# Background: the "error measurement" part of a classic robotics lab (seed document 002, part 3);
-# J. Weng, P. Cohen, M. Herniou, *Camera calibration with distortion models and accuracy
-# evaluation*, IEEE TPAMI 14(10), 1992; Z. Zhang, IEEE TPAMI 22(11), 2000.
+# **Learning objectives.** After this lab you can
+#
+# - apply the Brown–Conrady distortion model and invert it by fixed-point iteration;
+# - compute reprojection errors in distorted pixels, in ideal (undistorted) pixels and on the
+#   board in millimetres, and say which one answers which question;
+# - judge a calibration on a held-out view, per view with a robust outlier flag, by its
+#   uncertainty map and by cross-validation, and say which formula an "RMS" is.
+#
+# **Prerequisites.** Lab 00 (homogeneous coordinates, $K$, projection), lab 01 (the DLT) and
+# lab 02 (Zhang's method, parameter uncertainty). About 90 minutes.
+#
+# Every exercise is checked with `labkit.check("name")` (hints: `labkit.hint("name")`). A cell
+# that needs an exercise you have not finished says so in one line and the rest of the notebook
+# still runs. To hand in, open JupyterLab's terminal (it opens in the labs folder) and type
+# `labkit check 03_distortion_error.ipynb`.
+#
+# **Sources.** The train/test experiment and the three error spaces follow part 3 ("Error
+# Measurement") of the camera-calibration lab of the course *EECS 4330/7330 Introduction to
+# Mechatronics and Robotic Vision*; J. Weng, P. Cohen, M. Herniou, *Camera calibration with
+# distortion models and accuracy evaluation*, IEEE TPAMI 14(10), 1992; Z. Zhang, *A flexible
+# new technique for camera calibration*, IEEE TPAMI 22(11), 2000; J.-Y. Bouguet, *Camera
+# Calibration Toolbox for Matlab*; B. Iglewicz, D. Hoaglin, *How to Detect and Handle
+# Outliers*, ASQC, 1993.
 
 # %%
 # %matplotlib inline
@@ -46,6 +66,7 @@ from labkit.calib import zhang
 from labkit.calib.dlt import calibrate_dlt, project_with_P
 from labkit.geometry import R_from_rvec, RigidTransform
 from labkit.models import BrownConrady, PinholeCamera
+from labkit.plots import label_image_axes
 from labkit.plots.calibration import plot_per_view_rms, plot_residuals
 from labkit.plots.distortion import (
     plot_crossval_map,
@@ -110,8 +131,9 @@ labkit.check("distort_normalized")
 # %%
 x_demo = np.random.default_rng(0).uniform(-0.6, 0.6, size=(200, 2))
 lens = BrownConrady(k1=-0.28, k2=0.09, p1=0.0011, p2=-0.0006)
-diff = np.abs(distort_normalized(x_demo, lens.coeffs) - lens.distort(x_demo)).max()
-print(f"largest difference from the library: {diff:.1e}")
+if labkit.ready("distort_normalized"):
+    diff = np.abs(distort_normalized(x_demo, lens.coeffs) - lens.distort(x_demo)).max()
+    print(f"largest difference from the library: {diff:.1e}")
 
 # %% [markdown]
 # Bouguet's toolbox draws a lens as a **distortion field**: for each ideal pixel, an arrow to where
@@ -129,11 +151,27 @@ truth = PinholeCamera(
     distortion=BrownConrady(k1=-0.28, k2=0.09, p1=0.0011, p2=-0.0006),
     image_size=IMAGE_SIZE,
 )
-fig, axes = plt.subplots(1, 3, figsize=(16, 4.2))
+fig, axes = plt.subplots(1, 3, figsize=(10, 3.1), layout="constrained")
 for ax, comp in zip(axes, ("radial", "tangential", "total"), strict=True):
     plot_distortion_field(truth, ax, component=comp)
-fig.tight_layout()
+    ax.set_title(ax.get_title().replace(" of the distortion", ""))  # shorter: three panels
+plt.show()
 
+
+# %% [markdown]
+# **Check yourself.**
+#
+# 1. With $k_1 = -0.28$ and no other term, where does the normalised point $(0.5, 0)$ land? Is
+#    that towards or away from the centre?
+# 2. Why is the radial field zero at the principal point and largest in the corners?
+#
+# <details><summary>Answers</summary>
+#
+# 1. $r^2 = 0.25$, so $x_d = 0.5\,(1 - 0.28 \cdot 0.25) = 0.465$: towards the centre (barrel).
+# 2. The radial displacement is $x\,(k_1 r^2 + k_2 r^4 + \dots)$: it vanishes at $r = 0$ and grows
+#    at least with $r^3$, so the corners, farthest from the centre, move the most.
+#
+# </details>
 
 # %% [markdown]
 # ## Undistortion: no closed form
@@ -199,10 +237,22 @@ for n_iter in (1, 3, 5, 10, 20):
     )
 
 # %% [markdown]
+# **Check yourself.** Why does `cv2.undistortPoints` with its default 5 iterations work well at the
+# centre of the image but not at its corners?
+#
+# <details><summary>Answer</summary>
+#
+# Each iteration shrinks the error by roughly the size of the distortion's slope at that point,
+# which is tiny near the centre ($r \approx 0$) and large in the corners of a strongly distorted
+# lens: the corners need more iterations to converge (the table above shows it in pixels).
+#
+# </details>
+
+# %% [markdown]
 # # Part B — train, test, and three ways to measure the error
 #
-# We repeat the seed lab's experiment with a virtual camera (the one drawn above), so the truth is
-# known. **Training:** (1) a 3-D rig — the board at heights 0, 50 and 100 mm — for the DLT of lab
+# We repeat that course lab's experiment with a virtual camera (the one drawn above), so the truth
+# is known. **Training:** (1) a 3-D rig — the board at heights 0, 50 and 100 mm — for the DLT of lab
 # 01; its frame is the world frame; (2) ten free poses of the board for Zhang's method (lab 02), the
 # first one at the rig's base so that Zhang's calibration also knows where the world is. **Test:**
 # one new board pose, recorded in the world frame (as a robot would report it), that neither
@@ -260,7 +310,9 @@ ax.plot(pred_zh[:, 0], pred_zh[:, 1], "c.", ms=4, label="predicted by Zhang (wit
 ax.set_xlim(-0.5, 639.5)
 ax.set_ylim(479.5, -0.5)
 ax.set_aspect("equal")
-ax.legend(fontsize=8)
+ax.legend()
+ax.set_xlabel("u (px)")
+ax.set_ylabel("v (px)")
 ax.set_title("Held-out test view: observed and predicted corners")
 plt.show()
 
@@ -282,8 +334,12 @@ plt.show()
 #
 # **Exercises 3–5.** Write the three functions. Each takes `(K, dist, rvec, tvec, board, q)`
 # (`rvec, tvec` the pose of the board in the camera, `board` `(N, 3)` with $z = 0$, `q` `(N, 2)`)
-# and returns `(N, 2)` residuals, observed minus predicted. Use `R_from_rvec(rvec)` and your
-# functions from exercises 1 and 2.
+# and returns `(N, 2)` residuals, **observed minus predicted**: labkit's convention everywhere
+# (the library's results, its plots and its diagnostics), so an arrow drawn from the predicted
+# corner points to where the camera actually saw it. (Lab 01's `reprojection_error` and lab 04's
+# `star_residuals`, graded since 2026 as predicted − observed, accept both signs; these three
+# exercises want observed − predicted.) Use `R_from_rvec(rvec)` and your functions from
+# exercises 1 and 2.
 
 
 # %%
@@ -360,7 +416,8 @@ for name, e in rows.items():
     r = e.rms
     print(f"{name:28} {r['distorted_px']:13.3f} {r['undistorted_px']:15.3f} {r['object']:10.3f}")
 
-fig, axes = plt.subplots(1, 4, figsize=(19, 3.8))
+fig, axes = plt.subplots(2, 2, figsize=(10, 7.2))
+axes = axes.ravel()
 e_dlt, e = rows["DLT (no distortion model)"], rows["Zhang, with distortion"]
 plot_residuals(
     image_points=[q_test], residuals=[e_dlt.distorted_px], image_size=IMAGE_SIZE, ax=axes[0]
@@ -409,6 +466,22 @@ fig.tight_layout()
 # distance to the board (here $\approx$ 0.3 px × $Z / f$).
 
 # %% [markdown]
+# **Check yourself.**
+#
+# 1. Why does the held-out test view say more about a calibration than its training RMS?
+# 2. Which of the three spaces lets you compare two cameras with different lenses?
+#
+# <details><summary>Answers</summary>
+#
+# 1. A fit always adapts to its own training data, noise included; a view it never saw, with a
+#    known pose, shows what the model cannot represent (the DLT has no distortion) and how far
+#    the estimated parameters and the world pose are off.
+# 2. Object space: millimetres on the board mean the same for every camera model, while
+#    distorted and ideal pixels belong to each camera's own image.
+#
+# </details>
+
+# %% [markdown]
 # ## "The" reprojection error: which formula?
 #
 # Even the summary of the same residuals is not unique. `cv2.calibrateCamera` returns
@@ -445,6 +518,18 @@ def per_view_rms(residuals):
 
 # %%
 labkit.check("per_view_rms")
+
+# %% [markdown]
+# **Check yourself.** Every corner of a 9×6 board is off by exactly 0.3 px. What do the RMS
+# (OpenCV's), the per-coordinate RMS and the old tutorial formula report for that view?
+#
+# <details><summary>Answer</summary>
+#
+# RMS $= \sqrt{\sum \|e\|^2 / N} = 0.3$ px; per coordinate $0.3 / \sqrt 2 \approx 0.21$ px;
+# the tutorial's $\|e\|_2 / N = 0.3 \sqrt{54} / 54 = 0.3 / \sqrt{54} \approx 0.041$ px — seven
+# times too good.
+#
+# </details>
 
 # %% [markdown]
 # ## How sure is the calibration? The uncertainty map
@@ -520,6 +605,18 @@ print(mc_models.table())
 print("best by held-out error:", mc_models.best)
 
 # %% [markdown]
+# **Check yourself.** Adding $k_3$ lowers the training error. Why is that not evidence that the
+# lens needs it?
+#
+# <details><summary>Answer</summary>
+#
+# A model with one more free parameter can always fit the same data at least as well; only an
+# error measured on views the fit did not see (held out) says whether the extra parameter
+# describes the lens or only the noise of the training views.
+#
+# </details>
+
+# %% [markdown]
 # ## Before and after: undistorting an image
 #
 # For whole images, build a map that says, for each pixel of the undistorted output, where to sample
@@ -551,12 +648,11 @@ print(
     f"{max(np.abs(mu - cu).max(), np.abs(mv - cv_).max()):.1e} px "
     "(OpenCV stores float32)"
 )
-fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.9), layout="constrained")
 for ax, im, title, s in zip(axes, (img, und), ("as captured", "undistorted"), scores, strict=True):
     ax.imshow(im, cmap="gray")
-    ax.axis("off")
-    ax.set_title(f"{title}: lines off straight by {s:.2f} px RMS")
-fig.tight_layout()
+    label_image_axes(ax, f"{title}: lines off by {s:.2f} px RMS")
+plt.show()
 
 # %% [markdown]
 # # Part C — OpenCV's own sample, and the view nobody flagged
@@ -636,8 +732,9 @@ loo = dg.leave_one_out(
     board30, sample_corners, IMAGE_SIZE, distortion="brown5", params=("fx", "cx", "k1", "k3")
 )
 print(loo.table(names))
-fig, axes = plt.subplots(1, 2, figsize=(14, 4.5))
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
 plot_per_view_rms(cal_s, axes[0], labels=names)
+axes[0].legend(loc="upper right")  # again, at the lab's 10 pt
 i = int(np.argmax(cal_s.per_view_rms))
 axes[1].imshow(images[i], cmap="gray")
 r = cal_s.residuals[i]
@@ -651,9 +748,8 @@ axes[1].quiver(
     scale_units="xy",
     scale=1,
 )
-axes[1].set_title(f"left{names[i]}: residuals x20")
-axes[1].axis("off")
-fig.tight_layout()
+label_image_axes(axes[1], f"left{names[i]}: residuals x20")
+plt.show()
 
 # %% [markdown]
 # The robust flag picks out `left02` at once (and, much more mildly, `left13`). Leaving `left02`
@@ -724,6 +820,23 @@ cmp_real = dg.compare_models_heldout(
 print(cmp_real.table())
 
 # %% [markdown]
+# **Check yourself.**
+#
+# 1. One view among 13 has an RMS of 1.18 px and the others about 0.2 px. Roughly what overall
+#    RMS does the calibration report?
+# 2. Why does the robust z-score use the median and the MAD and not the mean and the standard
+#    deviation?
+#
+# <details><summary>Answers</summary>
+#
+# 1. About $\sqrt{(1.18^2 + 12 \cdot 0.2^2) / 13} \approx 0.39$ px: the number OpenCV printed,
+#    which looks fine.
+# 2. The outlier itself inflates the mean and even more the standard deviation, so its own
+#    z-score stays small; the median and the MAD ignore up to half the values.
+#
+# </details>
+
+# %% [markdown]
 # ## Explore: what do the coefficients do?
 #
 # Move the sliders: the left panel is the complete distortion field, the right one a grid of
@@ -747,8 +860,16 @@ distortion_sliders(k1=-0.28, k2=0.09)
 #   that the data cannot determine ($k_3$ here) shows up as a high correlation and as no gain in
 #   held-out error.
 #
-# **Post-lab questions** (from the seed lab): what error did you expect and why? What did you get,
-# in each space, and why? Which calibration would you use for a robot, and where in the image?
+# **Post-lab questions** (from the course lab this one follows): what error did you expect and
+# why? What did you get, in each space, and why? Which calibration would you use for a robot,
+# and where in the image?
+#
+# **Your progress.** The cell below checks every exercise of this lab and adds up the points of
+# the public checks. Then save the notebook, run `labkit check 03_distortion_error.ipynb` in
+# JupyterLab's terminal (it opens in the labs folder), and hand it in as your course asks.
+
+# %%
+labkit.check()
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the library on fresh random cases.

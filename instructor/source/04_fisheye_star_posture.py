@@ -21,10 +21,11 @@
 # *posture*, a rotation $R$. Stars make a perfect calibration target: their directions are known
 # to a fraction of an arcsecond from a catalogue, the site and the clock.
 #
-# The seed paper (Mori et al., *Calibration of fish-eye stereo camera for aurora observation*)
-# did exactly this. With *tentative* lens parameters taken from another camera body it reached
-# mean angular errors of **0.84°** and **0.57°** (about 15 and 10 pixels), which, for aurora at
-# 100 km, means depth errors of about **33 km** and **25 km**. The authors suspected the lens
+# Y. Mori, A. Yamashita, M. Tanaka, R. Kataoka, Y. Miyoshi, T. Kaneko, M. Okutomi and H. Asama
+# did exactly this in *Calibration of Fish-Eye Stereo Camera for Aurora Observation*. With
+# *tentative* lens parameters taken from another camera body they reached mean angular errors
+# of **0.84°** and **0.57°** (about 15 and 10 pixels), which, for aurora at 100 km, means depth
+# errors of about **33 km** and **25 km**. The authors suspected the lens
 # parameters and atmospheric refraction. In this lab you build the whole chain and show that
 # fitting the lens together with the posture does far better — and why.
 #
@@ -37,6 +38,21 @@
 # 4. the angle between directions,
 # 5. the residual of the joint posture + lens refinement,
 # 6. the depth error of a two-station triangulation.
+#
+# **Learning objectives.** After this lab you can
+#
+# - turn fisheye pixels into ray directions (equisolid model) and catalogue coordinates into
+#   local directions (sidereal time, east-north-up);
+# - solve Wahba's problem by SVD and explain why the determinant fix is needed;
+# - refine a posture together with the lens, and read a residual field for what is not modelled;
+# - turn an angular error into a depth error, and say when the first-order formula fails.
+#
+# **Prerequisites.** Lab 00 (projection, one point per row) and lab 02 (least squares,
+# residuals); rotation matrices and the SVD (`np.linalg.svd`). About 90 minutes.
+#
+# A cell that needs an exercise you have not finished says so in one line and the rest of the
+# notebook still runs. To hand in, open JupyterLab's terminal (it opens in the labs folder)
+# and type `labkit check 04_fisheye_star_posture.ipynb`.
 
 # %%
 # %matplotlib inline
@@ -116,28 +132,46 @@ labkit.check("equisolid_pixel_to_direction")
 
 # %%
 row = np.column_stack([np.arange(300.0, 600.0, 10.0), np.full(30, 299.5)])
-rays = equisolid_pixel_to_direction(row, 212.13, 299.5, 299.5)
-fig, ax = plt.subplots(figsize=(5, 3))
-ax.plot(
-    row[:, 0] - 299.5,
-    np.degrees(np.arccos(np.clip(rays[:, 2], -1, 1))),
-    "o-",
-    ms=3,
-    label="equisolid (your function)",
-)
-ax.plot(
-    row[:, 0] - 299.5,
-    np.degrees((row[:, 0] - 299.5) / 212.13),
-    "k--",
-    lw=1,
-    label="equidistant, θ = r / f",
-)
-ax.set_xlabel("distance from the centre r (px)")
-ax.set_ylabel("angle from the axis θ (deg)")
-ax.legend(fontsize=8)
-ax.grid(alpha=0.3)
-plt.show()
+if labkit.ready("equisolid_pixel_to_direction"):
+    rays = equisolid_pixel_to_direction(row, 212.13, 299.5, 299.5)
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(
+        row[:, 0] - 299.5,
+        np.degrees(np.arccos(np.clip(rays[:, 2], -1, 1))),
+        "o-",
+        ms=3,
+        label="equisolid (your function)",
+    )
+    ax.plot(
+        row[:, 0] - 299.5,
+        np.degrees((row[:, 0] - 299.5) / 212.13),
+        "k--",
+        lw=1,
+        label="equidistant, θ = r / f",
+    )
+    ax.set_xlabel("distance from the centre r (px)")
+    ax.set_ylabel("angle from the axis θ (deg)")
+    ax.set_title("rays through one image row, f = 212 px")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    plt.show()
 
+
+# %% [markdown]
+# **Check yourself.**
+#
+# 1. An equisolid camera has $f = 212$ px. How far from the centre does the horizon
+#    ($\theta = 90°$) land, and a star 60° from the zenith?
+# 2. Why can a pinhole camera never show the whole sky?
+#
+# <details><summary>Answers</summary>
+#
+# 1. $r = 2f\sin(\theta/2)$: $2 \cdot 212 \cdot \sin 45° \approx 300$ px for the horizon,
+#    $2 \cdot 212 \cdot \sin 30° = 212$ px at 60°.
+# 2. Its radius $f\tan\theta$ grows without bound as $\theta \to 90°$: the horizon is at
+#    infinite distance from the centre.
+#
+# </details>
 
 # %% [markdown]
 # ## 2. Where the stars are: catalogue, site, clock
@@ -255,6 +289,18 @@ plt.show()
 # formula meant for altitudes above about 5°, held constant below about 4°. The real
 # refraction at the horizon is about 34′ and changes with the weather, so the calibration
 # below leaves out stars lower than 5°.
+
+# %% [markdown]
+# **Check yourself.** Two hours later (sidereal time), by how much has the hour angle of every
+# star grown? Why does that not change its declination?
+#
+# <details><summary>Answer</summary>
+#
+# By about $2 \cdot 15.04° \approx 30.1°$ (360.99° per day): the Earth turns under the sky's
+# grid. Declination is a coordinate *of that grid*, fixed to the stars (up to precession over
+# years), so it does not change with the time of night.
+#
+# </details>
 
 # %% [markdown]
 # ## 3. A synthetic night with two cameras
@@ -378,6 +424,25 @@ def angular_error_deg(v_a, v_b):
 labkit.check("angular_error_deg")
 
 # %% [markdown]
+# **Check yourself.**
+#
+# 1. You solve Wahba's problem for stars that all lie close to one great circle and get
+#    $\det(UV^\top) = -1$. What does $UV^\top$ do to the sky, and what does the determinant
+#    fix change?
+# 2. Why is $\operatorname{atan2}(|a \times b|, a\cdot b)$ better than
+#    $\arccos(a\cdot b)$ for the tiny angles of a good calibration?
+#
+# <details><summary>Answers</summary>
+#
+# 1. It is a reflection: it mirrors the sky (east and west exchanged about some plane). The
+#    fix flips the sign of the singular direction the data determine worst, giving the best
+#    proper rotation.
+# 2. Near 0 the cosine is flat ($\cos\delta \approx 1 - \delta^2/2$), so rounding in
+#    $a\cdot b$ becomes a large error in the angle; the sine part keeps full relative precision.
+#
+# </details>
+
+# %% [markdown]
 # ### Identify, then solve
 #
 # To pair detections with catalogue stars we need a rough posture: the camera is roughly level,
@@ -437,7 +502,7 @@ for name, t in truth.items():
 # removes the pattern; what remains is centroid noise (note the 30× larger magnification).
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(11, 5), layout="constrained")
+fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), layout="constrained")
 for ax, setting, scale in zip(axes, ("rotation only", "joint"), (10, 300), strict=True):
     res, m = results["A", setting]
     skyplots.plot_residual_field(
@@ -462,6 +527,13 @@ for ax, setting, scale in zip(axes, ("rotation only", "joint"), (10, 300), stric
 # \operatorname{atan2}(p_y, p_x)$, $r = 2f\sin(\theta/2)$, predicted pixel $(c_x + r\cos\varphi,\
 # c_y + r\sin\varphi)$. Return `(predicted - pixels).ravel()`, shape `(2N,)`, ordered $(u_0, v_0,
 # u_1, v_1, \dots)$.
+#
+# **Which sign?** This exercise has asked for predicted − measured since 2026. The library (and
+# the residual arrows above, and labs 02 and 03) use the other sign, **observed − predicted**
+# (`docs/conventions.md`), so that an arrow points from where the model puts a star to where the
+# camera saw it. A least-squares fit minimises the sum of squares, which does not depend on the
+# sign, so `labkit.check` and the grader accept **either** sign here; the order of the entries
+# must be as stated.
 
 # %%
 from scipy.spatial.transform import Rotation  # Rotation.from_rotvec(r).as_matrix()
@@ -503,6 +575,10 @@ labkit.check("star_residuals")
 # the first-order $\delta R = \frac{R^2 + b^2}{b}\,\delta$ as a plain Python `float` (keep the
 # $b^2$). Range and baseline are in km, so is the result; the angle comes in **degrees** and
 # the formula needs **radians**.
+#
+# Careful with one name: inside this function the parameter `angular_error_deg` is a *number*
+# (the angle in degrees). It hides your exercise-4 function of the same name, which this
+# exercise does not need: use the parameter as a number, do not call it.
 
 
 # %%
@@ -557,6 +633,17 @@ for label, ang, px, post in rows:
         f"{label:32s} {ang:10.4f} {px:>8s} {post:>8s}   {depth_error(100, 3, ang):8.2f} "
         f"{depth_error(100, 3, ang, kind='near'):7.2f} {depth_error(100, 3, ang, kind='far'):7.2f}"
     )
+
+# %% [markdown]
+# **Check yourself.** With $R = 100$ km and $b = 3$ km, how does the first-order depth
+# error change if the baseline is doubled to 6 km, for the same angular error?
+#
+# <details><summary>Answer</summary>
+#
+# $(R^2 + b^2)/b$ goes from $10009/3 \approx 3336$ to $10036/6 \approx 1673$ km per radian: the
+# error is roughly halved. A longer baseline makes the rays meet at a larger angle.
+#
+# </details>
 
 # %% [markdown]
 # ## 6. Four ways to solve Wahba's problem
@@ -632,8 +719,9 @@ r_flat = calibrate_star_posture(flat[cat_idx], m.pixels, image_size=(W, H))
 ax[1].plot(alts, r_flat.pixel_errors, ".", ms=3, label="fit ignoring refraction")
 ax[1].plot(alts, res.pixel_errors, ".", ms=3, label="fit with refraction")
 ax[1].set_xlabel("star altitude (deg)")
-ax[1].set_ylabel("pixel error")
-ax[1].legend(fontsize=8)
+ax[1].set_ylabel("pixel error (px)")
+ax[1].set_title("camera A, joint fit: error per star")
+ax[1].legend()
 plt.show()
 
 # %% [markdown]
@@ -643,6 +731,17 @@ plt.show()
 # refraction removes it. (The left panel's formula, Saemundsson's, is what
 # `refraction_bennett_deg` computes, despite its name.) Compared with the paper's 10–15 px,
 # refraction was not their main problem: the tentative intrinsics were.
+#
+# **Check yourself.** Why does ignoring refraction look like a wrong focal length, and not like
+# a wrong rotation?
+#
+# <details><summary>Answer</summary>
+#
+# Refraction lifts every star towards the zenith by an amount that depends only on its
+# altitude: a radial effect, symmetric about the zenith, as a change of $f$ is (it scales
+# radii); a rotation moves the sky as a whole.
+#
+# </details>
 #
 # ## 8. The rectified frame
 #
@@ -713,6 +812,13 @@ sky_chart(
 # brings the star errors down to about 0.02° (the centroid noise) and the posture error to a
 # few thousandths of a degree: the depth error at 100 km drops from tens of kilometres to about
 # a kilometre per star, and to a few hundred metres for the posture itself.
+#
+# **Your progress.** The cell below checks every exercise of this lab and adds up the points of
+# the public checks. Then save the notebook, run `labkit check 04_fisheye_star_posture.ipynb` in
+# JupyterLab's terminal (it opens in the labs folder), and hand it in as your course asks.
+
+# %%
+labkit.check()
 
 # %% tags=["instructor-only"]
 # Instructor self-test: the master's solutions match the library on fresh random cases.

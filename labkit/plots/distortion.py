@@ -115,10 +115,12 @@ def plot_distortion_field(
     )
     ax = axes_or_new(ax, figsize=(6.4, 4.8))
     mag = np.hypot(dUf, dVf)
+    ax.quiver(U, V, dU, dV, angles="xy", scale_units="xy", scale=1.0, color="k", width=0.003)
     if np.ptp(mag) > 1e-9:
         cs = ax.contour(Uf, Vf, mag, levels=levels, colors="tab:blue", linewidths=0.8)
-        ax.clabel(cs, fmt="%.2g", fontsize=7)
-    ax.quiver(U, V, dU, dV, angles="xy", scale_units="xy", scale=1.0, color="k", width=0.003)
+        for label in ax.clabel(cs, fmt="%.2g", fontsize=9):  # boxed: readable over the arrows
+            label.set_bbox({"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 0.5})
+        ax.plot([], [], "-", color="tab:blue", lw=0.8, label="displacement (px)")
     w, h = size
     ax.plot(camera.cx, camera.cy, "o", mfc="none", mec="tab:red", ms=8, label="principal point")
     ax.plot((w - 1) / 2, (h - 1) / 2, "x", color="tab:red", ms=8, label="image centre")
@@ -127,7 +129,7 @@ def plot_distortion_field(
     ax.set_aspect("equal")
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
-    ax.legend(loc="lower right", fontsize=7)
+    ax.legend(loc="lower right", fontsize=9)
     ax.set_title(
         f"{component.capitalize()} component of the distortion"
         if component != "total"
@@ -174,6 +176,8 @@ def plot_distorted_grid(
     ax.set_xlim(-pad, w + pad)
     ax.set_ylim(h + pad, -pad)
     ax.set_aspect("equal")
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
     ax.set_title("Straight lines through the lens (box: the image)")
     return ax
 
@@ -185,7 +189,7 @@ def plot_uncertainty_map(umap: Any, ax: Any = None, *, title: str | None = None)
     ax = axes_or_new(ax, figsize=(6.4, 4.8))
     cf = ax.contourf(umap.u, umap.v, umap.sigma, levels=12, cmap="viridis")
     cs = ax.contour(umap.u, umap.v, umap.sigma, levels=6, colors="w", linewidths=0.6)
-    ax.clabel(cs, fmt="%.2g", fontsize=7)
+    ax.clabel(cs, fmt="%.2g", fontsize=9)
     plt.colorbar(cf, ax=ax, label="sigma (px)")
     ax.set_ylim(umap.v[-1], umap.v[0])
     ax.set_aspect("equal")
@@ -202,7 +206,7 @@ def plot_crossval_map(cv: Any, ax: Any = None) -> Any:
     ax = axes_or_new(ax, figsize=(6.4, 4.8))
     cf = ax.contourf(cv.u, cv.v, cv.norm, levels=12, cmap="magma")
     cs = ax.contour(cv.u, cv.v, cv.predicted_sigma, levels=6, colors="c", linewidths=0.8)
-    ax.clabel(cs, fmt="%.2g", fontsize=7)
+    ax.clabel(cs, fmt="%.2g", fontsize=9)
     plt.colorbar(cf, ax=ax, label="|difference| (px)")
     ax.set_ylim(cv.v[-1], cv.v[0])
     ax.set_aspect("equal")

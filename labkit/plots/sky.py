@@ -42,7 +42,7 @@ def plot_fisheye_models(*, f: float = 1.0, ax: Any = None) -> Any:
     ax.set_ylabel(f"image radius r (units of f = {f:g})")
     ax.set_xlim(0, 90)
     ax.set_ylim(0, 2.2 * f)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=9, loc="upper left")
     ax.grid(alpha=0.3)
     return ax
 
@@ -87,10 +87,16 @@ def plot_star_overlay(
                 ax.annotate(
                     text,
                     p[i],
-                    xytext=(4, 4),
+                    xytext=(5, 5),
                     textcoords="offset points",
-                    color="tab:orange",
-                    fontsize=7,
+                    color="black",
+                    fontsize=9,
+                    bbox={
+                        "boxstyle": "round,pad=0.15",
+                        "fc": "#ffd84d",
+                        "ec": "none",
+                        "alpha": 0.85,
+                    },
                 )
     ax.set_aspect("equal")
     if image is not None:
@@ -99,9 +105,13 @@ def plot_star_overlay(
         ax.set_ylim(h - 0.5, -0.5)
     else:
         ax.invert_yaxis()
-    ax.set_title(title, fontsize=10)
+    if image is not None:
+        from labkit.plots.style import label_image_axes
+
+        label_image_axes(ax, title or "sky image")
+    ax.set_title(title or ax.get_title(), fontsize=10)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="lower right", fontsize=7)
+        ax.legend(loc="lower right", fontsize=9)
     return ax
 
 
@@ -114,7 +124,7 @@ def plot_residual_field(
     ax: Any = None,
     title: str = "",
 ) -> Any:
-    """Residual vectors (projected - measured), magnified ``scale`` times, at the star pixels.
+    """Residual vectors (observed - predicted, the library's sign), magnified, at the star pixels.
 
     Examples
     --------

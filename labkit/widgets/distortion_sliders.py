@@ -7,7 +7,13 @@ from typing import Any
 
 from labkit.widgets import MAIN_WIDGET_CLASS
 
-__all__ = ["draw_distortion", "distortion_sliders"]
+__all__ = ["draw_distortion", "distortion_sliders", "largest_displacement"]
+
+#: The one-line suggestion shown above the sliders.
+TRY_THIS = (
+    "Try this: set k1 = -0.3 and everything else 0 (barrel), then raise k2; make k3 large and "
+    "watch the field turn round at the edge; move p1 or p2 and the pattern's centre shifts."
+)
 
 
 def draw_distortion(
@@ -41,16 +47,57 @@ def draw_distortion(
     cam = PinholeCamera(
         fx, fy, cx, cy, distortion=BrownConrady(k1, k2, p1, p2, k3), image_size=image_size
     )
-    fig = Figure(figsize=(11, 4.2))
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.1, top=0.92, wspace=0.15)
+    fig = Figure(figsize=(10, 3.9))
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.12, top=0.92, wspace=0.22)
     plot_distortion_field(cam, fig.add_subplot(1, 2, 1), step=48, levels=6)
     plot_distorted_grid(cam, fig.add_subplot(1, 2, 2), n_lines=11)
     return fig
 
 
+def largest_displacement(
+    k1: float = -0.28,
+    k2: float = 0.09,
+    p1: float = 0.0,
+    p2: float = 0.0,
+    k3: float = 0.0,
+    *,
+    fx: float = 530.0,
+    fy: float = 530.0,
+    cx: float = 320.0,
+    cy: float = 240.0,
+    image_size: tuple[int, int] = (640, 480),
+) -> tuple[float, float]:
+    """Return how far the lens moves the image corners and the edge midpoints (px, the largest).
+
+    Examples
+    --------
+    >>> corner, edge = largest_displacement(k1=0.0, k2=0.0)
+    >>> corner, edge
+    (0.0, 0.0)
+    """
+    import numpy as np
+
+    from labkit.models import BrownConrady, PinholeCamera
+
+    cam = PinholeCamera(
+        fx, fy, cx, cy, distortion=BrownConrady(k1, k2, p1, p2, k3), image_size=image_size
+    )
+    w, h = image_size[0] - 1.0, image_size[1] - 1.0
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]])
+    edges = np.array([[w / 2, 0.0], [w / 2, h], [0.0, h / 2], [w, h / 2]])
+    out = []
+    for q in (corners, edges):
+        x = cam.normalized_from_pixels(q)
+        moved = cam.pixels_from_normalized(cam.distortion.distort(x)) - q
+        out.append(float(np.max(np.linalg.norm(moved, axis=1))))
+    return out[0], out[1]
+
+
 def _png(fig: Any) -> bytes:
+    from labkit.plots import WIDGET_DPI
+
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=72)
+    fig.savefig(buf, format="png", dpi=WIDGET_DPI)
     return buf.getvalue()
 
 
@@ -62,8 +109,9 @@ def distortion_sliders(
     Returns
     -------
     ipywidgets.VBox
-        Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: the five sliders, a
-        status line and an ``Output`` holding the figure.
+        Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: a "try this" line,
+        the five sliders with a reset button, a status line (how far the lens moves the image
+        corners) and an ``Output`` holding the figure.
     """
     import ipywidgets as widgets
     from IPython.display import Image, display
@@ -91,27 +139,47 @@ def distortion_sliders(
         "p2": slider("p2", p2, -0.01, 0.01, 0.0005, ".4f"),
         "k3": slider("k3", k3, -0.3, 0.3, 0.01, ".2f"),
     }
+    start = {n: s.value for n, s in sl.items()}
     status = widgets.HTML()
     out = widgets.Output()
+    reset = widgets.Button(description="reset", tooltip="back to the starting coefficients")
+    holding = [False]
 
     def redraw(_change: Any = None) -> None:
+        if holding[0]:
+            return
         v = {n: s.value for n, s in sl.items()}
         png = _png(draw_distortion(**v))
+        corner, edge = largest_displacement(**v)
         status.value = (
-            f"k1 {v['k1']:.2f}, k2 {v['k2']:.2f}, p1 {v['p1']:.4f}, p2 {v['p2']:.4f}, "
-            f"k3 {v['k3']:.2f}"
+            f"The lens moves the image corners by up to <b>{corner:.1f} px</b> and the middles "
+            f"of the edges by up to {edge:.1f} px."
         )
         with out:
             out.clear_output(wait=True)
             display(Image(data=png, format="png"))
 
+    def on_reset(_button: Any = None) -> None:
+        holding[0] = True
+        try:
+            for n, s in sl.items():
+                s.value = start[n]
+        finally:
+            holding[0] = False
+        redraw()
+
     for s in sl.values():
         s.observe(redraw, names="value")
+    reset.on_click(on_reset)
     redraw()
     box = widgets.VBox(
         [
+            widgets.HTML(f"<i>{TRY_THIS}</i>"),
             widgets.HBox(
-                [widgets.VBox([sl["k1"], sl["k2"], sl["k3"]]), widgets.VBox([sl["p1"], sl["p2"]])]
+                [
+                    widgets.VBox([sl["k1"], sl["k2"], sl["k3"]]),
+                    widgets.VBox([sl["p1"], sl["p2"], reset]),
+                ]
             ),
             status,
             out,

@@ -20,6 +20,12 @@ from labkit.widgets import MAIN_WIDGET_CLASS
 
 __all__ = ["draw_sky_chart", "sky_chart"]
 
+#: The one-line suggestion shown above the sliders.
+TRY_THIS = (
+    "Try this: turn the roll until the red crosses fall on the green circles, then the tilts; "
+    "then change f and watch the stars near the edge move along the radius."
+)
+
 
 def _posture(R0: np.ndarray, roll: float, tilt_x: float, tilt_y: float) -> np.ndarray:
     from labkit.geometry import R_from_euler
@@ -38,8 +44,11 @@ def draw_sky_chart(
     image: Any = None,
     names: dict[int, str] | None = None,
     max_magnitude: float = 4.5,
+    title_prefix: str = "",
 ) -> Any:
     """Draw the chart; returns a matplotlib ``Figure`` (not attached to pyplot).
+
+    ``title_prefix`` is written before the chart's title (the widget says "starting guess").
 
     Examples
     --------
@@ -62,7 +71,9 @@ def draw_sky_chart(
     q, ok = project_directions(
         camera, v[sel], R_cam_ref, image_size=image_size, min_altitude_deg=0.0
     )
-    fig = Figure(figsize=(5.6, 5.6), dpi=80)
+    from labkit.plots import WIDGET_DPI
+
+    fig = Figure(figsize=(6.2, 6.4), dpi=WIDGET_DPI)
     ax = fig.add_subplot()
     labels = {}
     if names:
@@ -78,6 +89,8 @@ def draw_sky_chart(
             extent=(-0.5, img.shape[1] - 0.5, img.shape[0] - 0.5, -0.5),
         )
     plot_star_overlay(None, det, q, labels=labels, ax=ax)
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
     w, h = image_size
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
@@ -85,17 +98,19 @@ def draw_sky_chart(
     if np.any(ok) and det.shape[0]:
         dist, _ = cKDTree(det).query(q[ok])
         txt = (
-            f"{int(ok.sum())} catalogue stars (V <= {max_magnitude:g}); median distance to the "
+            f"{int(ok.sum())} catalogue stars (V <= {max_magnitude:g}),\nmedian distance to the "
             f"nearest detection {np.median(dist):.2f} px"
         )
-    ax.set_title(txt, fontsize=9)
-    fig.subplots_adjust(left=0.1, right=0.98, top=0.94, bottom=0.06)  # tight_layout draws twice
+    ax.set_title(title_prefix + txt, fontsize=10)
+    fig.subplots_adjust(left=0.13, right=0.98, top=0.86, bottom=0.09)  # tight_layout draws twice
     return fig
 
 
 def _png(fig: Any) -> bytes:
+    from labkit.plots import WIDGET_DPI
+
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", dpi=WIDGET_DPI)
     return buf.getvalue()
 
 
@@ -130,8 +145,8 @@ def sky_chart(
     Returns
     -------
     ipywidgets.VBox
-        Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: six sliders and an
-        ``Output`` holding the chart as an inline PNG.
+        Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: a "try this" line,
+        six sliders, a reset button and an ``Output`` holding the chart as an inline PNG.
     """
     import dataclasses
 
@@ -139,8 +154,8 @@ def sky_chart(
     from IPython.display import Image, display
 
     R0 = np.asarray(R_cam_ref, dtype=np.float64)
-    style = {"description_width": "9em"}
-    layout = widgets.Layout(width="30em")
+    style = {"description_width": "12em"}
+    layout = widgets.Layout(width="36em")
 
     def slider(desc: str, value: float, lo: float, hi: float, step: float) -> Any:
         return widgets.FloatSlider(
@@ -154,15 +169,22 @@ def sky_chart(
             continuous_update=False,
         )
 
-    s_roll = slider("roll about axis (deg)", 0.0, -180.0, 180.0, 0.5)
+    s_roll = slider("roll about the axis (deg)", 0.0, -180.0, 180.0, 0.5)
     s_tx = slider("tilt x (deg)", 0.0, -10.0, 10.0, 0.1)
     s_ty = slider("tilt y (deg)", 0.0, -10.0, 10.0, 0.1)
     s_f = slider("f (px)", float(camera.f), 0.7 * camera.f, 1.3 * camera.f, 0.5)
     s_cx = slider("cx (px)", float(camera.cx), camera.cx - 40, camera.cx + 40, 0.5)
     s_cy = slider("cy (px)", float(camera.cy), camera.cy - 40, camera.cy + 40, 0.5)
     out = widgets.Output()
+    sliders = (s_roll, s_tx, s_ty, s_f, s_cx, s_cy)
+    start = [s.value for s in sliders]
+    reset = widgets.Button(description="reset", tooltip="back to the starting guess")
+    holding = [False]
 
     def redraw(_change: Any = None) -> None:
+        if holding[0]:
+            return
+        at_start = [s.value for s in sliders] == start
         R = _posture(R0, s_roll.value, s_tx.value, s_ty.value)
         cam = dataclasses.replace(camera, f=s_f.value, cx=s_cx.value, cy=s_cy.value)
         png = _png(
@@ -176,16 +198,28 @@ def sky_chart(
                 image=image,
                 names=names,
                 max_magnitude=max_magnitude,
+                title_prefix="starting guess (tentative lens, nominal posture)\n"
+                if at_start
+                else "",
             )
         )
         with out:
             out.clear_output(wait=True)
             display(Image(data=png, format="png"))
 
-    sliders = (s_roll, s_tx, s_ty, s_f, s_cx, s_cy)
+    def on_reset(_button: Any = None) -> None:
+        holding[0] = True
+        try:
+            for s, v in zip(sliders, start, strict=True):
+                s.value = v
+        finally:
+            holding[0] = False
+        redraw()
+
     for s in sliders:
         s.observe(redraw, names="value")
+    reset.on_click(on_reset)
     redraw()
-    box = widgets.VBox([*sliders, out])
+    box = widgets.VBox([widgets.HTML(f"<i>{TRY_THIS}</i>"), *sliders, reset, out])
     box.add_class(MAIN_WIDGET_CLASS)
     return box

@@ -364,6 +364,16 @@ LAB = Lab(
     number="03",
     name="distortion_error",
     title="Distortion and calibration error: distorted, undistorted and object space",
+    summary="Lens distortion forwards and backwards, reprojection errors in three spaces, "
+    "per-view outliers, uncertainty maps and cross-validation, on synthetic and OpenCV data.",
+    minutes=90,
+    prerequisites=("Lab 00", "Lab 01", "Lab 02"),
+    objectives=(
+        "apply the Brown-Conrady distortion model and invert it by fixed-point iteration",
+        "measure reprojection errors in distorted pixels, ideal pixels and millimetres",
+        "judge a calibration on a held-out view, per view, and by cross-validation",
+        "say which formula an 'RMS reprojection error' is",
+    ),
     exercises=(
         Exercise(
             name="distort_normalized",

@@ -322,6 +322,16 @@ LAB = Lab(
     number="04",
     name="fisheye_star_posture",
     title="Fisheye camera posture from stars",
+    summary="An all-sky camera's posture from the stars: equisolid rays, sidereal time, "
+    "Wahba's problem, a joint posture and lens fit, and what angles mean in kilometres.",
+    minutes=90,
+    prerequisites=("Lab 00", "Lab 02"),
+    objectives=(
+        "turn fisheye pixels and catalogue coordinates into directions",
+        "solve Wahba's problem by SVD, with the determinant fix",
+        "refine posture and lens together and read the residual field",
+        "turn an angular error into a depth error, and say when first order fails",
+    ),
     exercises=(
         Exercise(
             name="equisolid_pixel_to_direction",
