@@ -114,7 +114,6 @@ def distortion_sliders(
         corners) and an ``Output`` holding the figure.
     """
     import ipywidgets as widgets
-    from IPython.display import Image, display
 
     style = {"description_width": "3em"}
     lay = widgets.Layout(width="24em")
@@ -141,7 +140,12 @@ def distortion_sliders(
     }
     start = {n: s.value for n, s in sl.items()}
     status = widgets.HTML()
+    # The figure is an Image widget shown inside the Output once; updates replace its bytes
+    # (as in zhang_views): capturing display() into the Output on every update made
+    # headless nbclient runs hang now and then (see labkit/widgets/sky_chart.py, Notes).
+    figure = widgets.Image(format="png")
     out = widgets.Output()
+    out.append_display_data(figure)
     reset = widgets.Button(description="reset", tooltip="back to the starting coefficients")
     holding = [False]
 
@@ -155,9 +159,7 @@ def distortion_sliders(
             f"The lens moves the image corners by up to <b>{corner:.1f} px</b> and the middles "
             f"of the edges by up to {edge:.1f} px."
         )
-        with out:
-            out.clear_output(wait=True)
-            display(Image(data=png, format="png"))
+        figure.value = png
 
     def on_reset(_button: Any = None) -> None:
         holding[0] = True

@@ -146,12 +146,20 @@ def sky_chart(
     -------
     ipywidgets.VBox
         Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: a "try this" line,
-        six sliders, a reset button and an ``Output`` holding the chart as an inline PNG.
+        six sliders, a reset button and an ``ipywidgets.Image`` holding the chart as a PNG.
+
+    Notes
+    -----
+    The chart is an ``Image`` widget whose value is replaced, not a figure displayed into an
+    ``Output`` widget: a headless client (nbclient, as in CI, ``labkit check`` and
+    ``nbconvert --execute``) mirrors every ``Output`` capture back to the kernel on the
+    shell channel while it waits there for the cell's reply, and under load that reply was
+    sometimes never noticed, so the cell hung until its timeout (``scripts/notebook_probe.py``
+    catches it in the act). An ``Image`` only sends from kernel to client.
     """
     import dataclasses
 
     import ipywidgets as widgets
-    from IPython.display import Image, display
 
     R0 = np.asarray(R_cam_ref, dtype=np.float64)
     style = {"description_width": "12em"}
@@ -175,7 +183,7 @@ def sky_chart(
     s_f = slider("f (px)", float(camera.f), 0.7 * camera.f, 1.3 * camera.f, 0.5)
     s_cx = slider("cx (px)", float(camera.cx), camera.cx - 40, camera.cx + 40, 0.5)
     s_cy = slider("cy (px)", float(camera.cy), camera.cy - 40, camera.cy + 40, 0.5)
-    out = widgets.Output()
+    chart = widgets.Image(format="png")
     sliders = (s_roll, s_tx, s_ty, s_f, s_cx, s_cy)
     start = [s.value for s in sliders]
     reset = widgets.Button(description="reset", tooltip="back to the starting guess")
@@ -187,7 +195,7 @@ def sky_chart(
         at_start = [s.value for s in sliders] == start
         R = _posture(R0, s_roll.value, s_tx.value, s_ty.value)
         cam = dataclasses.replace(camera, f=s_f.value, cx=s_cx.value, cy=s_cy.value)
-        png = _png(
+        chart.value = _png(
             draw_sky_chart(
                 detected,
                 directions,
@@ -203,9 +211,6 @@ def sky_chart(
                 else "",
             )
         )
-        with out:
-            out.clear_output(wait=True)
-            display(Image(data=png, format="png"))
 
     def on_reset(_button: Any = None) -> None:
         holding[0] = True
@@ -220,6 +225,6 @@ def sky_chart(
         s.observe(redraw, names="value")
     reset.on_click(on_reset)
     redraw()
-    box = widgets.VBox([widgets.HTML(f"<i>{TRY_THIS}</i>"), *sliders, reset, out])
+    box = widgets.VBox([widgets.HTML(f"<i>{TRY_THIS}</i>"), *sliders, reset, chart])
     box.add_class(MAIN_WIDGET_CLASS)
     return box
