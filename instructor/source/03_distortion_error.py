@@ -66,7 +66,7 @@ from labkit.calib import zhang
 from labkit.calib.dlt import calibrate_dlt, project_with_P
 from labkit.geometry import R_from_rvec, RigidTransform
 from labkit.models import BrownConrady, PinholeCamera
-from labkit.plots import label_image_axes
+from labkit.plots import label_image_axes, legend_not_needed
 from labkit.plots.calibration import plot_per_view_rms, plot_residuals
 from labkit.plots.distortion import (
     plot_crossval_map,
@@ -151,10 +151,13 @@ truth = PinholeCamera(
     distortion=BrownConrady(k1=-0.28, k2=0.09, p1=0.0011, p2=-0.0006),
     image_size=IMAGE_SIZE,
 )
-fig, axes = plt.subplots(1, 3, figsize=(10, 3.1), layout="constrained")
+fig, axes = plt.subplots(1, 3, figsize=(10, 3.3), layout="constrained")
 for ax, comp in zip(axes, ("radial", "tangential", "total"), strict=True):
-    plot_distortion_field(truth, ax, component=comp)
+    plot_distortion_field(truth, ax, component=comp, levels=5, step=56)
     ax.set_title(ax.get_title().replace(" of the distortion", ""))  # shorter: three panels
+for ax in axes[1:]:
+    ax.get_legend().remove()
+    legend_not_needed(ax, "the same markers as the first panel")
 plt.show()
 
 

@@ -7,7 +7,7 @@ from typing import Any
 
 from labkit.widgets import MAIN_WIDGET_CLASS
 
-__all__ = ["draw_distortion", "distortion_sliders", "largest_displacement"]
+__all__ = ["draw_distortion", "DistortionFigure", "distortion_sliders", "largest_displacement"]
 
 #: The one-line suggestion shown above the sliders.
 TRY_THIS = (
@@ -52,6 +52,91 @@ def draw_distortion(
     plot_distortion_field(cam, fig.add_subplot(1, 2, 1), step=48, levels=6)
     plot_distorted_grid(cam, fig.add_subplot(1, 2, 2), n_lines=11)
     return fig
+
+
+class DistortionFigure:
+    """The figure of :func:`draw_distortion`, kept and updated in place for the sliders.
+
+    Building a figure (axes, ticks, legend) costs more than drawing it; the widget builds it
+    once and each change only replaces the arrows, the contours and the grid lines.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> view = DistortionFigure()
+    >>> view.png(k1=-0.1, k2=0.0)[1:4]
+    b'PNG'
+    """
+
+    def __init__(
+        self,
+        *,
+        fx: float = 530.0,
+        fy: float = 530.0,
+        cx: float = 320.0,
+        cy: float = 240.0,
+        image_size: tuple[int, int] = (640, 480),
+    ) -> None:
+        from matplotlib.quiver import Quiver
+
+        self._intrinsics = (fx, fy, cx, cy)
+        self._size = image_size
+        self.figure = draw_distortion(fx=fx, fy=fy, cx=cx, cy=cy, image_size=image_size)
+        self._field, self._grid = self.figure.axes
+        self._quiver = next(c for c in self._field.collections if isinstance(c, Quiver))
+        self._contours: list[Any] = [
+            c for c in self._field.collections if type(c).__name__.endswith("ContourSet")
+        ]
+        self._lines = list(self._grid.lines)
+
+    def _camera(self, k: tuple[float, ...]) -> Any:
+        from labkit.models import BrownConrady, PinholeCamera
+
+        return PinholeCamera(*self._intrinsics, distortion=BrownConrady(*k), image_size=self._size)
+
+    def update(
+        self, k1: float = -0.28, k2: float = 0.09, p1: float = 0.0, p2: float = 0.0, k3: float = 0.0
+    ) -> None:
+        """Redraw the arrows, contours and bent grid for new coefficients."""
+        import numpy as np
+
+        from labkit.plots.distortion import distortion_displacement
+
+        cam = self._camera((k1, k2, p1, p2, k3))
+        _u, _v, du, dv = distortion_displacement(cam, step=48, image_size=self._size)
+        self._quiver.set_UVC(du, dv)
+        for c in self._contours:
+            c.remove()
+        self._contours = []
+        uf, vf, duf, dvf = distortion_displacement(cam, step=24, image_size=self._size)
+        mag = np.hypot(duf, dvf)
+        if np.ptp(mag) > 1e-9:
+            cs = self._field.contour(uf, vf, mag, levels=6, colors="tab:blue", linewidths=0.8)
+            for label in self._field.clabel(cs, fmt="%.2g", fontsize=9):
+                label.set_bbox(
+                    {"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 0.5}
+                )
+            self._contours.append(cs)
+        w, h = self._size
+        t = np.linspace(0.0, 1.0, 60)
+        n_lines = len(self._lines) // 2
+        k = 0
+        for s in np.linspace(0.0, 1.0, n_lines):  # the order of plot_distorted_grid
+            for q in (
+                np.column_stack([t * (w - 1), np.full_like(t, s * (h - 1))]),
+                np.column_stack([np.full_like(t, s * (w - 1)), t * (h - 1)]),
+            ):
+                qd = cam.pixels_from_normalized(
+                    cam.distortion.distort(cam.normalized_from_pixels(q))
+                )
+                self._lines[k].set_data(qd[:, 0], qd[:, 1])
+                k += 1
+
+    def png(self, **coefficients: float) -> bytes:
+        """Update to ``coefficients`` (``k1=...``) and return the figure as PNG bytes."""
+        self.update(**coefficients)
+        return _png(self.figure)
 
 
 def largest_displacement(
@@ -139,6 +224,7 @@ def distortion_sliders(
         "k3": slider("k3", k3, -0.3, 0.3, 0.01, ".2f"),
     }
     start = {n: s.value for n, s in sl.items()}
+    view = DistortionFigure()
     status = widgets.HTML()
     # The figure is an Image widget shown inside the Output once; updates replace its bytes
     # (as in zhang_views): capturing display() into the Output on every update made
@@ -153,7 +239,7 @@ def distortion_sliders(
         if holding[0]:
             return
         v = {n: s.value for n, s in sl.items()}
-        png = _png(draw_distortion(**v))
+        png = view.png(**v)
         corner, edge = largest_displacement(**v)
         status.value = (
             f"The lens moves the image corners by up to <b>{corner:.1f} px</b> and the middles "
