@@ -28,10 +28,6 @@ _FIGURES_NOT_FIXED: dict[str, str] = {
     "01": "6 of 6 figures: text below 9 pt (legend, annotations), titles and a y label missing",
     "02": "6 of 6 figures: text below 9 pt (view numbers, widget at 80 dpi), axis labels "
     "missing on the first plot, residual series without a legend",
-    "03": "8 of 8 figures: text below 9 pt (contour labels, widget at 80 dpi), images not "
-    "marked as images, the right panel without axis labels",
-    "04": "6 of 8 figures: star names and the sky chart below 9 pt, star and rectified images "
-    "without labels (not marked as images), refraction panel without a title",
     "05": "2 of 8 figures: the laser-plane widget renders at 72 dpi (text shown at 6.8-7.5 pt); "
     "the Fig. 8/11 legends shown at 8.5 pt (an 11 in wide figure shrunk to the output width)",
     "06": "4 of 5 figures: the widgets render at 72 dpi (every text shown at 6.8-7.5 pt)",

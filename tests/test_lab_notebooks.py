@@ -78,7 +78,7 @@ def test_student_notebook_runs_to_first_stub(path, tmp_path):
 #: Student notebooks whose Run All still stops at an unfinished exercise (issue 19): their
 #: cells that need an exercise are not guarded with ``labkit.ready(...)`` yet. Remove a lab
 #: here when its notebook runs to the end; the test is a strict xfail until then.
-_NOT_YET_RUN_ALL = {"01", "02", "03", "04"}
+_NOT_YET_RUN_ALL = {"01", "02"}
 
 
 def _errors(nb) -> list[str]:

@@ -52,7 +52,7 @@ def test_lab_in_browser(
 
 #: Student notebooks whose Run All still stops at an unfinished exercise (issue 19): remove
 #: a lab when its cells that need an exercise are guarded with ``labkit.ready``.
-_STUDENT_NOT_YET_RUN_ALL = {"01", "02", "03", "04"}
+_STUDENT_NOT_YET_RUN_ALL = {"01", "02"}
 _STUDENTS = sorted((Path(__file__).resolve().parents[2] / "labs").glob("[0-9][0-9]_*.ipynb"))
 
 
