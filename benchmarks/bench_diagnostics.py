@@ -126,11 +126,8 @@ def _widget(quick: bool) -> dict:
     import matplotlib
 
     matplotlib.use("Agg")
-    from labkit.widgets.distortion_sliders import _png, draw_distortion
+    from labkit.widgets.distortion_sliders import DistortionFigure
 
+    view = DistortionFigure()  # what the widget redraws on each slider step
     ks = iter(np.linspace(-0.4, 0.2, 100))
-    return {
-        "median_s": _median_time(
-            lambda: _png(draw_distortion(k1=float(next(ks)))), 3 if quick else 10
-        )
-    }
+    return {"median_s": _median_time(lambda: view.png(k1=float(next(ks))), 3 if quick else 10)}

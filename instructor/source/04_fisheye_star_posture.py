@@ -513,6 +513,8 @@ for ax, setting, scale in zip(axes, ("rotation only", "joint"), (10, 300), stric
         ax=ax,
         title=f"camera A, {setting}: {len(m.pixels)} stars, mean {res.mean_pixel_error:.2f} px",
     )
+    ax.set_xlim(-0.5, W - 0.5)  # the same image extent in both panels
+    ax.set_ylim(H - 0.5, -0.5)
     fig.colorbar(ax.collections[-1], ax=ax, shrink=0.7, label="residual (px)")
 
 # %% [markdown]

@@ -47,7 +47,9 @@ def draw_distortion(
     cam = PinholeCamera(
         fx, fy, cx, cy, distortion=BrownConrady(k1, k2, p1, p2, k3), image_size=image_size
     )
-    fig = Figure(figsize=(10, 3.9))
+    from labkit.plots import WIDGET_DPI
+
+    fig = Figure(figsize=(10, 3.9), dpi=WIDGET_DPI)
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.12, top=0.92, wspace=0.22)
     plot_distortion_field(cam, fig.add_subplot(1, 2, 1), step=48, levels=6)
     plot_distorted_grid(cam, fig.add_subplot(1, 2, 2), n_lines=11)
@@ -57,8 +59,9 @@ def draw_distortion(
 class DistortionFigure:
     """The figure of :func:`draw_distortion`, kept and updated in place for the sliders.
 
-    Building a figure (axes, ticks, legend) costs more than drawing it; the widget builds it
-    once and each change only replaces the arrows, the contours and the grid lines.
+    Building and drawing the axes, ticks, titles and legend costs more than the data: they
+    are drawn once, and each change only replaces and draws the arrows, the contours and the
+    grid lines over that background (matplotlib's blitting).
 
     Examples
     --------
@@ -78,6 +81,7 @@ class DistortionFigure:
         cy: float = 240.0,
         image_size: tuple[int, int] = (640, 480),
     ) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.quiver import Quiver
 
         self._intrinsics = (fx, fy, cx, cy)
@@ -89,6 +93,19 @@ class DistortionFigure:
             c for c in self._field.collections if type(c).__name__.endswith("ContourSet")
         ]
         self._lines = list(self._grid.lines)
+        self._legend = self._field.get_legend()
+        dynamic = [self._quiver, *self._contours, *self._lines]
+        dynamic += [t for c in self._contours for t in getattr(c, "labelTexts", [])]
+        for a in dynamic:
+            a.set_visible(False)
+        self._canvas = FigureCanvasAgg(self.figure)
+        self._canvas.draw()
+        self._background = self._canvas.copy_from_bbox(self.figure.bbox)
+        # the legend as drawn on the empty axes, pasted back over the arrows (drawing it
+        # again would take longer than everything else)
+        self._legend_patch = self._canvas.copy_from_bbox(self._legend.get_window_extent())
+        for a in dynamic:
+            a.set_visible(True)
 
     def _camera(self, k: tuple[float, ...]) -> Any:
         from labkit.models import BrownConrady, PinholeCamera
@@ -113,7 +130,7 @@ class DistortionFigure:
         mag = np.hypot(duf, dvf)
         if np.ptp(mag) > 1e-9:
             cs = self._field.contour(uf, vf, mag, levels=6, colors="tab:blue", linewidths=0.8)
-            for label in self._field.clabel(cs, fmt="%.2g", fontsize=9):
+            for label in self._field.clabel(cs, fmt="%.2g", fontsize=9, inline=False):
                 label.set_bbox(
                     {"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 0.5}
                 )
@@ -135,8 +152,24 @@ class DistortionFigure:
 
     def png(self, **coefficients: float) -> bytes:
         """Update to ``coefficients`` (``k1=...``) and return the figure as PNG bytes."""
+        import numpy as np
+        from PIL import Image
+
         self.update(**coefficients)
-        return _png(self.figure)
+        self._canvas.restore_region(self._background)
+        self._field.draw_artist(self._quiver)
+        for c in self._contours:
+            self._field.draw_artist(c)
+            for t in getattr(c, "labelTexts", []):
+                self._field.draw_artist(t)
+        self._canvas.restore_region(self._legend_patch)
+        for line in self._lines:
+            self._grid.draw_artist(line)
+        buf = io.BytesIO()
+        Image.fromarray(np.asarray(self._canvas.buffer_rgba())[..., :3]).save(
+            buf, format="png", compress_level=1
+        )
+        return buf.getvalue()
 
 
 def largest_displacement(
@@ -182,7 +215,7 @@ def _png(fig: Any) -> bytes:
     from labkit.plots import WIDGET_DPI
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=WIDGET_DPI)
+    fig.savefig(buf, format="png", dpi=WIDGET_DPI, pil_kwargs={"compress_level": 1})  # fast
     return buf.getvalue()
 
 

@@ -5,7 +5,7 @@ length and image centre; the chart redraws the predicted catalogue stars (red cr
 over the detected ones (green circles), and reports how far predictions are from their
 nearest detection. Students feel which parameter moves which stars: a rotation about the
 axis turns the whole sky, a tilt shifts it, a wrong focal length scales it radially -- the
-signature the seed paper saw.
+signature Mori et al. saw in their aurora cameras.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from labkit.widgets import MAIN_WIDGET_CLASS
 
-__all__ = ["draw_sky_chart", "sky_chart"]
+__all__ = ["draw_sky_chart", "SkyChartView", "sky_chart"]
 
 #: The one-line suggestion shown above the sliders.
 TRY_THIS = (
@@ -94,23 +94,133 @@ def draw_sky_chart(
     w, h = image_size
     ax.set_xlim(-0.5, w - 0.5)
     ax.set_ylim(h - 0.5, -0.5)
-    txt = "no visible catalogue star"
-    if np.any(ok) and det.shape[0]:
-        dist, _ = cKDTree(det).query(q[ok])
-        txt = (
-            f"{int(ok.sum())} catalogue stars (V <= {max_magnitude:g}),\nmedian distance to the "
-            f"nearest detection {np.median(dist):.2f} px"
-        )
-    ax.set_title(title_prefix + txt, fontsize=10)
+    ax.set_title(title_prefix + _title(cKDTree(det), q, ok, max_magnitude), fontsize=10)
     fig.subplots_adjust(left=0.13, right=0.98, top=0.86, bottom=0.09)  # tight_layout draws twice
     return fig
+
+
+def _title(tree: Any, q: np.ndarray, ok: np.ndarray, max_magnitude: float) -> str:
+    if not np.any(ok) or tree.n == 0:
+        return "no visible catalogue star"
+    dist, _ = tree.query(q[ok])
+    return (
+        f"{int(ok.sum())} catalogue stars (V <= {max_magnitude:g}),\nmedian distance to the "
+        f"nearest detection {np.median(dist):.2f} px"
+    )
+
+
+class SkyChartView:
+    """The chart of :func:`draw_sky_chart`, drawn once, then updated for each slider step.
+
+    The image, the detections, the axes and the legend do not change when the posture or the
+    lens does: they are rendered once, and an update only draws the predicted stars, their
+    names and the title over that background (matplotlib's blitting), which is several times
+    faster than drawing the whole figure again.
+
+    Parameters
+    ----------
+    detected, directions, vmag, R_cam_ref, camera, image_size, image, names, max_magnitude
+        As for :func:`draw_sky_chart` (the posture and camera to start from).
+
+    Examples
+    --------
+    >>> from labkit.models import Equisolid
+    >>> view = SkyChartView([[200.0, 200.0]], [[0, 0, 1.0]], [1.0], np.eye(3),
+    ...                     Equisolid(140.0, 199.5, 199.5), image_size=(400, 400))
+    >>> len(view.render(np.eye(3), Equisolid(150.0, 199.5, 199.5))) > 1000  # JPEG bytes
+    True
+    """
+
+    def __init__(
+        self,
+        detected: ArrayLike,
+        directions: ArrayLike,
+        vmag: ArrayLike,
+        R_cam_ref: ArrayLike,
+        camera: Any,
+        *,
+        image_size: tuple[int, int],
+        image: Any = None,
+        names: dict[int, str] | None = None,
+        max_magnitude: float = 4.5,
+    ) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from scipy.spatial import cKDTree
+
+        det = np.asarray(getattr(detected, "pixels", detected), dtype=np.float64).reshape(-1, 2)
+        v = np.asarray(getattr(directions, "enu", directions), dtype=np.float64).reshape(-1, 3)
+        sel = np.flatnonzero(np.asarray(vmag, dtype=np.float64).reshape(-1) <= max_magnitude)
+        self._v, self._size, self._max_mag = v[sel], image_size, max_magnitude
+        self._tree = cKDTree(det)
+        self.figure = draw_sky_chart(
+            det,
+            directions,
+            vmag,
+            R_cam_ref,
+            camera,
+            image_size=image_size,
+            image=image,
+            max_magnitude=max_magnitude,
+        )
+        self._ax = ax = self.figure.axes[0]
+        self._pred = next(ln for ln in ax.lines if ln.get_label() == "catalogue (predicted)")
+        where = {int(s): k for k, s in enumerate(sel)}
+        self._names = {
+            where[i]: ax.annotate(
+                text,
+                (0.0, 0.0),
+                xytext=(5, 5),
+                textcoords="offset points",
+                color="black",
+                fontsize=9,
+                bbox={"boxstyle": "round,pad=0.15", "fc": "#ffd84d", "ec": "none", "alpha": 0.85},
+            )
+            for i, text in (names or {}).items()
+            if i in where
+        }
+        self._dynamic = [self._pred, ax.title, *self._names.values()]
+        for a in self._dynamic:
+            a.set_visible(False)
+        ax.title.set_visible(True)  # an invisible title is placed far above the axes
+        ax.title.set_text("")  # an empty one is placed as usual and draws nothing
+        self._canvas = FigureCanvasAgg(self.figure)
+        self._canvas.draw()
+        self._background = self._canvas.copy_from_bbox(self.figure.bbox)
+
+    def render(self, R_cam_ref: ArrayLike, camera: Any, *, title_prefix: str = "") -> bytes:
+        """Redraw the predicted stars for a posture and a camera; return the chart as JPEG."""
+        from PIL import Image
+
+        from labkit.models import project_directions
+
+        q, ok = project_directions(
+            camera, self._v, R_cam_ref, image_size=self._size, min_altitude_deg=0.0
+        )
+        self._pred.set_data(q[:, 0], q[:, 1])
+        self._pred.set_visible(True)
+        for k, text in self._names.items():
+            shown = bool(np.all(np.isfinite(q[k])))
+            text.set_visible(shown)
+            if shown:
+                text.xy = (float(q[k, 0]), float(q[k, 1]))
+        self._ax.title.set_text(title_prefix + _title(self._tree, q, ok, self._max_mag))
+        self._ax.title.set_visible(True)
+        self._canvas.restore_region(self._background)
+        for a in self._dynamic:
+            if a.get_visible():
+                self._ax.draw_artist(a)
+        buf = io.BytesIO()  # JPEG: a sky photo encodes ~8x faster than as PNG, at 1/3 the size
+        Image.fromarray(np.asarray(self._canvas.buffer_rgba())[..., :3]).save(
+            buf, format="jpeg", quality=90
+        )
+        return buf.getvalue()
 
 
 def _png(fig: Any) -> bytes:
     from labkit.plots import WIDGET_DPI
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=WIDGET_DPI)
+    fig.savefig(buf, format="png", dpi=WIDGET_DPI, pil_kwargs={"compress_level": 1})  # fast
     return buf.getvalue()
 
 
@@ -146,7 +256,7 @@ def sky_chart(
     -------
     ipywidgets.VBox
         Carries the CSS class :data:`labkit.widgets.MAIN_WIDGET_CLASS`: a "try this" line,
-        six sliders, a reset button and an ``ipywidgets.Image`` holding the chart as a PNG.
+        six sliders, a reset button and an ``ipywidgets.Image`` holding the chart (a JPEG).
 
     Notes
     -----
@@ -183,7 +293,18 @@ def sky_chart(
     s_f = slider("f (px)", float(camera.f), 0.7 * camera.f, 1.3 * camera.f, 0.5)
     s_cx = slider("cx (px)", float(camera.cx), camera.cx - 40, camera.cx + 40, 0.5)
     s_cy = slider("cy (px)", float(camera.cy), camera.cy - 40, camera.cy + 40, 0.5)
-    chart = widgets.Image(format="png")
+    chart = widgets.Image(format="jpeg")
+    view = SkyChartView(
+        detected,
+        directions,
+        vmag,
+        R0,
+        camera,
+        image_size=image_size,
+        image=image,
+        names=names,
+        max_magnitude=max_magnitude,
+    )
     sliders = (s_roll, s_tx, s_ty, s_f, s_cx, s_cy)
     start = [s.value for s in sliders]
     reset = widgets.Button(description="reset", tooltip="back to the starting guess")
@@ -195,22 +316,8 @@ def sky_chart(
         at_start = [s.value for s in sliders] == start
         R = _posture(R0, s_roll.value, s_tx.value, s_ty.value)
         cam = dataclasses.replace(camera, f=s_f.value, cx=s_cx.value, cy=s_cy.value)
-        chart.value = _png(
-            draw_sky_chart(
-                detected,
-                directions,
-                vmag,
-                R,
-                cam,
-                image_size=image_size,
-                image=image,
-                names=names,
-                max_magnitude=max_magnitude,
-                title_prefix="starting guess (tentative lens, nominal posture)\n"
-                if at_start
-                else "",
-            )
-        )
+        prefix = "starting guess (tentative lens, nominal posture)\n" if at_start else ""
+        chart.value = view.render(R, cam, title_prefix=prefix)
 
     def on_reset(_button: Any = None) -> None:
         holding[0] = True
