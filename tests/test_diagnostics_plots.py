@@ -1,4 +1,4 @@
-"""Tests of lab 03's figures (labkit.plots.distortion) and widget (labkit.widgets.distortion_sliders)."""
+"""Tests of lab 03's figures (labkit.plots.distortion) and widget (widgets.distortion_sliders)."""
 
 from __future__ import annotations
 
@@ -67,13 +67,27 @@ def test_figures_draw():
     plt.close("all")
 
 
-def test_widget_has_the_main_class_five_sliders_and_redraws():
+def _walk(w):
+    yield w
+    for c in getattr(w, "children", ()):
+        yield from _walk(c)
+
+
+def test_widget_has_the_main_class_five_sliders_and_redraws(monkeypatch):
     pytest.importorskip("ipywidgets")
     import ipywidgets as widgets
 
     from labkit.widgets import MAIN_WIDGET_CLASS
-    from labkit.widgets.distortion_sliders import distortion_sliders
+    from labkit.widgets.distortion_sliders import DistortionFigure, distortion_sliders
 
+    drawn = []
+    real = DistortionFigure.png
+
+    def spy(self, **coefficients):
+        drawn.append(real(self, **coefficients))
+        return drawn[-1]
+
+    monkeypatch.setattr(DistortionFigure, "png", spy)
     box = distortion_sliders(k1=-0.2)
     assert MAIN_WIDGET_CLASS in box._dom_classes
     sliders = []
@@ -86,7 +100,14 @@ def test_widget_has_the_main_class_five_sliders_and_redraws():
 
     walk(box)
     assert [s.description for s in sliders] == ["k1", "k2", "k3", "p1", "p2"]
-    status = next(c for c in box.children if isinstance(c, widgets.HTML))
-    sliders[0].value = -0.4
-    assert "k1 -0.40" in status.value
-    assert any(isinstance(c, widgets.Output) for c in box.children)
+    try_this, status = (c for c in box.children if isinstance(c, widgets.HTML))
+    assert "Try this" in try_this.value
+    (out,) = (c for c in box.children if isinstance(c, widgets.Output))
+    assert len(out.outputs) == 1  # the Image widget, shown once; redraws replace its bytes
+    said = status.value
+    assert "corners" in said and len(drawn) == 1
+    sliders[0].value = -0.4  # more barrel: the corners move further, the figure changes
+    assert status.value != said and len(drawn) == 2 and drawn[1] != drawn[0]
+    (reset,) = [w for w in _walk(box) if isinstance(w, widgets.Button)]
+    reset.click()
+    assert sliders[0].value == -0.2 and status.value == said

@@ -286,17 +286,16 @@ def test_sky_chart_widget(monkeypatch):
     import ipywidgets as widgets
 
     from labkit.widgets import MAIN_WIDGET_CLASS
-    from labkit.widgets import sky_chart as module
-    from labkit.widgets.sky_chart import sky_chart
+    from labkit.widgets.sky_chart import SkyChartView, sky_chart
 
     calls = []
-    real = module.draw_sky_chart
+    real = SkyChartView.render
 
-    def spy(*args, **kwargs):
-        calls.append(args[4])  # the camera drawn
-        return real(*args, **kwargs)
+    def spy(self, R, camera, **kwargs):
+        calls.append((camera, kwargs.get("title_prefix", "")))  # the camera drawn
+        return real(self, R, camera, **kwargs)
 
-    monkeypatch.setattr(module, "draw_sky_chart", spy)
+    monkeypatch.setattr(SkyChartView, "render", spy)
 
     cam = _zenith_camera()
     v = enu_from_altaz([90.0, 60.0, 45.0, 30.0], [0.0, 10.0, 200.0, 300.0])
@@ -306,11 +305,16 @@ def test_sky_chart_widget(monkeypatch):
     )
     assert isinstance(box, widgets.VBox) and MAIN_WIDGET_CLASS in box._dom_classes
     sliders = [c for c in box.children if isinstance(c, widgets.FloatSlider)]
+    (reset,) = [c for c in box.children if isinstance(c, widgets.Button)]
     chart = box.children[-1]
     # an Image widget, not an Output: nothing flows back to the kernel (see sky_chart's Notes)
     assert len(sliders) == 6 and isinstance(chart, widgets.Image)
-    assert len(calls) == 1 and chart.value[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(calls) == 1 and chart.value[:2] == b"\xff\xd8"  # a JPEG
+    assert calls[0][1].startswith("starting guess")  # the first chart says what it shows
     first = chart.value
     sliders[3].value = 150.0  # focal length: the chart redraws with the new lens
-    assert len(calls) == 2 and calls[-1].f == 150.0 and calls[-1].cx == cam.cx
-    assert chart.value != first
+    assert len(calls) == 2 and calls[-1][0].f == 150.0 and calls[-1][0].cx == cam.cx
+    assert calls[-1][1] == "" and chart.value != first
+    reset.click()  # back to the starting guess, drawn once
+    assert len(calls) == 3 and calls[-1][0].f == cam.f and sliders[3].value == cam.f
+    assert calls[-1][1].startswith("starting guess")
