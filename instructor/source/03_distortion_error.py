@@ -845,7 +845,8 @@ print(cmp_real.table())
 # Move the sliders: the left panel is the complete distortion field, the right one a grid of
 # straight lines as the lens bends it. Try $k_1 = -0.3$ alone (barrel), then add $k_2$; make $k_3$
 # large and see the field change sign at the edge (an over-fitted $k_3$ does that outside the area
-# the boards covered); the $p$ terms shift the centre of the pattern.
+# the boards covered); the $p$ terms shift the centre of the pattern. The line under the sliders
+# says how far the lens moves the image corners; *reset* goes back to the start.
 
 # %%
 from labkit.widgets.distortion_sliders import distortion_sliders

@@ -786,7 +786,10 @@ plt.show()
 # The catalogue (red crosses) projected through an adjustable posture and lens over the
 # detected stars (green circles). Start from the tentative intrinsics and the nominal posture;
 # turn the camera about its axis first (the whole sky turns), then tilt it, then change $f$ and
-# watch stars near the edge move radially — the signature of a wrong focal length.
+# watch stars near the edge move radially — the signature of a wrong focal length. The chart's
+# title gives the median distance from each predicted star to the nearest detection: about
+# 16 px for the starting guess, well under a pixel when posture and lens are right. *reset*
+# goes back to the starting guess.
 
 # %%
 from labkit.widgets.sky_chart import sky_chart

@@ -22,8 +22,8 @@ __all__ = ["draw_sky_chart", "SkyChartView", "sky_chart"]
 
 #: The one-line suggestion shown above the sliders.
 TRY_THIS = (
-    "Try this: turn the roll until the red crosses fall on the green circles, then the tilts; "
-    "then change f and watch the stars near the edge move along the radius."
+    "Try this: turn the roll (about the optical axis) until the red crosses fall on the green "
+    "circles, then the tilts; then change f and watch the stars near the edge move radially."
 )
 
 
@@ -272,8 +272,8 @@ def sky_chart(
     import ipywidgets as widgets
 
     R0 = np.asarray(R_cam_ref, dtype=np.float64)
-    style = {"description_width": "12em"}
-    layout = widgets.Layout(width="36em")
+    style = {"description_width": "7em"}
+    layout = widgets.Layout(width="32em")
 
     def slider(desc: str, value: float, lo: float, hi: float, step: float) -> Any:
         return widgets.FloatSlider(
@@ -287,13 +287,13 @@ def sky_chart(
             continuous_update=False,
         )
 
-    s_roll = slider("roll about the axis (deg)", 0.0, -180.0, 180.0, 0.5)
+    s_roll = slider("roll (deg)", 0.0, -180.0, 180.0, 0.5)  # about the optical axis
     s_tx = slider("tilt x (deg)", 0.0, -10.0, 10.0, 0.1)
     s_ty = slider("tilt y (deg)", 0.0, -10.0, 10.0, 0.1)
     s_f = slider("f (px)", float(camera.f), 0.7 * camera.f, 1.3 * camera.f, 0.5)
     s_cx = slider("cx (px)", float(camera.cx), camera.cx - 40, camera.cx + 40, 0.5)
     s_cy = slider("cy (px)", float(camera.cy), camera.cy - 40, camera.cy + 40, 0.5)
-    chart = widgets.Image(format="jpeg")
+    chart = widgets.Image(format="jpeg", layout=widgets.Layout(max_width="640px"))
     view = SkyChartView(
         detected,
         directions,
