@@ -188,3 +188,44 @@ def test_report_lists_pairs_side_by_side_and_escapes_what_students_wrote(tmp_pat
     assert len(rows) == 1 and rows[0]["exercise"] == "star_residuals"
     assert float(rows[0]["score"]) >= 0.9
     assert (tmp_path / "similarity-sources.json").is_file()
+
+
+def test_links_fifos_and_devices_are_never_read(tmp_path):
+    """A FIFO opened for reading would block the batch; a link could read another's work."""
+    import os
+    from pathlib import Path
+
+    from labkit.grading.similarity import notebook_cell_sources
+
+    real = tmp_path / "real.ipynb"
+    real.write_text('{"cells": [{"cell_type": "code", "source": "x = 1"}]}')
+    assert notebook_cell_sources(real) == ["x = 1"]
+    (tmp_path / "link.ipynb").symlink_to(real)
+    assert notebook_cell_sources(tmp_path / "link.ipynb") == []
+    os.mkfifo(tmp_path / "fifo.ipynb")
+    assert notebook_cell_sources(tmp_path / "fifo.ipynb") == []  # returns at once, no writer
+    assert notebook_cell_sources(Path("/dev/zero")) == []
+
+
+def test_giant_notebooks_are_not_compared(tmp_path):
+    """Tokenising a notebook of millions of statements would stall the batch in the judge."""
+    import json
+
+    from labkit.exercises import get_lab
+    from labkit.grading.similarity import MAX_CODE_CHARS, collect_sources
+
+    def nb(src: str) -> str:
+        return json.dumps({"cells": [{"cell_type": "code", "source": src}]})
+
+    (tmp_path / "a.ipynb").write_text(nb("def to_homogeneous_points(p):\n    return p\n"))
+    (tmp_path / "b.ipynb").write_text(nb("x = 1\n" * (MAX_CODE_CHARS // 6 + 1)))
+    items = [("a", tmp_path / "a.ipynb"), ("b", tmp_path / "b.ipynb")]
+    assert list(collect_sources(items, get_lab("00"))) == ["a"]
+
+
+def test_code_too_deep_to_fingerprint_is_skipped():
+    from labkit.grading.similarity import find_matches
+
+    honest = "def f(x):\n    y = x + 1\n    z = y * 2\n    return z - x\n"
+    deep = "def f(x):\n    return " + "(" * 5000 + "x" + ")" * 5000 + "\n"
+    assert find_matches("f", {"a": honest, "b": deep}, None) == []
