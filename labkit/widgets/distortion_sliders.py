@@ -197,16 +197,15 @@ def largest_displacement(
 
     from labkit.models import BrownConrady, PinholeCamera
 
-    cam = PinholeCamera(
-        fx, fy, cx, cy, distortion=BrownConrady(k1, k2, p1, p2, k3), image_size=image_size
-    )
+    lens = BrownConrady(k1, k2, p1, p2, k3)
+    cam = PinholeCamera(fx, fy, cx, cy, distortion=lens, image_size=image_size)
     w, h = image_size[0] - 1.0, image_size[1] - 1.0
     corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]])
     edges = np.array([[w / 2, 0.0], [w / 2, h], [0.0, h / 2], [w, h / 2]])
     out = []
     for q in (corners, edges):
         x = cam.normalized_from_pixels(q)
-        moved = cam.pixels_from_normalized(cam.distortion.distort(x)) - q
+        moved = cam.pixels_from_normalized(lens.distort(x)) - q
         out.append(float(np.max(np.linalg.norm(moved, axis=1))))
     return out[0], out[1]
 
