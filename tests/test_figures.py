@@ -24,12 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MASTERS = sorted((ROOT / "instructor" / "source").glob("[0-9][0-9]_*.py"))
 
 #: lab -> what is wrong today (per-lab work of issues 14 and 19).
-_FIGURES_NOT_FIXED: dict[str, str] = {
-    "03": "8 of 8 figures: text below 9 pt (contour labels, widget at 80 dpi), images not "
-    "marked as images, the right panel without axis labels",
-    "04": "6 of 8 figures: star names and the sky chart below 9 pt, star and rectified images "
-    "without labels (not marked as images), refraction panel without a title",
-}
+_FIGURES_NOT_FIXED: dict[str, str] = {}  # every lab's figures pass the audit
 
 _START = (
     "from labkit.plots.audit import start_recording as __labkit_start\n"
