@@ -115,3 +115,42 @@ def test_a_changed_notebook_gets_other_hidden_cases():
     one = scoring.plan_exercises(_lab(), a)[0].hidden_cases
     two = scoring.plan_exercises(_lab(), scoring.submission_seed(5, "alice", "ab" * 32))[0]
     assert not np.allclose([c.args[0] for c in one], [c.args[0] for c in two.hidden_cases])
+
+
+def test_unscored_cases_are_reported_but_never_counted():
+    """A case added after a cohort handed in (scored=False) must not change its grades."""
+    ex = Exercise(
+        name="double",
+        title="Double it",
+        points=2.0,
+        reference=lambda a: 2 * a,
+        public_cases=lambda: [
+            Case(args=(1.5,), label="one and a half"),
+            Case(args=(2.5,), label="added later", scored=False),
+        ],
+        hidden_cases=lambda rng: [Case(args=(float(rng.uniform()),)) for _ in range(2)],
+    )
+    (pe,) = scoring.plan_exercises(Lab(number="99", name="t", title="t", exercises=(ex,)), 7)
+    right = _right(pe, False)
+    wrong_on_added = [right[0], {"ok": True, "value": wire.encode(4.0)}]
+    res = scoring.score_exercise(
+        pe,
+        _reply(wrong_on_added),
+        _reply(_right(pe, True)),
+        static_hits=[],
+        refused=[],
+        fallback="not graded",
+    )
+    assert res.points == 2.0 and res.status == "passed"
+    assert "1/1 public" in res.message and "1 unscored check(s) failed" in res.message
+    assert [c.passed for c in res.cases] == [True, False, True, True]  # still reported
+    wrong_on_scored = [{"ok": True, "value": wire.encode(0.0)}, right[1]]
+    res = scoring.score_exercise(
+        pe,
+        _reply(wrong_on_scored),
+        _reply(_right(pe, True)),
+        static_hits=[],
+        refused=[],
+        fallback="not graded",
+    )
+    assert res.points == round(2.0 * 2 / 3, 4) and res.status == "partial"

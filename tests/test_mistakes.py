@@ -83,6 +83,8 @@ def test_catalogued_mistake_loses_points_on_hidden_cases_and_is_named(item):
     if not mistake.loses_points:
         assert failed == 0, f"an equivalent answer fails hidden cases: {told}"
         return
+    if not mistake.costs_points:  # named by an unscored check case; hidden cases may pass
+        return
     if not mistake.public:
         assert failed, f"{mistake.name!r} is said to be caught by hidden cases; none fails"
     if failed:
@@ -223,7 +225,7 @@ def test_catalogued_mistakes_lose_points_in_labkit_grade(number, tmp_path):
                         f"{ex.name}/{m.name}: an equivalent answer lost points:\n{text}"
                     )
                 continue
-            if er.points >= er.max_points:
+            if m.costs_points and er.points >= er.max_points:
                 problems.append(f"{ex.name}/{m.name}: full marks in labkit grade:\n{text}")
                 continue
             missing = catalogue.named_in(text, m.names)

@@ -376,8 +376,9 @@ def score_exercise(
         return res
     cases = [(c, e, True) for c, e in zip(pe.public_cases, pe.public_expected, strict=True)]
     cases += [(c, e, False) for c, e in zip(pe.hidden_cases, pe.hidden_expected, strict=True)]
-    n_pass, kinds = 0, []
+    n_pass, n_scored, unscored_failed, pub_ok, kinds = 0, 0, 0, 0, []
     kind: str | None
+    n_pub = sum(c.scored for c in pe.public_cases)
     for (case, expected, is_public), r in zip(cases, all_results, strict=True):
         # a hidden case is named by its category only ("a board tilted 70°"), never its values
         label = case.label or "public case" if is_public else case.category or "hidden case"
@@ -387,7 +388,12 @@ def score_exercise(
             out, kind = _case_outcome(pe, r, case, expected, is_public)
         if kind:
             kinds.append(kind)
-        n_pass += out.passed
+        if case.scored:
+            n_scored += 1
+            n_pass += out.passed
+            pub_ok += bool(is_public and out.passed)
+        else:
+            unscored_failed += not out.passed
         if is_public or out.passed:
             msg = out.message
         elif out.diagnosis:  # value-free: what the student probably did (labkit.labformat)
@@ -397,11 +403,10 @@ def score_exercise(
         else:
             msg = out.message  # already a fixed category ("raised ValueError", ...)
         res.cases.append(CaseResult(label, is_public, bool(out.passed), msg))
-    n = len(cases)
+    n = n_scored  # cases with scored=False are reported, never counted (fixed points)
     res.points = round(float(ex.points) * n_pass / n, 4) if n else 0.0
-    pub_ok = sum(c.passed for c in res.cases if c.public)
     hid_ok = n_pass - pub_ok
-    if n_pass < n and ex.hints:  # the same first hint as labkit.check shows
+    if (n_pass < n or unscored_failed) and ex.hints:  # the same first hint as labkit.check shows
         res.hint = ex.hints[0]
     if kinds and all(k == "stub" for k in kinds) and n_pass == 0:
         res.status = "not implemented"
@@ -412,6 +417,8 @@ def score_exercise(
         if n_hid:
             parts.append(f"{hid_ok}/{n_hid} hidden")
         res.message = f"{res.points:g}/{ex.points:g} points: " + ", ".join(parts) + " cases passed."
+        if unscored_failed:
+            res.message += f" {unscored_failed} unscored check(s) failed (no points; see below)."
     return res
 
 

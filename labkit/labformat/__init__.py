@@ -74,6 +74,10 @@ class Case:
     requires : tuple of str
         Concepts the case tests ("normalisation"): some catalogued :class:`Mistake` that
         ``lacks`` each of them must fail this case (``tests/test_mistakes.py`` checks it).
+    scored : bool
+        False for a case added after a cohort handed in: ``labkit.check`` runs it and the
+        feedback names its failure, but it counts for no points, so that submissions made
+        against the earlier lab grade exactly as before (the points of labs 00-04 are fixed).
 
     Examples
     --------
@@ -89,6 +93,7 @@ class Case:
     label: str = ""
     category: str = ""
     requires: tuple[str, ...] = ()
+    scored: bool = True
 
     def __post_init__(self) -> None:
         if isinstance(self.requires, str):
@@ -123,6 +128,9 @@ class Mistake:
         The public cases catch it (default). False: only hidden cases can; say why in ``note``.
     note : str, keyword-only
         For the catalogue's reader (why it is a typical mistake, why only hidden cases catch it).
+    costs_points : bool, keyword-only
+        False when only cases with ``scored=False`` catch it: the check fails and names it,
+        the grade does not change (cases added after a cohort handed in cost no points).
 
     Raises
     ------
@@ -148,6 +156,7 @@ class Mistake:
     explain: str = field(default="", kw_only=True)
     public: bool = field(default=True, kw_only=True)
     note: str = field(default="", kw_only=True)
+    costs_points: bool = field(default=True, kw_only=True)
 
     def __post_init__(self) -> None:
         if not self.name:

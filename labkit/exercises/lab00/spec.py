@@ -107,6 +107,7 @@ def _to_h_public() -> Sequence[Case]:
         Case(
             args=([[2, 3], [5, 7]],),
             label="a Python list of ints, [[2, 3], [5, 7]] (the example in the text)",
+            scored=False,  # added after the 2026 hand-in: checked, named, no points
             requires=("list input",),
         ),
     )
@@ -138,11 +139,13 @@ def _from_h_public() -> Sequence[Case]:
         Case(
             args=(np.array([[3.0, 5.0, 2.0], [1.0, 2.0, 3.0], [7.0, -1.0, -4.0]]),),
             label="3 pixels whose coordinates are not whole numbers (1.5, 1/3, -1.75, ...)",
+            scored=False,  # added after the 2026 hand-in: checked, named, no points
             requires=("true division",),
         ),
         Case(
             args=([[4, 6, 2], [1, 3, -2], [7, 2, 3]],),
             label="a Python list of ints, [[4, 6, 2], [1, 3, -2], [7, 2, 3]]",
+            scored=False,  # added after the 2026 hand-in: checked, named, no points
             requires=("list input", "true division"),
         ),
     )
@@ -279,7 +282,8 @@ LAB = Lab(
                     names=("python list", "np.asarray"),
                     lacks=("list input",),
                     note="`p.shape` on a list raises AttributeError; the text says the input "
-                    "may be a list.",
+                    "may be a list. Only the unscored list case catches it: no points.",
+                    costs_points=False,
                 ),
                 Mistake(
                     "int_output", m.to_homogeneous_points__int_output, names=("whole numbers",)
@@ -350,7 +354,9 @@ LAB = Lab(
                     m.from_homogeneous_points__int_buffer,
                     names=("whole numbers", "zeros_like"),
                     lacks=("list input",),
-                    note="Only an integer input makes the buffer integer: the list case.",
+                    note="Only an integer input makes the buffer integer: the list case, "
+                    "which is unscored (added after the 2026 hand-in): no points.",
+                    costs_points=False,
                 ),
                 Mistake(
                     "no_asarray",
@@ -358,7 +364,8 @@ LAB = Lab(
                     names=("python list", "np.asarray"),
                     lacks=("list input",),
                     note="`ph[:, :-1]` on a list raises TypeError; the text says the input "
-                    "may be a list.",
+                    "may be a list. Only the unscored list case catches it: no points.",
+                    costs_points=False,
                 ),
             ),
         ),

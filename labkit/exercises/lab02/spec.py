@@ -142,7 +142,9 @@ def _compare_homography(got, expected, case: Case) -> Outcome:
             )
         )
     )
-    if moved > _H_TRANSFER_TOL_PX:
+    # Only unscored cases (added after the 2026 hand-in) hold the H to this: the 2026
+    # grades accepted any H that fits the corners, and those grades must not change.
+    if not case.scored and moved > _H_TRANSFER_TOL_PX:
         return Outcome(
             False,
             f"your H fits the corners ({err_got:.3g} px RMS, the reference {err_ref:.3g} px) "
@@ -169,7 +171,6 @@ def _h_cases(rng: np.random.Generator, noise: float) -> Case:
     return Case(
         args=(board[:, :2].copy(), views[0]),
         category=f"a 7x5 board, {noise:g} px noise",
-        requires=("normalisation",) if noise else (),
     )
 
 
@@ -179,10 +180,12 @@ def _h_public() -> Sequence[Case]:
     b = _h_cases(rng, 0.5)
     return (
         Case(a.args, label="7x5 board corners, no noise"),
+        Case(b.args, label="7x5 board corners, 0.5 px noise"),
         Case(
             b.args,
-            label="7x5 board corners, 0.5 px noise (needs the normalisation)",
+            label="the same noisy corners: is it the normalised DLT's H? (a check, no points)",
             requires=("normalisation",),
+            scored=False,  # added after the 2026 hand-in: checked, named, no points
         ),
     )
 
@@ -380,6 +383,10 @@ LAB = Lab(
                     explain="This is what the DLT gives without Hartley normalisation: with "
                     "noise its H differs from the normalised DLT's. Normalise both point sets "
                     "first, then H = inv(Td) @ Hn @ Ts.",
+                    note="It fits the corners within 0.05 % of the reference's error, so the "
+                    "2026 cases (which fix this year's grades) accept it; the unscored case "
+                    "names it.",
+                    costs_points=False,
                 ),
                 Mistake(
                     "denormalised_backwards",
