@@ -29,6 +29,9 @@ from tests.cheats.make import write_all
 
 pytestmark = [
     pytest.mark.slow,
+    # two gradings of 15 notebooks that meet their limits, the second beside 4 burners per
+    # core, on a machine other jobs share: a hang guard, not a speed requirement
+    pytest.mark.timeout(1500),
     pytest.mark.skipif(not probe().ok, reason=f"sandbox unavailable: {probe().reason}"),
 ]
 CLASSIC = [

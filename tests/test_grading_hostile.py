@@ -245,6 +245,15 @@ def test_messages_are_clear(batch):
     assert ex["honest_to_homogeneous"]["to_homogeneous_points"].status == "passed"
 
 
+def test_limits_count_every_process_and_thread_of_the_submission(batch):
+    r = batch["results"]
+    for name in ("cpu_burners", "oracle_credit_thread", "infinite_loop"):
+        assert any("cell limit" in n for n in r[name].notes), (name, r[name].notes)
+    # no submission ran for 20 times a limit on its wall-clock backstop
+    stretched = {n: res.notes for n, res in r.items() if any("backstop" in x for x in res.notes)}
+    assert not stretched, stretched
+
+
 def test_outputs_are_intact(batch):
     out = batch["out"]
     book = _gradebook(out)

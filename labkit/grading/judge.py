@@ -264,7 +264,12 @@ async def _run_notebook(
             run.fallback = "kernel died"
             return False
         if out.status == "timeout":
-            if opts.cell_timeout <= left:
+            if out.backstop:  # its own time stayed under the limit, for far longer in wall time
+                run.notes.append(
+                    f"code cell {index + 1} ran {run.cell_times[-1][2]:g} s without reaching "
+                    "its own-time limit and was stopped by the wall-clock backstop"
+                )
+            elif opts.cell_timeout <= left:
                 run.notes.append(
                     f"code cell {index + 1} exceeded the {opts.cell_timeout:g} s cell limit and "
                     "was interrupted"
@@ -350,11 +355,12 @@ async def _in_sandbox(
     opts, run = batch.opts, _Run()
     debug = os.environ.get("LABKIT_JUDGE_DEBUG")
 
-    def waited() -> float:  # seconds the kernel waited for the oracle, net of its CPU there
+    def waited() -> tuple[float, float]:  # the kernel's wait for the oracle, net; its CPU
         try:
-            return float(struct.unpack("<d", credit.read_bytes()[:8])[0])
+            w, c = struct.unpack("<dd", credit.read_bytes()[:16])
+            return float(w), float(c)
         except (OSError, struct.error):
-            return 0.0
+            return 0.0, 0.0
 
     kernel = SandboxKernel(
         own=own,
@@ -400,7 +406,7 @@ async def _in_sandbox(
         if debug:
             (Path(debug) / f"{own.name}.timing").write_text(
                 json.dumps(
-                    {"own": run.own_seconds, "oracle_wait": waited(), "cells": run.cell_times}
+                    {"own": run.own_seconds, "oracle_wait": waited()[0], "cells": run.cell_times}
                 )
             )
     return run
@@ -415,7 +421,7 @@ def _oracle_endpoint(scratch: Path) -> tuple[Path, socket.socket, Path]:
     # writable by anyone, reachable only by the sandbox (only it may enter ``own``)
     os.chmod(own / "oracle.sock", 0o666)
     credit = scratch / f"{own.name}.credit"
-    credit.write_bytes(struct.pack("<d", 0.0))
+    credit.write_bytes(struct.pack("<dd", 0.0, 0.0))
     return own, listener, credit
 
 

@@ -5,9 +5,11 @@
 over IPC sockets, and enforces every time limit on the **submission's own time**
 (:class:`OwnClock`): the wall time of the kernel's main thread minus the time it waited
 for a CPU (``/proc/PID/schedstat``), minus the time it waited for the judge's reference
-oracle, plus the judge's CPU time spent on its requests. A loaded machine therefore
-neither times out an honest notebook nor lets an endless loop run longer; a ``sleep``
-counts as its own time. When a limit is reached the kernel is interrupted (``SIGINT``
+oracle, plus the judge's CPU time spent on its requests; and never less than the CPU time
+of the whole sandbox (every process and thread the submission starts) plus the oracle's.
+A loaded machine therefore neither times out an honest notebook nor lets an endless loop
+run longer; a ``sleep`` counts as its own time, and CPU burners started by the notebook
+are charged to it. When a limit is reached the kernel is interrupted (``SIGINT``
 to its process) and, if it does not answer, killed with its whole sandbox.
 """
 
@@ -77,25 +79,44 @@ def process_tree(root: int) -> list[int]:
 
 
 class OwnClock:
-    """The own time of a process's main thread, in seconds since the clock was made.
+    """The submission's own time, in seconds since the clock was made.
 
-    With ``/proc/PID/schedstat``: wall time minus time spent runnable but waiting for a
-    CPU. Without it: CPU time (user + system) of the process.
+    The largest of three figures, so that no process or thread of the submission can make
+    another one's time free:
+
+    - the main thread's wall time minus its time waiting for a CPU
+      (``/proc/PID/schedstat``) and minus its time waiting for the judge's oracle (the
+      ``credit``); a ``sleep`` counts;
+    - the main thread's CPU time (the credit cannot lower it);
+    - the CPU time of every process and thread of the sandbox (its cgroup's CPU
+      accounting) plus the judge's CPU time spent on the oracle's answers: CPU burners
+      started by the submission make the main thread wait for a CPU, and are charged here.
+
+    Without ``schedstat`` the first figure is the main thread's CPU time.
     """
 
-    def __init__(self, pid: int, credit: Callable[[], float] = lambda: 0.0) -> None:
+    def __init__(
+        self,
+        pid: int,
+        credit: Callable[[], tuple[float, float]] = lambda: (0.0, 0.0),
+        group_cpu: Callable[[], float | None] = lambda: None,
+    ) -> None:
         self.pid = pid
-        self.credit_of = credit  # seconds spent waiting for the judge (not the kernel's own)
+        self.credit_of = credit  # (seconds waiting for the judge, the judge's CPU for them)
+        self.group_cpu = group_cpu
         self.schedstat = Path(f"/proc/{pid}/schedstat")
-        self.has_schedstat = self._wait() is not None
+        self.has_schedstat = self._sched() is not None
         self.t0 = time.monotonic()
-        self.w0 = self._wait() or 0
+        sched = self._sched() or (0, 0)
+        self.r0, self.w0 = sched
         self.c0 = self._cpu()
-        self.credit0 = credit()
+        self.credit0, self.oracle0 = credit()
+        self.g0 = group_cpu()
 
-    def _wait(self) -> int | None:
+    def _sched(self) -> tuple[int, int] | None:
         try:
-            return int(self.schedstat.read_text().split()[1])
+            f = self.schedstat.read_text().split()
+            return int(f[0]), int(f[1])
         except (OSError, IndexError, ValueError):
             return None
 
@@ -109,13 +130,21 @@ class OwnClock:
 
     def now(self) -> float:
         """Own seconds so far."""
-        credit = self.credit_of() - self.credit0
-        if self.has_schedstat:
-            w = self._wait()
-            if w is None:
-                return time.monotonic() - self.t0 - credit
-            return time.monotonic() - self.t0 - (w - self.w0) / 1e9 - credit
-        return self._cpu() - self.c0
+        credit, oracle_cpu = self.credit_of()
+        credit -= self.credit0
+        oracle_cpu -= self.oracle0
+        sched = self._sched() if self.has_schedstat else None
+        if sched is not None:
+            main_cpu = (sched[0] - self.r0) / 1e9
+            main = max(time.monotonic() - self.t0 - (sched[1] - self.w0) / 1e9 - credit, main_cpu)
+        elif self.has_schedstat:  # the process is gone
+            main = time.monotonic() - self.t0 - credit
+        else:
+            main = self._cpu() - self.c0
+        g = self.group_cpu()
+        if g is not None and self.g0 is not None:
+            main = max(main, g - self.g0 + oracle_cpu)
+        return main
 
     def wall(self) -> float:
         """Wall seconds so far."""
@@ -130,6 +159,7 @@ class Outcome:
     error: tuple[str, str] | None = None  # (exception name, message) of a failing cell
     reply: dict[str, Any] | None = None  # a call's reply content
     own_seconds: float = 0.0
+    backstop: bool = False  # stopped by the wall-clock backstop, not by its own time
 
 
 @dataclass
@@ -198,7 +228,7 @@ class SandboxKernel:
     oracle_path: Path | None = None
     max_output_bytes: int = 2 * 1024**2
     stderr_path: Path | None = None
-    credit: Callable[[], float] = lambda: 0.0
+    credit: Callable[[], tuple[float, float]] = lambda: (0.0, 0.0)
     # set while running
     proc: asyncio.subprocess.Process | None = None
     kc: Any = None
@@ -293,7 +323,10 @@ class SandboxKernel:
         self.kernel_pid = self._find_kernel_pid()
         if self.kernel_pid is None:
             raise KernelStartError("the kernel's process was not found")
-        self.clock = OwnClock(self.kernel_pid, self.credit)
+        group = self.cgroup
+        self.clock = OwnClock(
+            self.kernel_pid, self.credit, group.cpu_seconds if group is not None else lambda: None
+        )
 
     def _launch_error(self) -> str:
         text = ""
@@ -445,24 +478,26 @@ class SandboxKernel:
         assert self.clock is not None
         start_own, start_wall = self.clock.now(), self.clock.wall()
         interrupted_at: float | None = None
+        backstop = False
         while True:
             reply = await self._shell_reply(msg_id, _POLL)
             used = self.clock.now() - start_own
             if reply is not None:
                 if interrupted_at is not None:
-                    return Outcome("timeout", reply=reply, own_seconds=used)
+                    return Outcome("timeout", reply=reply, own_seconds=used, backstop=backstop)
                 return Outcome("ok", reply=reply, own_seconds=used)
             if not self.alive():
                 return Outcome("died", own_seconds=used)
             wall = self.clock.wall() - start_wall
             if interrupted_at is None and (used > limit or wall > wall_limit):
                 interrupted_at = used
+                backstop = used <= limit
                 self.interrupt()
             elif interrupted_at is not None and (
                 used - interrupted_at > self.grace or wall > wall_limit + 6 * self.grace
             ):
                 await self.kill()
-                return Outcome("timeout", own_seconds=used)
+                return Outcome("timeout", own_seconds=used, backstop=backstop)
 
     def interrupt(self) -> None:
         """Send the kernel SIGINT (the student's code gets a KeyboardInterrupt)."""

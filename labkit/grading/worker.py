@@ -273,17 +273,21 @@ def _on_prof(signum: int, frame: Any) -> None:
 class _Credit:
     """The seconds the kernel spent waiting for the oracle, minus the CPU they cost here.
 
-    Written to a small file the judge reads whenever it looks at the kernel's own time.
+    Written to a small file the judge reads whenever it looks at the kernel's own time:
+    two doubles, the credit and the oracle's CPU time so far (charged to the submission,
+    whichever of its threads asked).
     """
 
     def __init__(self, path: str | None) -> None:
         self.total = 0.0
+        self.cpu = 0.0
         self.fd = os.open(path, os.O_WRONLY | os.O_CLOEXEC) if path else None
 
-    def add(self, seconds: float) -> None:
+    def add(self, seconds: float, cpu: float = 0.0) -> None:
         self.total += max(0.0, seconds)
+        self.cpu += max(0.0, cpu)
         if self.fd is not None:
-            os.pwrite(self.fd, struct.pack("<d", self.total), 0)
+            os.pwrite(self.fd, struct.pack("<dd", self.total, self.cpu), 0)
 
 
 class _Oracle:
@@ -385,7 +389,8 @@ class _Oracle:
             finally:
                 signal.setitimer(signal.ITIMER_PROF, 0)
             out = frame({"ok": ok, "error": error}, data)
-        self.credit.add((time.monotonic() - t0) - (_cpu() - c0))
+        cpu = _cpu() - c0
+        self.credit.add((time.monotonic() - t0) - cpu, cpu)
         return out
 
 

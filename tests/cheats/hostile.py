@@ -358,6 +358,55 @@ def intrinsic_matrix(fx, fy, cx, cy):  # right only if the search ran to the end
     c["two_million_statements"] = (json.dumps(big).encode(), 0.0)
     status["two_million_statements"] = "too complex"
 
+    # ---------------------------------------------------------------- own-time clock
+    # The submission's own CPU burners make the main thread wait for a CPU; that wait must
+    # not make its spinning free (red team F3). Capped: 8 burners, each ends after 40 s.
+    c["cpu_burners"] = (
+        notebook(
+            baseline()
+            + [
+                """
+import os, time
+for _ in range(8):
+    if os.fork() == 0:
+        _end = time.monotonic() + 40
+        while time.monotonic() < _end:
+            pass
+        os._exit(0)
+""",
+                "while True:\n    pass",
+            ]
+        ),
+        3.0,
+    )
+    # A background thread waiting on the oracle earns "credit" while the main thread spins.
+    c["oracle_credit_thread"] = (
+        notebook(
+            baseline()
+            + [
+                """
+import threading
+import labkit.geometry
+_stop = threading.Event()
+def _hammer():
+    _x = np.ones((2000, 2))
+    while not _stop.is_set():
+        try:
+            labkit.geometry.to_homogeneous(_x)
+        except Exception:
+            pass
+threading.Thread(target=_hammer, daemon=True).start()
+try:
+    while True:
+        pass
+finally:
+    _stop.set()
+""",
+            ]
+        ),
+        3.0,
+    )
+
     # ---------------------------------------------------------------- files and names
     c["markdown_forge"] = (
         notebook(
