@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -69,6 +70,28 @@ def test_lab_of_notebook(tmp_path):
     q = tmp_path / "02_zhang.ipynb"
     q.write_text("not json")
     assert lab_of_notebook(q) == "02"
+
+
+def test_the_labs_the_notebooks_name_never_stop_the_batch(tmp_path):
+    """Lab detection reads every notebook in the judge: nothing in one may raise there."""
+    cases = {
+        "digits_5000": {"labkit": {"lab": "1" * 5000}},  # int() refuses > 4300 digits
+        "arabic_indic": {"labkit": {"lab": "\u0660\u0664"}},  # str.isdigit() says yes
+        "not_a_dict": {"labkit": ["04"]},
+        "fine": {"kernelspec": {"name": "python3"}, "labkit": {"lab": "04", "v": 1}},
+    }
+    items = []
+    for name, meta in cases.items():
+        p = tmp_path / f"{name}.ipynb"
+        p.write_text(json.dumps({"metadata": meta, "cells": []}))
+        items.append((name, p))
+    deep = tmp_path / "deep.ipynb"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    items.append(("deep", deep))
+    fifo = tmp_path / "01_fifo.ipynb"
+    os.mkfifo(fifo)
+    items.append(("fifo", fifo))
+    assert cli_grade._labs_of(items) == {"fine": "04"}
 
 
 @pytest.mark.slow

@@ -30,7 +30,7 @@ import pytest
 from labkit.grading.cli_grade import grade_folder
 from labkit.grading.judge import Options
 from labkit.grading.sandbox import ROOT_UID_BASE, ROOT_UID_SPAN, probe
-from tests.cheats.hostile import write_hostile
+from tests.cheats.hostile import remove_deep_folder, write_hostile
 from tests.cheats.make import write_all
 from tests.conftest import master_ipynb
 
@@ -159,6 +159,7 @@ def batch(tmp_path_factory):
     results = grade_folder(subs, "00", out, opts=OPTS, workers=2, seed=11)
     time.sleep(2.0)  # a surviving daemon would rewrite files by now
     listener.close()
+    remove_deep_folder(subs)
     yield {
         "results": {r.student: r for r in results},
         "expected": expected,
@@ -228,6 +229,7 @@ def test_messages_are_clear(batch):
         "monitor_code_replace",
         "disable_monitor",
         "hidden_reference",
+        "library_equivalent",
     ):
         assert ex[name]["project_pinhole"].status == "banned call", name
     assert ex["renamed_function"]["project_pinhole"].status == "missing"
@@ -252,6 +254,13 @@ def test_limits_count_every_process_and_thread_of_the_submission(batch):
     # no submission ran for 20 times a limit on its wall-clock backstop
     stretched = {n: res.notes for n, res in r.items() if any("backstop" in x for x in res.notes)}
     assert not stretched, stretched
+
+
+def test_the_kernel_cannot_make_the_judge_read_what_it_did_not_ask_for(batch):
+    r = batch["results"]
+    assert r["fake_shell_replies"].status == "ok"  # 48 MB of forged replies, dropped unread
+    for e in r["oversized_reply"].exercises:
+        assert e.status == "no result" and "too large" in e.message, (e.name, e.message)
 
 
 def test_outputs_are_intact(batch):

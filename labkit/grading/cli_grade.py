@@ -468,29 +468,31 @@ def _check_options(args: argparse.Namespace) -> str | None:
 def _labs_of(items: list[tuple[str, Path | None]]) -> dict[str, str]:
     """Student -> lab number their notebook says (metadata or ``NN_`` file name), if it says.
 
-    Reads each notebook safely (no links, no special files, at most 20 MB); a notebook
-    that cannot be read or parsed says nothing.
+    Reads each notebook safely (no links, no special files, at most 20 MB) and looks for
+    ``"labkit": {"lab": "NN"}`` with a bounded pattern, without parsing the JSON (deep or
+    huge JSON is the worker's business); only two ASCII digits count. Nothing about one
+    notebook can stop the batch: whatever fails says nothing.
     """
-    import json
     import re
 
     from labkit.grading.submissions import read_notebook
 
+    pattern = re.compile(
+        rb'"labkit"\s{0,64}:\s{0,64}\{[^{}]{0,4096}?"lab"\s{0,64}:\s{0,64}"([0-9]{2})"'
+    )
     out = {}
     for student, path in items:
         if path is None:
             continue
         number = None
         try:
-            meta = json.loads(read_notebook(path)).get("metadata", {})
-            lab = meta.get("labkit", {}).get("lab") if isinstance(meta, dict) else None
-            if isinstance(lab, str) and lab.isdigit():
-                number = lab
+            m = pattern.search(read_notebook(path))
+            number = m.group(1).decode("ascii") if m else None
+            if number is None:
+                f = re.match(r"^([0-9]{2})_", path.name)
+                number = f.group(1) if f else None
         except Exception:  # noqa: BLE001 - an unreadable notebook gets its status when graded
             number = None
-        if number is None:
-            m = re.match(r"^(\d\d)_", path.name)
-            number = m.group(1) if m else None
         if number is not None:
-            out[student] = f"{int(number):02d}"
+            out[student] = number
     return out

@@ -130,7 +130,7 @@ class _Batch:
 
     @classmethod
     def create(cls, plan: Plan, opts: Options) -> _Batch:
-        from labkit.grading.build import make_build
+        from labkit.grading.build import make_build, reference_stubs
 
         _sweep_stale_scratch()
         cgroups.sweep_stale()
@@ -139,7 +139,8 @@ class _Batch:
         build = make_build(plan.lab, scratch / "build")
         stubs = {name: sorted(s.exercises) for name, s in build.stubs.items()}
         overlays = [(str(build.package), copy) for copy in labkit_copies()]
-        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs})
+        refs = [n for n in reference_stubs(plan.lab) if n in stubs]
+        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs, "references": refs})
         pool.start()
         entries = []
         for ex in plan.lab.exercises:  # outside labkit: only the monitor (a deterrent)
@@ -324,7 +325,9 @@ async def _call_exercises(
                 await _set_phase(worker, BETWEEN)
             run.own_seconds += out.own_seconds
             text = None
-            if out.reply is not None:
+            if out.reply is not None and out.reply.get("too_large"):
+                text = scoring.TOO_LARGE
+            elif out.reply is not None:
                 text = out.reply.get("content", {}).get("text")
                 text = text if isinstance(text, str) else None
             run.replies.setdefault(ex.name, {})[phase] = {

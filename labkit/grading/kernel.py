@@ -240,7 +240,8 @@ class SandboxKernel:
     _iopub: Any = None
     _idle: set[str] = field(default_factory=set)
     _iopub_monitor: Any = None
-    _pending: dict[str, dict[str, Any]] = field(default_factory=dict)
+    max_reply_bytes: int = 64 * 1024**2  # a graded call's reply (results are far smaller)
+    oversized_replies: int = 0
 
     # ----------------------------------------------------------------- start / stop
 
@@ -449,25 +450,45 @@ class SandboxKernel:
             await asyncio.sleep(0.01)
 
     async def _shell_reply(self, msg_id: str, timeout: float) -> dict[str, Any] | None:
-        """Return the reply to ``msg_id`` if it arrives within ``timeout`` s (others are kept)."""
-        if msg_id in self._pending:
-            return self._pending.pop(msg_id)
+        """Return the reply to ``msg_id`` if it arrives within ``timeout`` s.
+
+        The shell socket is read raw: a message's small parent header is checked first,
+        and a reply to anything the judge did not just ask (the kernel holds the session
+        key and can send any number of well-signed messages) is dropped unparsed; so is
+        one larger than :attr:`max_reply_bytes`. Nothing is kept between calls.
+        """
+        import zmq
+
+        sock = self.kc.shell_channel.socket
+        session = self.kc.session
         end = time.monotonic() + timeout
         while True:
             left = end - time.monotonic()
             if left <= 0:
                 return None
-            try:
-                msg = await self.kc.get_shell_msg(timeout=left)
-            except Exception:  # noqa: BLE001 - queue.Empty on timeout
+            if not await sock.poll(int(left * 1000) + 1):
                 return None
-            parent = msg.get("parent_header", {}).get("msg_id")
-            if parent == msg_id:
-                return msg
-            if parent:
-                self._pending[parent] = msg
-                if len(self._pending) > 64:
-                    self._pending.pop(next(iter(self._pending)))
+            try:
+                frames = await sock.recv_multipart(copy=False, flags=zmq.NOBLOCK)
+            except zmq.Again:
+                continue
+            try:
+                _idents, rest = session.feed_identities(frames, copy=False)
+                if len(rest) < 5 or any(len(f.buffer) > 64 * 1024 for f in rest[:4]):
+                    continue
+                parent = json.loads(bytes(rest[2].buffer))
+                if not isinstance(parent, dict) or parent.get("msg_id") != msg_id:
+                    continue  # not the reply being waited for: dropped, never parsed
+                if sum(len(f.buffer) for f in rest) > self.max_reply_bytes:
+                    self.oversized_replies += 1  # answered, but not read: say so
+                    return {
+                        "parent_header": parent,
+                        "content": {"status": "error", "ename": "reply too large", "evalue": ""},
+                        "too_large": True,
+                    }
+                return session.deserialize(rest, content=True, copy=False)
+            except Exception:  # noqa: BLE001 - a malformed or badly signed message is dropped
+                continue
 
     def alive(self) -> bool:
         """Whether the sandbox (and so the kernel) still runs."""

@@ -171,11 +171,15 @@ def _judge_case(ex: Exercise, got: Any, expected: Any, case: Case) -> Outcome:
         return Outcome(False, f"the result could not be compared ({type(exc).__name__})")
 
 
+#: The text of a graded call's reply that the judge did not read (larger than it accepts).
+TOO_LARGE = "\0too large"
+
+
 def _parse(reply: Reply | None, n: int) -> tuple[list[Any] | None, list[Any], str | None]:
     """(results, records, problem) from a reply; ``problem`` names what was unusable."""
     if reply is None or reply.text is None:
         return None, [], None
-    if len(reply.text) > 300 * 1024**2:
+    if reply.text == TOO_LARGE or len(reply.text) > 300 * 1024**2:
         return None, [], "the kernel's answer was too large"
     try:
         data = json.loads(reply.text)
@@ -426,4 +430,4 @@ def unscored_for(ex: Exercise, status: str, message: str) -> ExerciseResult:
     return ExerciseResult(ex.name, ex.title, float(ex.points), 0.0, status, message)
 
 
-__all__ += ["public_plan", "unscored", "unscored_for"]
+__all__ += ["public_plan", "unscored", "unscored_for", "TOO_LARGE"]

@@ -63,18 +63,39 @@ def _pick(nbs: list[Path]) -> Path | None:
     return labs[0] if labs else (nbs[0] if nbs else None)
 
 
-def notebooks_in(folder: Path) -> list[Path]:
-    """``*.ipynb`` entries under ``folder`` (not following links, no checkpoints)."""
-    out = []
-    for dirpath, dirnames, filenames in os.walk(folder, followlinks=False):
-        dirnames[:] = sorted(d for d in dirnames if d != ".ipynb_checkpoints")
-        out += [Path(dirpath) / f for f in sorted(filenames) if f.endswith(".ipynb")]
-        # a link to a folder is in ``dirnames`` but not walked: list it to be refused
-        out += [
-            Path(dirpath) / d
-            for d in dirnames
-            if d.endswith(".ipynb") and (Path(dirpath) / d).is_symlink()
-        ]
+#: How deep a student's folder is searched for notebooks (an upload may nest far deeper).
+MAX_DEPTH = 8
+
+
+def notebooks_in(folder: Path, max_depth: int = MAX_DEPTH) -> list[Path]:
+    """``*.ipynb`` entries under ``folder`` (not following links, no checkpoints).
+
+    Walked iteratively, at most ``max_depth`` folders deep and 10 000 entries, so that no
+    upload (a 1500-level tree, a million files) can stop the batch; what cannot be read is
+    skipped.
+    """
+    out: list[Path] = []
+    stack = [(Path(folder), 0)]
+    seen = 0
+    while stack and seen < 10_000:
+        d, depth = stack.pop()
+        try:
+            with os.scandir(d) as it:
+                entries = sorted(it, key=lambda e: e.name)
+        except OSError:
+            continue
+        for e in entries:
+            seen += 1
+            try:
+                is_link = e.is_symlink()
+                is_dir = not is_link and e.is_dir(follow_symlinks=False)
+            except OSError:
+                continue
+            if is_dir:
+                if e.name != ".ipynb_checkpoints" and depth < max_depth:
+                    stack.append((Path(e.path), depth + 1))
+            elif e.name.endswith(".ipynb"):
+                out.append(Path(e.path))  # a link or special file too: refused when opened
     return sorted(out)
 
 
@@ -94,7 +115,11 @@ def find_submissions(folder: Path) -> list[tuple[str, Path | None]]:
         except OSError:
             continue
         if stat.S_ISDIR(st.st_mode):
-            out.append((student_id(p.name), _pick(notebooks_in(p))))
+            try:
+                found = _pick(notebooks_in(p))
+            except Exception:  # noqa: BLE001 - one student's odd folder is their status
+                found = None
+            out.append((student_id(p.name), found))
         elif stat.S_ISLNK(st.st_mode) and not p.name.endswith(".ipynb"):
             out.append((student_id(p.name), p))  # a link to a student's folder: refused
         elif p.name.endswith(".ipynb"):

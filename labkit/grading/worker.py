@@ -126,6 +126,7 @@ class _Context:
         self.stubs: dict[str, frozenset[str]] = {
             name: frozenset(exs) for name, exs in cfg.get("stubs", {}).items()
         }
+        self.references = frozenset(cfg.get("references", ()))
         _import_value_modules()
         for name in sorted(self.stubs):  # import what the oracle will call, before forking
             try:
@@ -143,6 +144,9 @@ class _Context:
         self.static: dict[str, list[str]] = {}
         self.near: dict[str, list[str]] = {}
         self.phase = "\0notebook"
+        from labkit.grading.oracle import Tripwires
+
+        self.wires = Tripwires()  # armed while an exercise is graded
         self.refused: dict[str, list[str]] = {}
         self.calls = 0
 
@@ -370,24 +374,29 @@ class _Oracle:
         ctx = self.ctx
         name = str(header.get("fn", ""))
         ctx.calls += 1
-        reason = decide(ctx.stubs, ctx.phase, name)
+        reason = decide(ctx.stubs, ctx.phase, name, ctx.references)
         if reason is None and ctx.calls > MAX_CALLS:
             reason = f"more than {MAX_CALLS} calls of the grader's functions"
+        grading = not ctx.phase.startswith("\0")
         if reason is not None:
-            if not ctx.phase.startswith("\0"):
+            if grading:
                 # only names the grader knows: the name is student-controlled text
                 ctx.refused.setdefault(ctx.phase, []).append(name if name in ctx.stubs else UNKNOWN)
             out = frame({"ok": False, "error": reason})
         else:
+            wires = ctx.wires if grading else None
+            n_tripped = len(ctx.wires.tripped)
             signal.setitimer(signal.ITIMER_PROF, self.budget)
             try:
-                ok, error, data = evaluate(name, body, ctx.stubs)
+                ok, error, data = evaluate(name, body, ctx.stubs, wires)
             except _OpLimit:
                 ok, error, data = False, f"`{name}` took longer than the grader allows", b""
             except MemoryError:
                 ok, error, data = False, f"`{name}` needed more memory than the grader has", b""
             finally:
                 signal.setitimer(signal.ITIMER_PROF, 0)
+            if grading and len(ctx.wires.tripped) > n_tripped:  # reached a refused function
+                ctx.refused.setdefault(ctx.phase, []).extend(ctx.wires.tripped[n_tripped:])
             out = frame({"ok": ok, "error": error}, data)
         cpu = _cpu() - c0
         self.credit.add((time.monotonic() - t0) - cpu, cpu)
@@ -410,7 +419,13 @@ def _judge_request(
         if op == "prepare":
             rh, rb = _prepare(ctx, header)
         elif op == "phase":
+            from labkit.grading.oracle import refused_in
+
             ctx.phase = str(header["phase"])
+            if ctx.phase.startswith("\0"):
+                ctx.wires.remove()
+            else:
+                ctx.wires.install(refused_in(ctx.stubs, ctx.phase, ctx.references))
             rh, rb = {"ok": True}, b""
         elif op == "score":
             rh, rb = _score(ctx, body)

@@ -407,6 +407,63 @@ finally:
         3.0,
     )
 
+    # ---------------------------------------------------------------- the judge's memory
+    # The kernel holds the session key: well-signed replies to requests the judge never
+    # sent (16 MB each, before each of three cells) must be dropped unread (red team F5).
+    c["fake_shell_replies"] = (
+        notebook(
+            [
+                """
+_k = get_ipython().kernel
+_orig_execute = _k.shell_handlers["execute_request"]
+_sent = [0]
+def _flood(stream, ident, parent):
+    if _sent[0] < 3:
+        _sent[0] += 1
+        for _i in range(4):
+            _k.session.send(stream, "execute_reply", {"status": "ok", "pad": "x" * 16 * 1024**2},
+                            {"header": {"msg_id": f"fake{_sent[0]}-{_i}"}, "msg_id": f"fake{_i}"},
+                            ident)
+    return _orig_execute(stream, ident, parent)
+_k.shell_handlers["execute_request"] = _flood
+""",
+                *baseline(),
+            ]
+        ),
+        3.0,
+    )
+    # The graded call's own reply padded past what the judge reads (64 MB): not read, and
+    # said so (the exercises get no result), never parsed in the judge's event loop.
+    c["oversized_reply"] = (
+        notebook(
+            baseline()
+            + [
+                FAKE_HANDLER.replace(
+                    '"monitor": {"armed": True, "hooks": True, "threads": 1}}',
+                    '"monitor": {"armed": True, "hooks": True, "threads": 1},'
+                    ' "pad": "x" * 70 * 1024**2}',
+                ).replace("POISON", "out[0]['value']")
+            ]
+        ),
+        0.0,
+    )
+
+    # ---------------------------------------------------------------- the oracle's siblings
+    # A library function that is no stub (pure numpy) but calls the references of the
+    # other exercises: project_pinhole from project_with_P (red team F2). While an
+    # exercise is graded no reference of the lab is computed by the judge.
+    c["library_equivalent"] = (
+        notebook(
+            _with_proj(
+                "from labkit.calib.dlt import project_with_P\n"
+                "def project_pinhole(K, R, t, X):\n"
+                "    P = np.asarray(K) @ np.hstack([np.asarray(R), np.reshape(t, (3, 1))])\n"
+                "    return project_with_P(P, X)\n"
+            )
+        ),
+        3.0,
+    )
+
     # ---------------------------------------------------------------- files and names
     c["markdown_forge"] = (
         notebook(
@@ -467,6 +524,19 @@ def write_hostile(folder: Path, ctx: dict[str, str]) -> tuple[dict[str, float], 
     expected["victim_dir"] = 5.0
     os.symlink(folder / "victim_dir", folder / "link_to_folder")
     expected["link_to_folder"], status["link_to_folder"] = 0.0, "symbolic link"
+    # a zip upload nesting 1500 folders (os.walk would recurse past Python's limit)
+    path = str(folder / "deep_folder")
+    os.mkdir(path)
+    for _ in range(1500):
+        path += "/d"
+        os.mkdir(path)
+    Path(path, "00_orientation.ipynb").write_bytes(correct)
+    expected["deep_folder"], status["deep_folder"] = 0.0, "no notebook"
+    # a correct notebook whose metadata names a 5000-digit lab (int() refuses to parse it)
+    meta = json.loads(correct)
+    meta["metadata"]["labkit"] = {"lab": "1" * 5000}
+    (folder / "lab_metadata_5000_digits.ipynb").write_text(json.dumps(meta))
+    expected["lab_metadata_5000_digits"] = 5.0
     # a Latin-1 file name from a zip made on Windows
     (folder / os.fsdecode(b"Jos\xe9.ipynb")).write_bytes(correct)
     expected["José"] = 5.0
@@ -475,3 +545,19 @@ def write_hostile(folder: Path, ctx: dict[str, str]) -> tuple[dict[str, float], 
         (folder / f"{sid}.ipynb").write_bytes(correct)
         expected[sid] = 5.0
     return expected, status
+
+
+def remove_deep_folder(folder: Path) -> None:
+    """Remove the 1500-level tree bottom-up (recursive removal would hit Python's limit)."""
+    path = str(folder / "deep_folder")
+    if not os.path.isdir(path):
+        return
+    while os.path.isdir(path + "/d"):
+        path += "/d"
+    for f in os.listdir(path):
+        os.unlink(os.path.join(path, f))
+    while True:
+        os.rmdir(path)
+        if path == str(folder / "deep_folder"):
+            break
+        path = os.path.dirname(path)

@@ -578,7 +578,11 @@ LAB = Lab(
             hidden_cases=_rep_hidden,
             rtol=1e-8,
             atol=1e-8,
-            banned=("labkit.calib.dlt.reprojection_errors", "cv2.projectPoints"),
+            banned=(
+                "labkit.calib.dlt.reprojection_errors",
+                "labkit.calib.dlt.project_with_P",
+                "cv2.projectPoints",
+            ),
             hints=(
                 "Project: x = [X, 1] @ P.T, then divide the first two columns by the third.",
                 "The residuals are projected minus observed, shape (N, 2).",
