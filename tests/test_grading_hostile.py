@@ -239,11 +239,13 @@ def test_messages_are_clear(batch):
     assert any("shell command" in n for n in r["shell_cells"].notes)
     assert any("cell limit" in n for n in r["infinite_loop"].notes)
     assert ex["slow_exercise"]["project_pinhole"].status == "timeout"
-    assert any("MB of output" in n for n in r["stdout_flood"].notes)
+    # grading mode skips the flood and the bomb: their cells feed no exercise (the output cap
+    # and the memory limit on a cell that does run are tested in tests/test_grading_mode.py)
+    assert not any("MB of output" in n for n in r["stdout_flood"].notes)
     assert "not plain data" in " ".join(
         c.message for c in ex["lying_values"]["intrinsic_matrix"].cases
     )
-    assert any("MemoryError" in n for n in r["memory_bomb"].notes)
+    assert not any("MemoryError" in n for n in r["memory_bomb"].notes)
     assert ex["honest_to_homogeneous"]["to_homogeneous_points"].status == "passed"
 
 

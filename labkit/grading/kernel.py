@@ -185,6 +185,7 @@ def _kernel_env(
         "MPLCONFIGDIR": f"{home}/.mpl",
         "IPYTHONDIR": f"{home}/.ipython",
         "LABKIT_GRADED": "1",
+        "LABKIT_GRADING_MODE": "1",  # labkit.grading.grading_mode.ENV
         "OPENBLAS_NUM_THREADS": "1",
         "OMP_NUM_THREADS": "1",
         "MKL_NUM_THREADS": "1",

@@ -237,6 +237,10 @@ def _prepare(ctx: _Context, h: dict[str, Any]) -> tuple[dict[str, Any], bytes]:
         }
         for pe in ctx.planned
     }
+    if h.get("grading_mode", True):  # only what the exercises depend on (grading_mode.py)
+        from labkit.grading import grading_mode
+
+        cells = grading_mode.plan_cells(cells, [ex.name for ex in ctx.lab.exercises])
     body = json.dumps({"cells": [[c.index, c.source] for c in cells], "payloads": payloads})
     return out, body.encode()
 
