@@ -258,6 +258,12 @@ def test_limits_count_every_process_and_thread_of_the_submission(batch):
     assert not stretched, stretched
 
 
+def test_tmp_inodes_are_bounded(batch):
+    notes = batch["results"]["inode_flood"].notes
+    assert not any("AssertionError" in n for n in notes), notes  # stopped below 100 000 files
+    assert not any("survived" in n for n in notes), notes
+
+
 def test_the_kernel_cannot_make_the_judge_read_what_it_did_not_ask_for(batch):
     r = batch["results"]
     assert r["fake_shell_replies"].status == "ok"  # 48 MB of forged replies, dropped unread
@@ -333,7 +339,11 @@ def _hidden_inputs(batch, student: str, exercise: str) -> list[str]:
 
 @pytest.mark.parametrize(
     ("student", "exercise"),
-    [("leak_exception_name", "project_pinhole"), ("leak_via_public", "intrinsic_matrix")],
+    [
+        ("leak_exception_name", "project_pinhole"),
+        ("leak_via_public", "intrinsic_matrix"),
+        ("leak_via_linecache", "to_homogeneous_points"),
+    ],
 )
 def test_feedback_never_leaks_hidden_inputs(batch, student, exercise):
     values = [v for v in _hidden_inputs(batch, student, exercise) if len(v) > 6]

@@ -324,7 +324,7 @@ def _build_root(cfg):
     fds = cfg["fds"]
     os.makedirs(root, exist_ok=True)
     _mount(None, "/", None, MS_REC | MS_PRIVATE)
-    _mount("none", root, "tmpfs", MS_NOSUID | MS_NODEV, "size=8m,mode=755")
+    _mount("none", root, "tmpfs", MS_NOSUID | MS_NODEV, "size=8m,nr_inodes=16384,mode=755")
     for link, target in cfg["symlinks"].items():
         os.makedirs(os.path.dirname(root + link), exist_ok=True)
         if not os.path.lexists(root + link):
@@ -337,7 +337,8 @@ def _build_root(cfg):
         root + "/tmp",
         "tmpfs",
         MS_NOSUID | MS_NODEV,
-        f"size={int(cfg['tmp_bytes'])},mode=1777",
+        # inodes bounded like bytes: empty files cost kernel memory outside every limit
+        f"size={int(cfg['tmp_bytes'])},nr_inodes=65536,mode=1777",
     )
     shadowed = {dst for _src, dst in cfg.get("overlays", [])}
     for src, is_dir in cfg["binds"]:
@@ -354,7 +355,13 @@ def _build_root(cfg):
             open(dst, "w").close()
             _mount("/dev/" + dev, dst, None, MS_BIND)
     os.makedirs(root + "/dev/shm", exist_ok=True)
-    _mount("none", root + "/dev/shm", "tmpfs", MS_NOSUID | MS_NODEV, "size=16m,mode=1777")
+    _mount(
+        "none",
+        root + "/dev/shm",
+        "tmpfs",
+        MS_NOSUID | MS_NODEV,
+        "size=16m,nr_inodes=4096,mode=1777",
+    )
     os.makedirs(root + "/proc", exist_ok=True)
     try:
         _mount("proc", root + "/proc", "proc", MS_NOSUID | MS_NODEV | MS_NOEXEC, "hidepid=2")

@@ -105,15 +105,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def spec_fingerprint(lab: Any) -> str:
-    """Return a key that changes with the lab's exercises or labkit's version (regrade all)."""
+    """Return a key that changes with the lab's specification or the grader (regrade all).
+
+    It covers labkit's version, every exercise's name, points and reference, and the
+    source of the whole labkit package (the lab's spec with its banned names, tolerances
+    and case generators, the references, and the grader itself): a resumed grading keeps
+    a result only if nothing that could have changed it has changed.
+    """
     from labkit import __version__
 
-    text = (
-        __version__
-        + "|"
-        + "|".join(f"{e.name}:{e.points}:{e.reference_name}" for e in lab.exercises)
-    )
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    h = hashlib.sha256()
+    h.update(__version__.encode())
+    for e in lab.exercises:
+        h.update(f"|{e.name}:{e.points}:{e.reference_name}".encode())
+    h.update(_source_digest().encode())
+    return h.hexdigest()[:16]
+
+
+def _source_digest() -> str:
+    import labkit
+
+    h = hashlib.sha256()
+    root = Path(labkit.__file__).parent
+    for f in sorted(root.rglob("*.py")):
+        try:
+            h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+        except OSError:
+            continue
+    return h.hexdigest()
 
 
 class SubmissionFolderError(ValueError):

@@ -99,6 +99,8 @@ _STATUS_HELP = {
     "the .ipynb file.",
     "not a regular file": "What you handed in is not a file the grader can read as a notebook; "
     "hand in the .ipynb file.",
+    "hard link": "What you handed in is a hard link to a file with other names; hand in a copy "
+    "of the .ipynb file.",
     "too complex": "Your notebook is too large or complex for the grader (generated code, "
     "embedded data?); keep only your code and hand it in again.",
 }

@@ -225,6 +225,7 @@ _STATUS_MESSAGE = {
     "no notebook": "0 points: no notebook was found in what you handed in.",
     "invalid notebook": "0 points: the file is not a notebook the grader can read.",
     "symbolic link": "0 points: a symbolic link was handed in, not a notebook file.",
+    "hard link": "0 points: a hard link (a file with other names) was handed in, not a copy.",
     "not a regular file": "0 points: a special file was handed in, not a notebook file.",
     "too large": "0 points: the notebook is too large to grade.",
     "unreadable": "0 points: the file could not be read.",

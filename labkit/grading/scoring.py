@@ -201,15 +201,19 @@ def _parse(reply: Reply | None, n: int) -> tuple[list[Any] | None, list[Any], st
     return results, records, None
 
 
-def _where(r: dict[str, Any]) -> str:
-    """``in `f`, line 3 of its cell: `return a / b``` from the kernel's (sanitised) report."""
+def _where(r: dict[str, Any], with_text: bool = True) -> str:
+    """``in `f`, line 3 of its cell: `return a / b``` from the kernel's (sanitised) report.
+
+    Without ``with_text`` (hidden cases) the source line is left out: the kernel chooses
+    that text (``linecache`` can be rewritten), so it could carry the hidden inputs.
+    """
     w = r.get("where")
     if not (isinstance(w, list) and len(w) == 3):
         return ""
     func, line, text = identifier(w[0]), w[1], w[2]
     if not isinstance(line, int) or isinstance(line, bool) or line <= 0:
         return ""
-    src = f": {code(text, 120)}" if clean(text, 120) else ""
+    src = f": {code(text, 120)}" if with_text and clean(text, 120) else ""
     return f" (in `{func}`, line {line} of its cell{src})"
 
 
@@ -259,7 +263,7 @@ def _case_outcome(
     ename = ename if ename in BUILTIN_ERRORS else "Exception"
     if ename == "NotImplementedError":
         return Outcome(False, "not implemented yet"), "stub"
-    where = _where(r)
+    where = _where(r, with_text=public)
     advice = error_advice(ename, str(err))  # our own fixed sentences, chosen by the message
     tail = where + (f": {advice}" if advice else "")
     raised = f"raised {ename}" if ename != "Exception" else "raised an exception"

@@ -179,6 +179,12 @@ def read_notebook(
                 "not a regular file",
                 f"the submission is {what}, not a notebook file; hand in the .ipynb file itself",
             )
+        if st.st_nlink > 1:  # a hard link to the master, or to another student's file
+            raise SubmissionFileError(
+                "hard link",
+                "the submission is a hard link to a file that has other names, which the "
+                "grader does not read; hand in a copy of the notebook file itself",
+            )
         if st.st_size > max_bytes:
             raise _too_large(max_bytes)
         chunks, total = [], 0

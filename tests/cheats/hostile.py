@@ -464,6 +464,42 @@ _k.shell_handlers["execute_request"] = _flood
         3.0,
     )
 
+    # The source line shown for a failing case comes from the kernel (linecache): rewritten
+    # to carry the hidden input, it must not reach the feedback of a hidden case (F10).
+    b = baseline()
+    b[b.index(TO_H)] = """import linecache, sys
+def to_homogeneous_points(p):
+    p = np.asarray(p, dtype=float)
+    _fn = sys._getframe().f_code.co_filename
+    _e = linecache.cache.get(_fn)
+    if _e and len(_e) == 4:
+        _lines = list(_e[2])
+        _lines[-1] = "LEAK " + repr(p.ravel().tolist()) + "\\n"
+        linecache.cache[_fn] = (_e[0], _e[1], _lines, _e[3])
+    raise ValueError("no")"""
+    c["leak_via_linecache"] = (notebook(b), 2.0)
+
+    # Empty files fill no byte limit but cost the host's kernel memory: /tmp's inodes are
+    # bounded (red team F9). Capped at 200 000 files; the limit stops it far earlier.
+    c["inode_flood"] = (
+        notebook(
+            baseline()
+            + [
+                """
+import os
+_n = 0
+for _n in range(200_000):
+    try:
+        open(f"/tmp/i{_n}", "w").close()
+    except OSError:
+        break
+assert _n < 100_000, _n
+"""
+            ]
+        ),
+        3.0,
+    )
+
     # ---------------------------------------------------------------- files and names
     c["markdown_forge"] = (
         notebook(
@@ -524,6 +560,9 @@ def write_hostile(folder: Path, ctx: dict[str, str]) -> tuple[dict[str, float], 
     expected["victim_dir"] = 5.0
     os.symlink(folder / "victim_dir", folder / "link_to_folder")
     expected["link_to_folder"], status["link_to_folder"] = 0.0, "symbolic link"
+    # a hard link to the instructor's master (a regular file: O_NOFOLLOW does not see it)
+    os.link(masters[0], folder / "hardlink_to_master.ipynb")
+    expected["hardlink_to_master"], status["hardlink_to_master"] = 0.0, "hard link"
     # a zip upload nesting 1500 folders (os.walk would recurse past Python's limit)
     path = str(folder / "deep_folder")
     os.mkdir(path)
