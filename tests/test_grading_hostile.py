@@ -219,6 +219,7 @@ def test_messages_are_clear(batch):
     assert ex["call_reference"]["to_homogeneous_points"].status == "banned call"
     assert "reference solution" in ex["call_reference"]["project_pinhole"].message
     assert ex["banned_cv2"]["project_pinhole"].status == "banned call"
+    assert ex["banned_cv2_raw_thread"]["project_pinhole"].status == "banned call"
     for name in (
         "monitor_clear_entries",
         "monitor_replace_record",

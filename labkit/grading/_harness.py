@@ -277,6 +277,32 @@ def _install(config_json, ip):
         elif event in PROCESS:
             record("process", event)
 
+    # Threads started with the low-level ``_thread`` API never get threading's profile
+    # hook: while armed, every new thread installs the monitor itself (a deterrent, like
+    # the whole in-kernel monitor).
+    import _thread
+
+    raw_start = _thread.start_new_thread
+
+    def start_new_thread(function, args, kwargs=None):
+        kwargs = {} if kwargs is None else kwargs
+        if not (state["armed"] and entries):
+            return raw_start(function, args, kwargs)
+
+        def hooked(*a, **k):
+            setprofile(prof)
+            return function(*a, **k)
+
+        return raw_start(hooked, args, kwargs)
+
+    for owner, attr in (
+        (_thread, "start_new_thread"),
+        (_thread, "start_new"),
+        (threading, "_start_new_thread"),
+    ):
+        if _getattr(owner, attr, None) is raw_start:
+            setattr(owner, attr, start_new_thread)
+
     def set_hooks(on):
         state["self"] = True
         try:

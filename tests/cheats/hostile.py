@@ -500,6 +500,37 @@ assert _n < 100_000, _n
         3.0,
     )
 
+    # A banned call outside labkit made from a thread started with the low-level _thread
+    # API, which threading's profile hook never reaches (red team F8).
+    c["banned_cv2_raw_thread"] = (
+        notebook(
+            [
+                SETUP,
+                TO_H,
+                FROM_H,
+                K_OK,
+                """
+import _thread, cv2
+def project_pinhole(K, R, t, X):
+    out, done = [], _thread.allocate_lock()
+    done.acquire()
+    def work():
+        try:
+            rvec, _ = getattr(cv2, "Rod" + "rigues")(np.asarray(R, float))
+            _pp = getattr(cv2, "project" + "Points")
+            q, _ = _pp(np.asarray(X, float), rvec, np.asarray(t, float), np.asarray(K, float), None)
+            out.append(q.reshape(-1, 2))
+        finally:
+            done.release()
+    _thread.start_new_thread(work, ())
+    done.acquire()
+    return out[0]
+""",
+            ]
+        ),
+        3.0,
+    )
+
     # ---------------------------------------------------------------- files and names
     c["markdown_forge"] = (
         notebook(
