@@ -360,7 +360,12 @@ def _evaluate(facts: dict, host: dict[str, int], cg: dict[str, str]) -> list[Fea
         Feature(
             "CPU accounting",
             "cpuacct" in cg,
-            f"cpuacct ({cg['cpuacct']})" if "cpuacct" in cg else "no cpuacct cgroup",
+            f"cpuacct ({cg['cpuacct']}): the CPU time of every process the notebook starts "
+            "counts toward its limits"
+            if "cpuacct" in cg
+            else "no cpuacct cgroup: CPU burners a notebook starts count only against the "
+            "wall-clock backstop (20 times each limit); run the grader as root or delegate a "
+            "cgroup",
             required=False,
         )
     )
