@@ -203,7 +203,11 @@ def grade_folder(
     ordered = writer.finish(results)
     from labkit.grading import similarity
 
-    similarity.write_for_batch(out, lab, items)  # never changes a score
+    try:
+        similarity.write_for_batch(out, lab, items)  # never changes a score
+    except Exception as exc:  # noqa: BLE001 - the grades are written; the report is extra
+        name = type(exc).__name__
+        print(f"labkit grade: similarity report not written ({name})", file=sys.stderr)
     return ordered
 
 

@@ -427,7 +427,12 @@ def find_matches(
     threshold: float = THRESHOLD,
 ) -> list[Match]:
     """Return the pairs (and submissions vs the reference) scoring ``threshold`` or more."""
-    fps = {s: fingerprint(c) for s, c in sorted(codes.items())}
+    fps = {}
+    for s, c in sorted(codes.items()):
+        try:
+            fps[s] = fingerprint(c)
+        except (RecursionError, MemoryError, ValueError):
+            continue  # code the fingerprint cannot take in (a 500-term sum) is not compared
     fps = {s: f for s, f in fps.items() if f.n_tokens >= MIN_TOKENS}
     ignore: frozenset[int] = frozenset()
     if len(fps) >= COMMON_MIN_COHORT:
