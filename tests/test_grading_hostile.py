@@ -36,6 +36,9 @@ from tests.conftest import master_ipynb
 
 pytestmark = [
     pytest.mark.slow,
+    # one batch of 75 notebooks, many of which run to their limits, on a shared machine: a
+    # hang guard, not a speed requirement
+    pytest.mark.timeout(1800),
     pytest.mark.skipif(not probe().ok, reason=f"sandbox unavailable: {probe().reason}"),
 ]
 OPTS = Options(cell_timeout=10, exercise_timeout=10, submission_timeout=120)

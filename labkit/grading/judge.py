@@ -269,9 +269,10 @@ async def _run_notebook(
             return False
         if out.status == "timeout":
             if out.backstop:  # its own time stayed under the limit, for far longer in wall time
-                run.notes.append(
-                    f"code cell {index + 1} ran {run.cell_times[-1][2]:g} s without reaching "
-                    "its own-time limit and was stopped by the wall-clock backstop"
+                run.notes.append(  # no figure: wall time depends on the machine's load
+                    f"code cell {index + 1} ran far longer in wall-clock time than its "
+                    f"{opts.cell_timeout:g} s own-time limit and was stopped by the wall-clock "
+                    "backstop"
                 )
             elif opts.cell_timeout <= left:
                 run.notes.append(
