@@ -125,7 +125,11 @@ class CheckReport:
         n_ok = sum(c.passed for c in self.cases)
         n = len(self.cases)
         if self.passed:
-            cases = "the public case passes" if n == 1 else f"all {n} public cases pass"
+            cases = (
+                "the public case passes"
+                if n == 1
+                else ("both public cases pass" if n == 2 else f"all {n} public cases pass")
+            )
             if self.has_hidden:
                 return (
                     f"{cases}. Hidden cases will also be graded when you hand in: make sure "
@@ -503,7 +507,7 @@ def check(
     ...     return np.hstack([p, np.ones((len(p), 1))])
     >>> print(check("to_homogeneous_points", to_homogeneous_points))  # doctest: +ELLIPSIS
     [PASS] to_homogeneous_points — Append a 1 to every point (1 point)
-      all 3 public cases pass. Hidden cases will also be graded ...
+      all 4 public cases pass. Hidden cases will also be graded ...
     """
     if name is None or (isinstance(name, str) and name.strip().isdigit()):
         ns = _caller_namespace()
@@ -606,10 +610,12 @@ class ReadyNotice:
     def _text(self) -> str:
         parts = self._parts()
         needs = parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
-        first = self.missing[0][0]
+        calls = [f"`labkit.check({n!r})`" for n, _t, _w in self.missing]
+        checks = calls[0] if len(calls) == 1 else ", ".join(calls[:-1]) + " and " + calls[-1]
+        verb = "passes" if len(calls) == 1 else "both pass" if len(calls) == 2 else "all pass"
         return (
             f"Skipped: this cell needs {needs}. The rest of the notebook still runs; come back "
-            f"to this cell when `labkit.check({first!r})` passes."
+            f"to this cell when {checks} {verb}."
         )
 
     def __str__(self) -> str:
@@ -845,6 +851,8 @@ def hint(name: str) -> TextCard:
     if ex.why and ex.name not in _WHY_SHOWN:
         _WHY_SHOWN.add(ex.name)
         body += f"\nWhy it matters: {ex.why}"
+    if k + 1 == len(ex.hints):
+        body += "\n(That was the last hint.)"
     return TextCard(f"Hint {k + 1} of {len(ex.hints)} for {ex.name}", body)
 
 

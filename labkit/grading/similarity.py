@@ -430,10 +430,11 @@ def find_matches(
     fps = {}
     for s, c in sorted(codes.items()):
         try:
-            fps[s] = fingerprint(c)
-        except (RecursionError, MemoryError, ValueError):
-            continue  # code the fingerprint cannot take in (a 500-term sum) is not compared
-    fps = {s: f for s, f in fps.items() if f.n_tokens >= MIN_TOKENS}
+            f = fingerprint(c)
+        except (RecursionError, MemoryError, ValueError, SyntaxError):
+            continue  # code too deep or odd to fingerprint is not compared (never a crash)
+        if f.n_tokens >= MIN_TOKENS:
+            fps[s] = f
     ignore: frozenset[int] = frozenset()
     if len(fps) >= COMMON_MIN_COHORT:
         held: Counter[int] = Counter()
