@@ -419,6 +419,7 @@ LAB = Lab(
             banned=(
                 "labkit.models.pinhole.PinholeCamera",
                 "labkit.models.pinhole.pinhole_pixels",
+                "labkit.calib.dlt.project_with_P",
                 "cv2.projectPoints",
             ),
             hints=(
