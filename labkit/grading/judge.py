@@ -132,7 +132,7 @@ class _Batch:
 
     @classmethod
     def create(cls, plan: Plan, opts: Options) -> _Batch:
-        from labkit.grading.build import make_build
+        from labkit.grading.build import make_build, reference_stubs
 
         _sweep_stale_scratch()
         cgroups.sweep_stale()
@@ -141,7 +141,8 @@ class _Batch:
         build = make_build(plan.lab, scratch / "build")
         stubs = {name: sorted(s.exercises) for name, s in build.stubs.items()}
         overlays = [(str(build.package), copy) for copy in labkit_copies()]
-        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs})
+        refs = [n for n in reference_stubs(plan.lab) if n in stubs]
+        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs, "references": refs})
         pool.start()
         entries = []
         for ex in plan.lab.exercises:  # outside labkit: only the monitor (a deterrent)
@@ -224,6 +225,7 @@ _STATUS_MESSAGE = {
     "no notebook": "0 points: no notebook was found in what you handed in.",
     "invalid notebook": "0 points: the file is not a notebook the grader can read.",
     "symbolic link": "0 points: a symbolic link was handed in, not a notebook file.",
+    "hard link": "0 points: a hard link (a file with other names) was handed in, not a copy.",
     "not a regular file": "0 points: a special file was handed in, not a notebook file.",
     "too large": "0 points: the notebook is too large to grade.",
     "unreadable": "0 points: the file could not be read.",
@@ -266,7 +268,13 @@ async def _run_notebook(
             run.fallback = "kernel died"
             return False
         if out.status == "timeout":
-            if opts.cell_timeout <= left:
+            if out.backstop:  # its own time stayed under the limit, for far longer in wall time
+                run.notes.append(  # no figure: wall time depends on the machine's load
+                    f"code cell {index + 1} ran far longer in wall-clock time than its "
+                    f"{opts.cell_timeout:g} s own-time limit and was stopped by the wall-clock "
+                    "backstop"
+                )
+            elif opts.cell_timeout <= left:
                 run.notes.append(
                     f"code cell {index + 1} exceeded the {opts.cell_timeout:g} s cell limit and "
                     "was interrupted"
@@ -321,7 +329,9 @@ async def _call_exercises(
                 await _set_phase(worker, BETWEEN)
             run.own_seconds += out.own_seconds
             text = None
-            if out.reply is not None:
+            if out.reply is not None and out.reply.get("too_large"):
+                text = scoring.TOO_LARGE
+            elif out.reply is not None:
                 text = out.reply.get("content", {}).get("text")
                 text = text if isinstance(text, str) else None
             run.replies.setdefault(ex.name, {})[phase] = {
@@ -352,11 +362,12 @@ async def _in_sandbox(
     opts, run = batch.opts, _Run()
     debug = os.environ.get("LABKIT_JUDGE_DEBUG")
 
-    def waited() -> float:  # seconds the kernel waited for the oracle, net of its CPU there
+    def waited() -> tuple[float, float]:  # the kernel's wait for the oracle, net; its CPU
         try:
-            return float(struct.unpack("<d", credit.read_bytes()[:8])[0])
+            w, c = struct.unpack("<dd", credit.read_bytes()[:16])
+            return float(w), float(c)
         except (OSError, struct.error):
-            return 0.0
+            return 0.0, 0.0
 
     kernel = SandboxKernel(
         own=own,
@@ -402,7 +413,7 @@ async def _in_sandbox(
         if debug:
             (Path(debug) / f"{own.name}.timing").write_text(
                 json.dumps(
-                    {"own": run.own_seconds, "oracle_wait": waited(), "cells": run.cell_times}
+                    {"own": run.own_seconds, "oracle_wait": waited()[0], "cells": run.cell_times}
                 )
             )
     return run
@@ -417,7 +428,7 @@ def _oracle_endpoint(scratch: Path) -> tuple[Path, socket.socket, Path]:
     # writable by anyone, reachable only by the sandbox (only it may enter ``own``)
     os.chmod(own / "oracle.sock", 0o666)
     credit = scratch / f"{own.name}.credit"
-    credit.write_bytes(struct.pack("<d", 0.0))
+    credit.write_bytes(struct.pack("<dd", 0.0, 0.0))
     return own, listener, credit
 
 
