@@ -1,11 +1,13 @@
 """Composing a lab from the judge's other functions (red team F4), graded with a control.
 
-While an exercise of lab 01 is graded, the judge computes no reference of the lab (a
-sibling exercise's reference is refused) and runs every other removed function with
-tripwires in place of the refused ones: ``calibrate_dlt`` (banned only in two other
-exercises) reaches ``decompose_projection``, this exercise's reference, and is refused.
-A library function that is no stub and computes the reference (``project_with_P``) is
-banned in the spec. The master beside it keeps every point.
+While an exercise of lab 01 is graded, the judge refuses that exercise's reference and
+banned names, and runs every other removed function with tripwires in place of the refused
+ones: ``calibrate_dlt`` (banned only in two other exercises) reaches
+``decompose_projection``, this exercise's reference, and is refused. A library function that
+is no stub and computes the reference (``project_with_P``) is banned in the spec. Building
+a later exercise on the library's versions of EARLIER steps stays allowed, as the 2026
+grading allowed it (refusing every sibling reference scored honest code 0, red team F13).
+The master beside it keeps every point.
 """
 
 from __future__ import annotations
@@ -86,6 +88,34 @@ def test_an_exercise_cannot_be_composed_from_the_judge_s_other_functions(tmp_pat
         (e.name, e.status, e.message[:80]) for e in master.exercises
     ]
     ex = {e.name: e for e in res["compose"].exercises}
-    for name in ATTACKS:
+    for name in ("decompose_projection_matrix", "reprojection_error"):
         assert ex[name].status == "banned call", (name, ex[name].status, ex[name].message)
-    assert res["compose"].total == 0.0
+    for name in ("dlt_calibrate", "glsdc_loop"):  # built on earlier steps: allowed
+        assert ex[name].status == "passed", (name, ex[name].status, ex[name].message)
+    assert res["compose"].total == pytest.approx(
+        ex["dlt_calibrate"].max_points + ex["glsdc_loop"].max_points
+    )
+
+
+def test_an_earlier_exercise_s_library_function_inside_a_later_one_is_honest(tmp_path):
+    """Lab 00: ``project_pinhole`` ending with ``labkit.geometry.from_homogeneous`` (exercise
+    2's reference) keeps its points, as in 2026 (red team F13: it scored 0 for a while)."""
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    nb = nbformat.reads(master_ipynb("00").decode(), as_version=4)
+    for cell in nb.cells:
+        if cell.cell_type == "code" and "def project_pinhole" in cell.source:
+            cell.source = """import numpy as np
+from labkit.geometry import from_homogeneous
+
+
+def project_pinhole(K, R, t, X):
+    Xc = np.asarray(X, dtype=float) @ np.asarray(R, dtype=float).T + np.asarray(t, dtype=float)
+    return from_homogeneous(Xc @ np.asarray(K, dtype=float).T)
+"""
+    (subs / "helper.ipynb").write_text(nbformat.writes(nb))
+    opts = Options(cell_timeout=60, exercise_timeout=60, submission_timeout=300)
+    (res,) = grade_folder(subs, "00", tmp_path / "out", opts=opts, seed=3)
+    ex = {e.name: e for e in res.exercises}
+    assert ex["project_pinhole"].status == "passed", ex["project_pinhole"].message
+    assert res.total == pytest.approx(res.max_total)

@@ -132,7 +132,7 @@ class _Batch:
 
     @classmethod
     def create(cls, plan: Plan, opts: Options) -> _Batch:
-        from labkit.grading.build import make_build, reference_stubs
+        from labkit.grading.build import make_build
 
         _sweep_stale_scratch()
         cgroups.sweep_stale()
@@ -141,8 +141,7 @@ class _Batch:
         build = make_build(plan.lab, scratch / "build")
         stubs = {name: sorted(s.exercises) for name, s in build.stubs.items()}
         overlays = [(str(build.package), copy) for copy in labkit_copies()]
-        refs = [n for n in reference_stubs(plan.lab) if n in stubs]
-        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs, "references": refs})
+        pool = WorkerPool(scratch, {"lab": plan.lab.number, "stubs": stubs})
         pool.start()
         entries = []
         for ex in plan.lab.exercises:  # outside labkit: only the monitor (a deterrent)

@@ -6,11 +6,12 @@ own folder, served by that submission's judge worker (:mod:`labkit.grading.worke
 :func:`decide` s by the phase the judge tells it before each graded call:
 
 - while the notebook runs: answer (the scaffolding gets its values from the judge);
-- while exercise E is graded: refuse E's reference and banned names, and the reference of
-  every other exercise of the lab (E must be built from the student's own functions), and
-  record the attempt (the exercise scores 0 as a banned call); answer anything else, but
-  with every refused name replaced by a :class:`Tripwires` tripwire in the worker, so that
-  a permitted function whose real code reaches a refused one is refused too;
+- while exercise E is graded: refuse E's reference and banned names and record the attempt
+  (the exercise scores 0 as a banned call); answer anything else, but with every refused
+  name replaced by a :class:`Tripwires` tripwire in the worker, so that a permitted
+  function whose real code reaches a refused one is refused too. Other exercises'
+  references stay available (an honest E may use the library's version of an earlier
+  step, as the 2026 grading allowed; refusing them scored honest code 0);
 - between graded calls: refuse everything.
 
 The value is computed by :func:`evaluate` in the worker (its own time and memory limits),
@@ -79,13 +80,11 @@ def decide(
     stubs: dict[str, frozenset[str]] | dict[str, set[str]],
     phase: str,
     name: str,
-    references: Container[str] = (),
 ) -> str | None:
     """Why ``name`` is refused in ``phase``, or None if the judge may compute it.
 
     ``stubs`` maps each removed function to the exercises it is banned in; ``phase`` is
-    :data:`NOTEBOOK`, :data:`BETWEEN` or the name of the exercise being graded;
-    ``references`` holds the stubs that are some exercise's reference solution.
+    :data:`NOTEBOOK`, :data:`BETWEEN` or the name of the exercise being graded.
     """
     if name not in stubs:
         return "this is not something the grader computes"
@@ -96,21 +95,15 @@ def decide(
             f"`{name}` is not available while `{phase}` is graded: it is that "
             "exercise's reference solution or a banned shortcut"
         )
-    if phase != NOTEBOOK and name in references:
-        return (
-            f"`{name}` is not available while `{phase}` is graded: it is the reference "
-            "solution of another exercise of this lab (call your own function instead)"
-        )
     return None
 
 
 def refused_in(
     stubs: dict[str, frozenset[str]] | dict[str, set[str]],
     phase: str,
-    references: Container[str] = (),
 ) -> list[str]:
     """Every stub :func:`decide` refuses while exercise ``phase`` is graded."""
-    return sorted(n for n in stubs if decide(stubs, phase, n, references) is not None)
+    return sorted(n for n in stubs if decide(stubs, phase, n) is not None)
 
 
 # ------------------------------------------------------------------------- worker side

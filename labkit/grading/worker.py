@@ -126,7 +126,6 @@ class _Context:
         self.stubs: dict[str, frozenset[str]] = {
             name: frozenset(exs) for name, exs in cfg.get("stubs", {}).items()
         }
-        self.references = frozenset(cfg.get("references", ()))
         _import_value_modules()
         for name in sorted(self.stubs):  # import what the oracle will call, before forking
             try:
@@ -378,7 +377,7 @@ class _Oracle:
         ctx = self.ctx
         name = str(header.get("fn", ""))
         ctx.calls += 1
-        reason = decide(ctx.stubs, ctx.phase, name, ctx.references)
+        reason = decide(ctx.stubs, ctx.phase, name)
         if reason is None and ctx.calls > MAX_CALLS:
             reason = f"more than {MAX_CALLS} calls of the grader's functions"
         grading = not ctx.phase.startswith("\0")
@@ -429,7 +428,7 @@ def _judge_request(
             if ctx.phase.startswith("\0"):
                 ctx.wires.remove()
             else:
-                ctx.wires.install(refused_in(ctx.stubs, ctx.phase, ctx.references))
+                ctx.wires.install(refused_in(ctx.stubs, ctx.phase))
             rh, rb = {"ok": True}, b""
         elif op == "score":
             rh, rb = _score(ctx, body)
