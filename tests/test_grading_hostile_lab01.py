@@ -88,13 +88,12 @@ def test_an_exercise_cannot_be_composed_from_the_judge_s_other_functions(tmp_pat
         (e.name, e.status, e.message[:80]) for e in master.exercises
     ]
     ex = {e.name: e for e in res["compose"].exercises}
-    for name in ("decompose_projection_matrix", "reprojection_error"):
+    # glsdc_step's real code uses glsdc_loop's banned least-squares helper: refused (as in 2026)
+    for name in ("decompose_projection_matrix", "reprojection_error", "glsdc_loop"):
         assert ex[name].status == "banned call", (name, ex[name].status, ex[name].message)
-    for name in ("dlt_calibrate", "glsdc_loop"):  # built on earlier steps: allowed
-        assert ex[name].status == "passed", (name, ex[name].status, ex[name].message)
-    assert res["compose"].total == pytest.approx(
-        ex["dlt_calibrate"].max_points + ex["glsdc_loop"].max_points
-    )
+    name = "dlt_calibrate"  # the glue of earlier steps' library functions: allowed
+    assert ex[name].status == "passed", (name, ex[name].status, ex[name].message)
+    assert res["compose"].total == pytest.approx(ex[name].max_points)
 
 
 def test_an_earlier_exercise_s_library_function_inside_a_later_one_is_honest(tmp_path):

@@ -109,7 +109,9 @@ def strip_solutions(source: str, *, markdown: bool = False, where: str = "cell")
     >>> src = "def f(x):\n    ### BEGIN SOLUTION\n    return 2 * x\n    ### END SOLUTION\n"
     >>> print(strip_solutions(src)[0])
     def f(x):
-        raise NotImplementedError("not implemented yet: ... labkit.hint('f'))")
+        raise NotImplementedError(
+            "not implemented yet: write your code here (stuck? run labkit.hint('f'))"
+        )
     <BLANKLINE>
     """
     lines = source.split("\n")
