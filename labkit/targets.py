@@ -125,15 +125,35 @@ def _to_gray_u8(image: np.ndarray) -> tuple[np.ndarray | None, str]:
     return np.ascontiguousarray(image), ""
 
 
+def _percentiles_u8(hist: np.ndarray, qs: tuple[float, ...]) -> list[float]:
+    """``np.percentile`` (linear) of 8-bit values given their histogram, without a sort.
+
+    The order statistics come from the cumulative counts and are interpolated as numpy
+    does, so the figures equal ``np.percentile(values, qs)`` exactly (tested).
+    """
+    cum = np.cumsum(hist)
+    n = int(cum[-1])
+    out = []
+    for q in qs:
+        h = (n - 1) * (q / 100)
+        lo = int(np.floor(h))
+        g = h - lo
+        a = float(np.searchsorted(cum, lo, side="right"))
+        b = float(np.searchsorted(cum, min(lo + 1, n - 1), side="right"))
+        out.append(a + (b - a) * g if g < 0.5 else b - (b - a) * (1 - g))
+    return out
+
+
 def _exposure_problem(gray: np.ndarray) -> str:
     sample = gray[::2, ::2]
-    p1, p99 = (float(v) for v in np.percentile(sample, [1, 99]))
+    hist = np.bincount(sample.ravel(), minlength=256)
+    p1, p99 = _percentiles_u8(hist, (1, 99))
     if p99 < _DARK_P99:
         return (
             f"too dark: the brightest part of the image is only {p99:.0f}/255; add light, "
             "or increase the exposure time or gain"
         )
-    if p1 > _BRIGHT_P1 or np.mean(sample >= 250) > 0.5:
+    if p1 > _BRIGHT_P1 or hist[250:].sum() / sample.size > 0.5:
         return (
             f"overexposed: even the darkest part of the image is {p1:.0f}/255; reduce the "
             "exposure time or gain, or the light"
@@ -361,16 +381,21 @@ def _trim_false_lines(gray: np.ndarray, grid: np.ndarray, min_share: float = 0.7
 
 
 def _classic(
-    gray: np.ndarray, size: tuple[int, int], timeout_s: float
+    gray: np.ndarray, size: tuple[int, int], timeout_s: float, *, fast_check: bool = True
 ) -> tuple[np.ndarray | None, bool]:
     """Run the classic detector with a time limit; returns (corners or None, timed_out).
 
     It runs in a daemon thread (OpenCV releases the GIL), so a detector that never returns
     (OpenCV #23558) neither blocks this call beyond ``timeout_s`` nor the interpreter's exit.
+    ``fast_check`` adds ``CALIB_CB_FAST_CHECK``, a pre-test that only rejects images early
+    (the corners of a found board are the same without it, tested): worth it where a board
+    is unlikely (probing other sizes), a waste of ~40 % of the time where one is expected.
     """
     import cv2
 
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
+    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    if fast_check:
+        flags |= cv2.CALIB_CB_FAST_CHECK
     box: dict[str, Any] = {}
 
     def work() -> None:
@@ -648,7 +673,8 @@ def detect_board(
     with more corners than asked is refused and its size reported in ``board_size``), then
     the classic ``findChessboardCorners`` (``ADAPTIVE_THRESH | NORMALIZE_IMAGE |
     FAST_CHECK``), whose grid must not continue beyond its edges (``first="classic"``
-    swaps the two, running the sector-based one also when the classic one finds a piece).
+    swaps the two, running the sector-based one also when the classic one finds a piece,
+    and leaves out ``FAST_CHECK``, which only pre-rejects images without a board).
     Corners from either are refined with ``cornerSubPix`` using a window of 0.4 times the
     corner spacing (2..11 px) and ordered right-handed (row step, then column step,
     clockwise in the image). Duda & Frese,
@@ -712,7 +738,7 @@ def detect_board(
         # about ten times faster than the sector-based detector and, after cornerSubPix, as
         # accurate; it only accepts a board with its quiet zone, so it does not return a piece
         # of a bigger board (checked once more by looking beyond the grid)
-        corners, timed_out = _classic(gray, size, limit)
+        corners, timed_out = _classic(gray, size, limit, fast_check=False)
         method = "classic"
         bigger = _continues(gray, corners, size) if corners is not None else []
     if corners is None or bigger:

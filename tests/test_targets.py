@@ -330,3 +330,29 @@ def test_classic_first_is_as_accurate_and_still_refuses_pieces():
     assert not det.found and det.board_size == (13, 12)
     with pytest.raises(ValueError, match="expected `first` to be 'sb' or 'classic'"):
         detect_board(img, (9, 6), first="fast")
+
+
+def test_exposure_percentiles_from_histogram_equal_numpy():
+    from labkit.targets import _percentiles_u8
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        lo = int(rng.integers(0, 200))
+        a = rng.integers(lo, lo + int(rng.integers(1, 56)), size=int(rng.integers(1, 3000)))
+        a = a.astype(np.uint8)
+        hist = np.bincount(a, minlength=256)
+        for qs in ((1, 99), (0, 100), (37.3, 2.5)):
+            assert _percentiles_u8(hist, qs) == [float(v) for v in np.percentile(a, qs)]
+
+
+@pytest.mark.opencv
+def test_classic_without_fast_check_finds_the_same_corners():
+    a_n = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    for f in sorted(dataset_path("opencv_stereo_chessboard").glob("*.jpg"))[:8]:
+        g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+        for size in ((9, 6), (8, 6)):
+            ok1, c1 = cv2.findChessboardCorners(g, size, flags=a_n | cv2.CALIB_CB_FAST_CHECK)
+            ok2, c2 = cv2.findChessboardCorners(g, size, flags=a_n)
+            assert ok1 == ok2
+            if ok1:
+                np.testing.assert_array_equal(c1, c2)
