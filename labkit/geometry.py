@@ -6,7 +6,10 @@ Conventions (see ``docs/conventions.md``):
   transforms chain like the maths, ``T_a_c = T_a_b @ T_b_c``.
 - Rotations are 3x3 matrices at the public API; rotation vectors (``rvec``, axis times
   angle in radians, as in OpenCV's Rodrigues) convert with :func:`R_from_rvec` and
-  :func:`rvec_from_R`. All conversions go through :class:`scipy.spatial.transform.Rotation`.
+  :func:`rvec_from_R`, written here in numpy with the algorithms of
+  :class:`scipy.spatial.transform.Rotation` (Rodrigues' formula, Shepperd's quaternion), so
+  that importing labkit's estimators does not load ``scipy.spatial`` (half a second of CPU);
+  Euler angles go through scipy.
 - Homogeneous coordinates appear only through :func:`to_homogeneous` and
   :func:`from_homogeneous`.
 - Derivatives with respect to a pose have one convention, written once in
@@ -21,7 +24,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from labkit._validate import as_float_array, check_matrix, check_points, check_vector
 
@@ -175,6 +177,60 @@ def nearest_rotation(M: ArrayLike) -> NDArray[np.float64]:
     return U @ D @ Vt
 
 
+def _matrices_from_rvecs(r: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``exp([r]x)`` for ``(V, 3)`` rotation vectors: Rodrigues' formula, ``(V, 3, 3)``."""
+    theta2 = np.einsum("ij,ij->i", r, r)
+    theta = np.sqrt(theta2)
+    small = theta < 1e-3
+    safe = np.where(small, 1.0, theta)
+    # sin(t)/t and (1 - cos(t))/t^2 = 2 sin^2(t/2)/t^2, by their series near 0
+    a = np.where(small, 1.0 - theta2 / 6.0 + theta2**2 / 120.0, np.sin(safe) / safe)
+    b = np.where(
+        small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, 2.0 * (np.sin(safe / 2) / safe) ** 2
+    )
+    x, y, z = r[:, 0], r[:, 1], r[:, 2]
+    out = np.empty((r.shape[0], 3, 3))
+    out[:, 0, 0] = 1.0 - b * (y * y + z * z)
+    out[:, 1, 1] = 1.0 - b * (x * x + z * z)
+    out[:, 2, 2] = 1.0 - b * (x * x + y * y)
+    out[:, 0, 1] = b * x * y - a * z
+    out[:, 1, 0] = b * x * y + a * z
+    out[:, 0, 2] = b * x * z + a * y
+    out[:, 2, 0] = b * x * z - a * y
+    out[:, 1, 2] = b * y * z - a * x
+    out[:, 2, 1] = b * y * z + a * x
+    return out
+
+
+def _rvec_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vector of one rotation matrix (angle in [0, pi]), via Shepperd's quaternion."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    choice = int(np.argmax([R[0, 0], R[1, 1], R[2, 2], tr]))
+    q = np.empty(4)  # x, y, z, w
+    if choice == 3:
+        q[0] = R[2, 1] - R[1, 2]
+        q[1] = R[0, 2] - R[2, 0]
+        q[2] = R[1, 0] - R[0, 1]
+        q[3] = 1.0 + tr
+    else:
+        i = choice
+        j, k = (i + 1) % 3, (i + 2) % 3
+        q[i] = 1.0 - tr + 2.0 * R[i, i]
+        q[j] = R[j, i] + R[i, j]
+        q[k] = R[k, i] + R[i, k]
+        q[3] = R[k, j] - R[j, k]
+    q /= np.sqrt(q @ q)
+    if q[3] < 0:
+        q = -q
+    v = np.sqrt(q[:3] @ q[:3])
+    angle = 2.0 * np.arctan2(v, q[3])
+    if angle <= 1e-3:
+        scale = 2.0 + angle**2 / 12.0 + 7.0 * angle**4 / 2880.0
+    else:
+        scale = angle / np.sin(angle / 2.0)
+    return np.asarray(scale * q[:3], dtype=np.float64)
+
+
 def R_from_rvec(rvec: ArrayLike) -> NDArray[np.float64]:
     """Rotation matrix from a rotation vector (axis * angle, radians; OpenCV's Rodrigues).
 
@@ -186,7 +242,7 @@ def R_from_rvec(rvec: ArrayLike) -> NDArray[np.float64]:
            [ 0.,  0.,  1.]])
     """
     r = check_vector(rvec, 3, name="rvec")
-    return Rotation.from_rotvec(r).as_matrix()
+    return _matrices_from_rvecs(r.reshape(1, 3))[0]
 
 
 def rvec_from_R(R: ArrayLike) -> NDArray[np.float64]:
@@ -198,7 +254,7 @@ def rvec_from_R(R: ArrayLike) -> NDArray[np.float64]:
     array([0., 0., 0.])
     """
     R = check_rotation(R)
-    return Rotation.from_matrix(R).as_rotvec()
+    return _rvec_from_matrix(R)
 
 
 def R_from_euler(seq: str, angles: ArrayLike, *, degrees: bool = False) -> NDArray[np.float64]:
@@ -209,6 +265,8 @@ def R_from_euler(seq: str, angles: ArrayLike, *, degrees: bool = False) -> NDArr
     >>> np.allclose(R_from_euler("z", [90], degrees=True), R_from_rvec([0, 0, np.pi / 2]))
     True
     """
+    from scipy.spatial.transform import Rotation
+
     a = as_float_array(angles, "angles").reshape(-1)
     return Rotation.from_euler(seq, a, degrees=degrees).as_matrix().reshape(3, 3)
 
@@ -224,7 +282,7 @@ def rotation_angle_deg(R_a: ArrayLike, R_b: ArrayLike | None = None) -> float:
     Ra = check_rotation(R_a, name="R_a")
     if R_b is not None:
         Ra = Ra @ check_rotation(R_b, name="R_b").T
-    return float(np.degrees(np.linalg.norm(Rotation.from_matrix(Ra).as_rotvec())))
+    return float(np.degrees(np.linalg.norm(_rvec_from_matrix(Ra))))
 
 
 def so3_left_jacobian(rvec: ArrayLike) -> NDArray[np.float64]:
@@ -376,12 +434,12 @@ def rotate_left(R: ArrayLike, delta: ArrayLike) -> NDArray[np.float64]:
     Rm = as_float_array(R, "R")
     d = as_float_array(delta, "delta")
     if Rm.shape == (3, 3) and d.shape == (3,):
-        return Rotation.from_rotvec(d).as_matrix() @ Rm
+        return _matrices_from_rvecs(d.reshape(1, 3))[0] @ Rm
     if Rm.ndim != 3 or Rm.shape[1:] != (3, 3) or d.shape != (Rm.shape[0], 3):
         raise ValueError(
             f"expected `R` (V, 3, 3) with `delta` (V, 3), got {Rm.shape} and {d.shape}"
         )
-    return Rotation.from_rotvec(d).as_matrix() @ Rm
+    return _matrices_from_rvecs(d) @ Rm
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from labkit._validate import as_float_array, check_matrix
@@ -367,6 +366,8 @@ def decompose_projection(
     if det < 0:
         P = -P
         M = -M
+    import scipy.linalg  # here: the estimators that import this module stay free of scipy
+
     Kp, Rp = scipy.linalg.rq(M)
     D = np.diag(np.sign(np.diag(Kp)))
     Kp = Kp @ D

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import erf
 
 from labkit._validate import check_image_size, check_positive, check_rng
 from labkit.geometry import check_rotation
@@ -102,6 +101,8 @@ def _add_spots(
     psf: str,
 ) -> None:
     """Add Gaussian spots of total ``flux`` at ``q`` to ``expected`` (in place)."""
+    from scipy.special import erf  # here: importing labkit.synthetic stays free of scipy
+
     h, w = expected.shape
     half = int(np.ceil(5.0 * sigma)) + 1
     s2 = np.sqrt(2.0) * sigma
