@@ -12,11 +12,18 @@
   the 200-degree lens, which ``cv2.fisheye`` cannot represent.
 - ``calibrate_cli_time``: wall time of the whole ``labkit calibrate`` command (a new Python
   process: imports, detection, calibration, warnings, file) against an equivalent plain
-  OpenCV script (detection, ``calibrateCamera``, ``FileStorage``), alternated in the same run.
+  OpenCV script (detection, ``calibrateCamera``, ``FileStorage``), alternated in the same run,
+  with and without ``--report``; medians of the wall times, the CPU times of the processes
+  (less sensitive to the machine's load) and the load average. The processes run with
+  Python's bytecode cache (in a temporary ``PYTHONPYCACHEPREFIX``, after one warm-up run of
+  each), as on a user's machine: an environment with ``PYTHONDONTWRITEBYTECODE`` would
+  recompile labkit's ~60 modules at every start (``labkit_no_bytecode_cache_s`` shows it).
 """
 
 from __future__ import annotations
 
+import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -297,10 +304,14 @@ print(rms)
 """
 
 
-def _run(cmd):
+def _run(cmd, env=None):
+    """Wall and CPU time (user + system, of the child process) of one command."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True)
-    return time.perf_counter() - t0
+    subprocess.run(cmd, check=True, capture_output=True, env=env)
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 @benchmark("calibrate_cli_time")
@@ -320,33 +331,53 @@ def _cli_time(quick: bool) -> dict:
         "30",
         "--quiet",
     ]
-    reps = 1 if quick else 3
-    times: dict[str, list[float]] = {
+    reps = 1 if quick else 5
+    runs: dict[str, list[tuple[float, float]]] = {
         "labkit": [],
         "labkit_report": [],
         "cv2_classic": [],
         "cv2_sb": [],
+        "labkit_no_bytecode_cache": [],
     }
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPYCACHEPREFIX"] = f"{tmp}/pycache"
+        nocache = {**env, "PYTHONDONTWRITEBYTECODE": "1"}
         script = Path(tmp) / "opencv_calibrate.py"
         script.write_text(_OPENCV_SCRIPT)
-        for _ in range(reps):  # alternated, so both see the same load
-            times["labkit"].append(_run([*labkit, "--out", f"{tmp}/lab.yml"]))
-            times["cv2_classic"].append(
-                _run([sys.executable, str(script), pattern, f"{tmp}/cv.yml", "classic"])
-            )
-            times["cv2_sb"].append(
-                _run([sys.executable, str(script), pattern, f"{tmp}/sb.yml", "sb"])
-            )
-            times["labkit_report"].append(
-                _run([*labkit, "--out", f"{tmp}/lab.yml", "--report", f"{tmp}/rep"])
-            )
-    med = {k: float(np.median(v)) for k, v in times.items()}
+        cmds = {
+            "labkit": ([*labkit, "--out", f"{tmp}/lab.yml"], env),
+            "cv2_classic": (
+                [sys.executable, str(script), pattern, f"{tmp}/cv.yml", "classic"],
+                env,
+            ),
+            "cv2_sb": ([sys.executable, str(script), pattern, f"{tmp}/sb.yml", "sb"], env),
+            "labkit_report": (
+                [*labkit, "--out", f"{tmp}/lab.yml", "--report", f"{tmp}/rep"],
+                env,
+            ),
+            "labkit_no_bytecode_cache": ([*labkit, "--out", f"{tmp}/lab.yml"], nocache),
+        }
+        for key in ("labkit_report", "cv2_classic"):  # warm-up: writes the bytecode caches
+            _run(*cmds[key])
+        for _ in range(reps):  # alternated, so all see the same load
+            for key, (cmd, e) in cmds.items():
+                runs[key].append(_run(cmd, e))
+    wall = {k: float(np.median([w for w, _ in v])) for k, v in runs.items()}
+    cpu = {k: float(np.median([c for _, c in v])) for k, v in runs.items()}
     return {
         "images": 13,
-        **{f"{k}_s": v for k, v in med.items()},
-        "ratio_labkit_vs_cv2_classic": med["labkit"] / med["cv2_classic"],
-        "ratio_labkit_vs_cv2_sb": med["labkit"] / med["cv2_sb"],
-        "ratio_labkit_report_vs_cv2_classic": med["labkit_report"] / med["cv2_classic"],
+        **{f"{k}_s": v for k, v in wall.items()},
+        **{f"{k}_cpu_s": v for k, v in cpu.items()},
+        "ratio_labkit_vs_cv2_classic": wall["labkit"] / wall["cv2_classic"],
+        "ratio_labkit_vs_cv2_sb": wall["labkit"] / wall["cv2_sb"],
+        "ratio_labkit_report_vs_cv2_classic": wall["labkit_report"] / wall["cv2_classic"],
+        "ratio_labkit_no_bytecode_cache_vs_cv2_classic": (
+            wall["labkit_no_bytecode_cache"] / wall["cv2_classic"]
+        ),
+        "cpu_ratio_labkit_vs_cv2_classic": cpu["labkit"] / cpu["cv2_classic"],
+        "cpu_ratio_labkit_report_vs_cv2_classic": cpu["labkit_report"] / cpu["cv2_classic"],
+        "load_average_1min": [load0, os.getloadavg()[0]],
         "repetitions": reps,
     }

@@ -200,3 +200,25 @@ def test_rotate_left_batches_and_validates(rng):
         np.testing.assert_allclose(out[k], R_from_rvec(d[k]) @ R[k], atol=1e-15)
     with pytest.raises(ValueError, match=r"expected `R` \(V, 3, 3\)"):
         rotate_left(R, d[:3])
+
+
+def test_rotation_conversions_agree_with_scipy():
+    from scipy.spatial.transform import Rotation
+
+    from labkit.geometry import R_from_rvec, rotate_left, rvec_from_R
+
+    rng = np.random.default_rng(3)
+    for angle in (0.0, 1e-9, 1e-4, 9e-4, 1.1e-3, 0.5, 2.0, np.pi - 1e-7):
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            r = axis / np.linalg.norm(axis) * angle
+            R = Rotation.from_rotvec(r).as_matrix()
+            np.testing.assert_allclose(R_from_rvec(r), R, rtol=0, atol=2e-15)
+            np.testing.assert_allclose(
+                rvec_from_R(R), Rotation.from_matrix(R).as_rotvec(), atol=1e-15
+            )
+    Rs = Rotation.from_rotvec(rng.normal(size=(4, 3))).as_matrix()
+    d = 0.01 * rng.normal(size=(4, 3))
+    np.testing.assert_allclose(
+        rotate_left(Rs, d), Rotation.from_rotvec(d).as_matrix() @ Rs, rtol=0, atol=2e-15
+    )

@@ -353,6 +353,7 @@ def check_one_camera(
     cluster_sigma: float = 15.0,
     cluster_gain: float = 0.9,
     max_iter: int = 6,
+    clean: Any = None,
 ) -> list[Advice]:
     """Check that the views come from one camera.
 
@@ -375,6 +376,9 @@ def check_one_camera(
         clear a higher bar).
     max_iter : int, keyword-only
         Reassignment rounds of the clustering.
+    clean : OutlierRefit, optional, keyword-only
+        ``refit_without_outliers(result, calibrate)`` if the caller has it already (it is
+        not computed twice).
 
     Returns
     -------
@@ -388,7 +392,8 @@ def check_one_camera(
     from labkit.calibtool.outliers import refit_without_outliers
 
     # single corners far off the model blur the views' differences: judge without them
-    clean = refit_without_outliers(result, calibrate)
+    if clean is None:
+        clean = refit_without_outliers(result, calibrate)
     if clean.dropped:
         result = clean.after
         if names is not None:
@@ -662,8 +667,13 @@ def advise(
     calibrate: Callable[[list[Any], list[Any]], Any] | None = None,
     fit_poses: Callable[[Any, Any, Any], Any] | None = None,
     sizes: dict[tuple[int, int], list[str]] | None = None,
+    clean: Any = None,
 ) -> list[Advice]:
-    """Run every check that the arguments allow; the list is empty when all is well."""
+    """Run every check that the arguments allow; the list is empty when all is well.
+
+    ``clean``: the outlier refit of ``result`` with ``calibrate``, if already computed
+    (passed to :func:`check_one_camera`).
+    """
     out: list[Advice] = []
     if sizes:
         out += check_image_sizes(sizes)
@@ -673,5 +683,5 @@ def advise(
     if corners is not None and pattern_size is not None:
         out += check_coverage(result, corners, pattern_size, square_size=square_size)
     if calibrate is not None and fit_poses is not None:
-        out += check_one_camera(result, calibrate, fit_poses, names=names)
+        out += check_one_camera(result, calibrate, fit_poses, names=names, clean=clean)
     return out

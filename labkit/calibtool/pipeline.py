@@ -190,6 +190,9 @@ def calibrate_views(
         calibrate=calibrate if check_cameras else None,
         fit_poses=fit_poses if check_cameras else None,
         sizes=detections.sizes,
+        # the camera check judges without the flagged corners: the refit of ``first`` above
+        # is that very computation when ``final`` is ``first``
+        clean=None if final is not first else refit,
     )
     if refit.dropped and not drop_outliers:
         worst = refit.dropped[0]
