@@ -343,7 +343,8 @@ def _cli_time(quick: bool) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = f"{tmp}/pycache"
-        nocache = {**env, "PYTHONDONTWRITEBYTECODE": "1"}
+        # nothing to read (an empty cache folder) and nothing written
+        nocache = {**env, "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPYCACHEPREFIX": f"{tmp}/none"}
         script = Path(tmp) / "opencv_calibrate.py"
         script.write_text(_OPENCV_SCRIPT)
         cmds = {
