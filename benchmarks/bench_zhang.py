@@ -5,9 +5,10 @@
 5 views of the same camera (few views: the closed form and the per-call overhead weigh
 more). ``zhang_vs_opencv_real_left``: the 13 real left images of the OpenCV stereo set
 (corners by ``labkit.targets``).
-Each reports the median wall time of both, their ratio (budget: labkit within 2x of OpenCV
-with its default stopping criteria), the ratio against OpenCV run to tight criteria (the
-same optimum), and the parameter differences from that tight OpenCV run.
+Each reports the median wall time of both (run in turn, so both see the same load), their
+ratio (budget: labkit within 2x of OpenCV with its default stopping criteria), the ratio
+against OpenCV run to tight criteria (the same optimum), and the parameter differences
+from that tight OpenCV run.
 ``zhang_widget_update``: one recalibrate + redraw of the lab 02 widget (budget 200 ms).
 """
 
@@ -30,6 +31,17 @@ def _median_time(fn, reps: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return float(np.median(times))
+
+
+def _interleaved_medians(fns, reps: int) -> list[float]:
+    """Median wall time of each function, run in turn (so all see the same machine load)."""
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(reps):
+        for f, t in zip(fns, times, strict=True):
+            t0 = time.perf_counter()
+            f()
+            t.append(time.perf_counter() - t0)
+    return [float(np.median(t)) for t in times]
 
 
 def _synthetic_views(n_views: int = 20, seed: int = 11):
@@ -75,15 +87,13 @@ def _compare(board, views, quick: bool) -> dict[str, Any]:
     objs = [board.astype(np.float32)] * len(views)
     imgs = [v.astype(np.float32) for v in views]
     tight = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 1000, 1e-15)
-    reps = 3 if quick else 15
+    reps = 3 if quick else 31
     ours = lambda: calibrate_zhang(board, views, IMAGE_SIZE, distortion="brown5")  # noqa: E731
     cv_default = lambda: cv2.calibrateCamera(objs, imgs, IMAGE_SIZE, None, None)  # noqa: E731
     cv_tight = lambda: cv2.calibrateCamera(objs, imgs, IMAGE_SIZE, None, None, criteria=tight)  # noqa: E731
     for f in (ours, cv_default, cv_tight):  # warm up
         f()
-    t_ours = _median_time(ours, reps)
-    t_def = _median_time(cv_default, reps)
-    t_tight = _median_time(cv_tight, reps)
+    t_ours, t_def, t_tight = _interleaved_medians((ours, cv_default, cv_tight), reps)
     cal = ours()
     rms_cv, K_cv, d_cv, _, _ = cv_tight()
     dist = getattr(cal, "dist_coeffs", None)  # the result contract (older labkit: .dist)
