@@ -6,10 +6,11 @@ Conventions (see ``docs/conventions.md``):
   transforms chain like the maths, ``T_a_c = T_a_b @ T_b_c``.
 - Rotations are 3x3 matrices at the public API; rotation vectors (``rvec``, axis times
   angle in radians, as in OpenCV's Rodrigues) convert with :func:`R_from_rvec` and
-  :func:`rvec_from_R`, written here in numpy with the algorithms of
-  :class:`scipy.spatial.transform.Rotation` (Rodrigues' formula, Shepperd's quaternion), so
-  that importing labkit's estimators does not load ``scipy.spatial`` (half a second of CPU);
-  Euler angles go through scipy.
+  :func:`rvec_from_R`, written here in numpy term by term as
+  :class:`scipy.spatial.transform.Rotation` computes them (through the unit quaternion;
+  Shepperd's method from a matrix), with the same results (tested), so that importing
+  labkit's estimators does not load ``scipy.spatial`` (half a second of CPU); Euler angles
+  go through scipy.
 - Homogeneous coordinates appear only through :func:`to_homogeneous` and
   :func:`from_homogeneous`.
 - Derivatives with respect to a pose have one convention, written once in
@@ -178,27 +179,30 @@ def nearest_rotation(M: ArrayLike) -> NDArray[np.float64]:
 
 
 def _matrices_from_rvecs(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``exp([r]x)`` for ``(V, 3)`` rotation vectors: Rodrigues' formula, ``(V, 3, 3)``."""
-    theta2 = np.einsum("ij,ij->i", r, r)
-    theta = np.sqrt(theta2)
-    small = theta < 1e-3
-    safe = np.where(small, 1.0, theta)
-    # sin(t)/t and (1 - cos(t))/t^2 = 2 sin^2(t/2)/t^2, by their series near 0
-    a = np.where(small, 1.0 - theta2 / 6.0 + theta2**2 / 120.0, np.sin(safe) / safe)
-    b = np.where(
-        small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, 2.0 * (np.sin(safe / 2) / safe) ** 2
-    )
-    x, y, z = r[:, 0], r[:, 1], r[:, 2]
+    """``exp([r]x)`` for ``(V, 3)`` rotation vectors, ``(V, 3, 3)``.
+
+    Through the unit quaternion, term by term as scipy's
+    ``Rotation.from_rotvec(r).as_matrix()`` (the same bits).
+    """
+    angle = np.sqrt(r[:, 0] * r[:, 0] + r[:, 1] * r[:, 1] + r[:, 2] * r[:, 2])
+    small = angle <= 1e-3
+    safe = np.where(small, 1.0, angle)
+    a2 = angle * angle
+    scale = np.where(small, 0.5 - a2 / 48.0 + a2 * a2 / 3840.0, np.sin(safe / 2) / safe)
+    x, y, z = (scale * r[:, 0], scale * r[:, 1], scale * r[:, 2])
+    w = np.cos(angle / 2)
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
     out = np.empty((r.shape[0], 3, 3))
-    out[:, 0, 0] = 1.0 - b * (y * y + z * z)
-    out[:, 1, 1] = 1.0 - b * (x * x + z * z)
-    out[:, 2, 2] = 1.0 - b * (x * x + y * y)
-    out[:, 0, 1] = b * x * y - a * z
-    out[:, 1, 0] = b * x * y + a * z
-    out[:, 0, 2] = b * x * z + a * y
-    out[:, 2, 0] = b * x * z - a * y
-    out[:, 1, 2] = b * y * z - a * x
-    out[:, 2, 1] = b * y * z + a * x
+    out[:, 0, 0] = x2 - y2 - z2 + w2
+    out[:, 1, 0] = 2 * (xy + zw)
+    out[:, 2, 0] = 2 * (xz - yw)
+    out[:, 0, 1] = 2 * (xy - zw)
+    out[:, 1, 1] = -x2 + y2 - z2 + w2
+    out[:, 2, 1] = 2 * (yz + xw)
+    out[:, 0, 2] = 2 * (xz + yw)
+    out[:, 1, 2] = 2 * (yz - xw)
+    out[:, 2, 2] = -x2 - y2 + z2 + w2
     return out
 
 
