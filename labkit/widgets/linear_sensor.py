@@ -83,7 +83,8 @@ def draw_sensor_section(
         hit = S + xi * d
         top = P + (P - hit) / max(P[1] - hit[1], 1e-9) * 0.5  # on towards the beacon
         ax1.plot([top[0], hit[0]], [top[1], hit[1]], "-", color="tab:orange", lw=1.5, label="ray")
-        ax1.plot([hit[0]], [hit[1]], "o", color="tab:red", ms=6, label=f"reading ξ = {xi:+.4f} in")
+        where = "" if abs(xi) <= half_length else " (off the sensor)"
+        ax1.plot([hit[0]], [hit[1]], "o", color="tab:red", ms=6, label=f"ξ = {xi:+.4f} in{where}")
         ax1.annotate(
             "",
             xy=(hit[0], hit[1] - 0.12),
@@ -95,7 +96,11 @@ def draw_sensor_section(
     ax1.set_ylim(S[1] - 0.4, P[1] + 0.6)
     ax1.set_xlabel("x′ along the sensor axis (in)")
     ax1.set_ylabel("z (in)")
-    state = "on the sensor" if on else ("misses the sensor" if np.isfinite(xi) else "not visible")
+    state = (
+        "the ray hits the sensor"
+        if on
+        else ("the ray misses the sensor" if np.isfinite(xi) else "the beacon is not visible")
+    )
     ax1.set_title(
         f"inside: f = {sensor.f:.3f} in, δ = {sensor.delta:+.3f} in; {state}", fontsize=10
     )
@@ -130,6 +135,7 @@ def draw_noise_study(
     ax.yaxis.set_minor_locator(NullLocator())
     ax.set_yticklabels(["0.0001", "0.001", "0.01", "0.1", "1", "10", "100"])  # no mathtext
     ax.set_xticks(x, [_LABELS[n] for n in SENSOR_PARAM_NAMES])
+    ax.set_xlabel("parameter (both sensors)")
     ax.set_ylabel("error against the true camera (%)")
     ax.set_title(f"{errors.shape[0]} calibrations, noise σ = {sigma_um:.2f} µm", fontsize=10)
     ax.legend(fontsize=9, loc="upper left", ncol=2)
@@ -150,7 +156,9 @@ def draw_section_figure(
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(9.6, 4.0), dpi=72)
+    from labkit.plots.style import WIDGET_DPI
+
+    fig = Figure(figsize=(9.6, 4.0), dpi=WIDGET_DPI)
     a0 = fig.add_subplot(1, 2, 1)
     a1 = fig.add_subplot(1, 2, 2)
     xi = draw_sensor_section(sensor, beacon_cam, (a0, a1), half_length=half_length)
@@ -171,10 +179,12 @@ def draw_study_figure(
     """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(5.6, 4.0), dpi=72)
+    from labkit.plots.style import WIDGET_DPI
+
+    fig = Figure(figsize=(5.6, 4.0), dpi=WIDGET_DPI)
     ax = fig.add_subplot(1, 1, 1)
     draw_noise_study(errors, talk, ax, sigma_um=sigma_um)
-    fig.subplots_adjust(left=0.15, right=0.98, bottom=0.1, top=0.91)
+    fig.subplots_adjust(left=0.15, right=0.98, bottom=0.14, top=0.91)
     return fig
 
 
@@ -271,7 +281,7 @@ def linear_sensor_explorer(
     section_img = widgets.Image(format="png")
     study_img = widgets.Image(format="png")
     out = widgets.Output()
-    out.append_display_data(widgets.HBox([section_img, study_img]))
+    out.append_display_data(widgets.VBox([section_img, study_img]))  # too wide side by side
     cache: dict[float, NDArray[np.float64]] = {}
 
     def study(sig_um: float) -> NDArray[np.float64]:
@@ -301,7 +311,15 @@ def linear_sensor_explorer(
                 f"study: mean error of s_z {errs[..., 3].mean():.3g} %, of p_z "
                 f"{errs[..., 5].mean():.3g} % (the talk: 2.896 % and 0.160 %)"
             )
-        read = f"reading ξ = {xi:+.5f} in" if np.isfinite(xi) else "the beacon is not visible"
+        if not np.isfinite(xi):
+            read = "the beacon is not visible (it is not beyond the slit)"
+        elif abs(xi) > scene.SENSOR_HALF_LENGTH:
+            read = (
+                f"the ray misses the sensor: ξ = {xi:+.5f} in is off its ends "
+                f"(±{scene.SENSOR_HALF_LENGTH:g} in), so the sensor reads nothing"
+            )
+        else:
+            read = f"reading ξ = {xi:+.5f} in"
         status.value = f"{read}; {shown['line']}"
 
     def do_reset(_button: Any = None) -> None:

@@ -64,8 +64,13 @@ def recalibrate(
     return calibrate_zhang(sel_obj, sel_img, image_size, distortion=distortion)
 
 
-def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None) -> Any:
+def draw_zhang_views(
+    cal: ZhangCalibration, labels: Sequence[str] | None = None, *, fig: Any = None
+) -> Any:
     """Per-view RMS bars and residual vectors of a calibration; returns a ``Figure``.
+
+    ``fig``: a figure this function made before, redrawn in place (its axes, and their
+    ticks, are kept: creating ticks is most of a fresh figure's drawing time).
 
     Examples
     --------
@@ -81,12 +86,21 @@ def draw_zhang_views(cal: ZhangCalibration, labels: Sequence[str] | None = None)
     from matplotlib.figure import Figure
 
     from labkit.plots.calibration import plot_per_view_rms, plot_residuals
+    from labkit.plots.style import WIDGET_DPI, legend_not_needed
 
-    fig = Figure(figsize=(10.5, 3.9), dpi=72)
-    ax1 = fig.add_subplot(1, 2, 1)
-    ax2 = fig.add_subplot(1, 2, 2)
-    plot_per_view_rms(cal, ax1, labels=labels)
+    if fig is None:
+        fig = Figure(figsize=(10, 3.9), dpi=WIDGET_DPI)
+        ax1 = fig.add_subplot(1, 2, 1)
+        ax2 = fig.add_subplot(1, 2, 2)
+    else:
+        ax1, ax2 = fig.axes
+        for artist in [*ax1.patches, *ax1.lines, *ax2.collections]:
+            artist.remove()
+        ax1.relim()
+    plot_per_view_rms(cal, ax1, labels=labels, view_colors=True)
+    ax1.autoscale_view()
     plot_residuals(cal, ax2)
+    legend_not_needed(ax2, "arrows coloured by view, like the bars on the left")
     std = cal.std
     K = cal.camera.K
     fig.suptitle(
@@ -154,7 +168,7 @@ def zhang_views_explorer(
         options=list(DISTORTION_MODELS), value=distortion, description="lens model", style=style
     )
     # one shared Layout and Style for all toggles: fewer widget models to open in the browser
-    toggle_layout = widgets.Layout(width="3.6em")
+    toggle_layout = widgets.Layout(width="4.6em")
     toggles: list[Any] = []
     for n in names:
         shared = {"style": toggles[0].style} if toggles else {}
@@ -162,8 +176,9 @@ def zhang_views_explorer(
             widgets.ToggleButton(
                 value=True,
                 description=n,
-                tooltip=f"use view {n}",
+                tooltip=f"view {n} is used: click to leave it out",
                 button_style="info",
+                icon="check",
                 layout=toggle_layout,
                 **shared,
             )
@@ -176,7 +191,13 @@ def zhang_views_explorer(
     out = widgets.Output()
     out.append_display_data(figure)
 
+    reset = widgets.Button(description="Reset", tooltip="every view, no added noise, first model")
+    hold = [False]  # one recalibration, not one per control, while Reset moves them
+    view: list[Any] = [None]  # the figure, made once and redrawn in place
+
     def redraw(_change: Any = None) -> None:
+        if hold[0]:
+            return
         use = [t.value for t in toggles]
         try:
             cal = recalibrate(
@@ -196,21 +217,44 @@ def zhang_views_explorer(
             f"{cal.n_views} views, {cal.iterations} LM iterations, "
             f"RMS {cal.rms:.4f} px, model {model.value!r}"
         )
-        png = _png(draw_zhang_views(cal, labels=used))
+        view[0] = draw_zhang_views(cal, labels=used, fig=view[0])
+        png = _png(view[0])
         figure.value = png
         figure.layout.visibility = "visible"
 
     def restyle(change: Any) -> None:  # only the toggle that changed: few messages per update
-        change["owner"].button_style = "info" if change["new"] else ""
+        t = change["owner"]
+        on = bool(change["new"])
+        # on: blue with a tick; off: plain grey with a cross, so the two states differ at a glance
+        t.button_style, t.icon = ("info", "check") if on else ("", "times")
+        t.tooltip = f"view {t.description} is {'used' if on else 'left out'}: click to toggle"
+
+    def on_reset(_button: Any = None) -> None:
+        hold[0] = True
+        try:
+            noise.value, model.value = 0.0, distortion
+            for t in toggles:
+                t.value = True
+        finally:
+            hold[0] = False
+        redraw()
+
+    reset.on_click(on_reset)
 
     for t in toggles:
         t.observe(restyle, names="value")
     for w in [noise, model, *toggles]:
         w.observe(redraw, names="value")
     redraw()
+    try_this = widgets.HTML(
+        "<b>Try this:</b> leave out all but three views and watch the σ of cx and cy grow; "
+        "set the lens model to <code>none</code> and see the residual arrows line up; raise "
+        "the added noise and see every σ grow with it."
+    )
     box = widgets.VBox(
         [
-            noise,
+            try_this,
+            widgets.HBox([noise, reset]),
             model,
             widgets.HBox(toggles, layout=widgets.Layout(flex_flow="row wrap")),
             status,
