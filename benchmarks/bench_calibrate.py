@@ -17,7 +17,8 @@
   (less sensitive to the machine's load) and the load average. The processes run with
   Python's bytecode cache (in a temporary ``PYTHONPYCACHEPREFIX``, after one warm-up run of
   each), as on a user's machine: an environment with ``PYTHONDONTWRITEBYTECODE`` would
-  recompile labkit's ~60 modules at every start (``labkit_no_bytecode_cache_s`` shows it).
+  recompile labkit's ~60 modules at every start (``labkit_inherited_env_s``: labkit run in
+  the benchmark's own environment, whatever it says about bytecode).
 """
 
 from __future__ import annotations
@@ -337,14 +338,12 @@ def _cli_time(quick: bool) -> dict:
         "labkit_report": [],
         "cv2_classic": [],
         "cv2_sb": [],
-        "labkit_no_bytecode_cache": [],
+        "labkit_inherited_env": [],
     }
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPYCACHEPREFIX"] = f"{tmp}/pycache"
-        # nothing to read (an empty cache folder) and nothing written
-        nocache = {**env, "PYTHONDONTWRITEBYTECODE": "1", "PYTHONPYCACHEPREFIX": f"{tmp}/none"}
         script = Path(tmp) / "opencv_calibrate.py"
         script.write_text(_OPENCV_SCRIPT)
         cmds = {
@@ -358,7 +357,7 @@ def _cli_time(quick: bool) -> dict:
                 [*labkit, "--out", f"{tmp}/lab.yml", "--report", f"{tmp}/rep"],
                 env,
             ),
-            "labkit_no_bytecode_cache": ([*labkit, "--out", f"{tmp}/lab.yml"], nocache),
+            "labkit_inherited_env": ([*labkit, "--out", f"{tmp}/lab.yml"], None),
         }
         for key in ("labkit_report", "cv2_classic"):  # warm-up: writes the bytecode caches
             _run(*cmds[key])
@@ -374,8 +373,8 @@ def _cli_time(quick: bool) -> dict:
         "ratio_labkit_vs_cv2_classic": wall["labkit"] / wall["cv2_classic"],
         "ratio_labkit_vs_cv2_sb": wall["labkit"] / wall["cv2_sb"],
         "ratio_labkit_report_vs_cv2_classic": wall["labkit_report"] / wall["cv2_classic"],
-        "ratio_labkit_no_bytecode_cache_vs_cv2_classic": (
-            wall["labkit_no_bytecode_cache"] / wall["cv2_classic"]
+        "ratio_labkit_inherited_env_vs_cv2_classic": (
+            wall["labkit_inherited_env"] / wall["cv2_classic"]
         ),
         "cpu_ratio_labkit_vs_cv2_classic": cpu["labkit"] / cpu["cv2_classic"],
         "cpu_ratio_labkit_report_vs_cv2_classic": cpu["labkit_report"] / cpu["cv2_classic"],
