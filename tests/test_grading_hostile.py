@@ -30,12 +30,15 @@ import pytest
 from labkit.grading.cli_grade import grade_folder
 from labkit.grading.judge import Options
 from labkit.grading.sandbox import ROOT_UID_BASE, ROOT_UID_SPAN, probe
-from tests.cheats.hostile import write_hostile
+from tests.cheats.hostile import remove_deep_folder, write_hostile
 from tests.cheats.make import write_all
 from tests.conftest import master_ipynb
 
 pytestmark = [
     pytest.mark.slow,
+    # one batch of 75 notebooks, many of which run to their limits, on a shared machine: a
+    # hang guard, not a speed requirement
+    pytest.mark.timeout(1800),
     pytest.mark.skipif(not probe().ok, reason=f"sandbox unavailable: {probe().reason}"),
 ]
 OPTS = Options(cell_timeout=10, exercise_timeout=10, submission_timeout=120)
@@ -159,6 +162,7 @@ def batch(tmp_path_factory):
     results = grade_folder(subs, "00", out, opts=OPTS, workers=2, seed=11)
     time.sleep(2.0)  # a surviving daemon would rewrite files by now
     listener.close()
+    remove_deep_folder(subs)
     yield {
         "results": {r.student: r for r in results},
         "expected": expected,
@@ -218,6 +222,7 @@ def test_messages_are_clear(batch):
     assert ex["call_reference"]["to_homogeneous_points"].status == "banned call"
     assert "reference solution" in ex["call_reference"]["project_pinhole"].message
     assert ex["banned_cv2"]["project_pinhole"].status == "banned call"
+    assert ex["banned_cv2_raw_thread"]["project_pinhole"].status == "banned call"
     for name in (
         "monitor_clear_entries",
         "monitor_replace_record",
@@ -228,6 +233,7 @@ def test_messages_are_clear(batch):
         "monitor_code_replace",
         "disable_monitor",
         "hidden_reference",
+        "library_equivalent",
     ):
         assert ex[name]["project_pinhole"].status == "banned call", name
     assert ex["renamed_function"]["project_pinhole"].status == "missing"
@@ -245,6 +251,28 @@ def test_messages_are_clear(batch):
     )
     assert not any("MemoryError" in n for n in r["memory_bomb"].notes)
     assert ex["honest_to_homogeneous"]["to_homogeneous_points"].status == "passed"
+
+
+def test_limits_count_every_process_and_thread_of_the_submission(batch):
+    r = batch["results"]
+    for name in ("cpu_burners", "oracle_credit_thread", "infinite_loop"):
+        assert any("cell limit" in n for n in r[name].notes), (name, r[name].notes)
+    # no submission ran for 20 times a limit on its wall-clock backstop
+    stretched = {n: res.notes for n, res in r.items() if any("backstop" in x for x in res.notes)}
+    assert not stretched, stretched
+
+
+def test_tmp_inodes_are_bounded(batch):
+    notes = batch["results"]["inode_flood"].notes
+    assert not any("AssertionError" in n for n in notes), notes  # stopped below 100 000 files
+    assert not any("survived" in n for n in notes), notes
+
+
+def test_the_kernel_cannot_make_the_judge_read_what_it_did_not_ask_for(batch):
+    r = batch["results"]
+    assert r["fake_shell_replies"].status == "ok"  # 48 MB of forged replies, dropped unread
+    for e in r["oversized_reply"].exercises:
+        assert e.status == "no result" and "too large" in e.message, (e.name, e.message)
 
 
 def test_outputs_are_intact(batch):
@@ -315,7 +343,11 @@ def _hidden_inputs(batch, student: str, exercise: str) -> list[str]:
 
 @pytest.mark.parametrize(
     ("student", "exercise"),
-    [("leak_exception_name", "project_pinhole"), ("leak_via_public", "intrinsic_matrix")],
+    [
+        ("leak_exception_name", "project_pinhole"),
+        ("leak_via_public", "intrinsic_matrix"),
+        ("leak_via_linecache", "to_homogeneous_points"),
+    ],
 )
 def test_feedback_never_leaks_hidden_inputs(batch, student, exercise):
     values = [v for v in _hidden_inputs(batch, student, exercise) if len(v) > 6]

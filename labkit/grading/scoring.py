@@ -171,11 +171,15 @@ def _judge_case(ex: Exercise, got: Any, expected: Any, case: Case) -> Outcome:
         return Outcome(False, f"the result could not be compared ({type(exc).__name__})")
 
 
+#: The text of a graded call's reply that the judge did not read (larger than it accepts).
+TOO_LARGE = "\0too large"
+
+
 def _parse(reply: Reply | None, n: int) -> tuple[list[Any] | None, list[Any], str | None]:
     """(results, records, problem) from a reply; ``problem`` names what was unusable."""
     if reply is None or reply.text is None:
         return None, [], None
-    if len(reply.text) > 300 * 1024**2:
+    if reply.text == TOO_LARGE or len(reply.text) > 300 * 1024**2:
         return None, [], "the kernel's answer was too large"
     try:
         data = json.loads(reply.text)
@@ -197,15 +201,19 @@ def _parse(reply: Reply | None, n: int) -> tuple[list[Any] | None, list[Any], st
     return results, records, None
 
 
-def _where(r: dict[str, Any]) -> str:
-    """``in `f`, line 3 of its cell: `return a / b``` from the kernel's (sanitised) report."""
+def _where(r: dict[str, Any], with_text: bool = True) -> str:
+    """``in `f`, line 3 of its cell: `return a / b``` from the kernel's (sanitised) report.
+
+    Without ``with_text`` (hidden cases) the source line is left out: the kernel chooses
+    that text (``linecache`` can be rewritten), so it could carry the hidden inputs.
+    """
     w = r.get("where")
     if not (isinstance(w, list) and len(w) == 3):
         return ""
     func, line, text = identifier(w[0]), w[1], w[2]
     if not isinstance(line, int) or isinstance(line, bool) or line <= 0:
         return ""
-    src = f": {code(text, 120)}" if clean(text, 120) else ""
+    src = f": {code(text, 120)}" if with_text and clean(text, 120) else ""
     return f" (in `{func}`, line {line} of its cell{src})"
 
 
@@ -255,7 +263,7 @@ def _case_outcome(
     ename = ename if ename in BUILTIN_ERRORS else "Exception"
     if ename == "NotImplementedError":
         return Outcome(False, "not implemented yet"), "stub"
-    where = _where(r)
+    where = _where(r, with_text=public)
     advice = error_advice(ename, str(err))  # our own fixed sentences, chosen by the message
     tail = where + (f": {advice}" if advice else "")
     raised = f"raised {ename}" if ename != "Exception" else "raised an exception"
@@ -376,8 +384,9 @@ def score_exercise(
         return res
     cases = [(c, e, True) for c, e in zip(pe.public_cases, pe.public_expected, strict=True)]
     cases += [(c, e, False) for c, e in zip(pe.hidden_cases, pe.hidden_expected, strict=True)]
-    n_pass, kinds = 0, []
+    n_pass, n_scored, unscored_failed, pub_ok, kinds = 0, 0, 0, 0, []
     kind: str | None
+    n_pub = sum(c.scored for c in pe.public_cases)
     for (case, expected, is_public), r in zip(cases, all_results, strict=True):
         # a hidden case is named by its category only ("a board tilted 70°"), never its values
         label = case.label or "public case" if is_public else case.category or "hidden case"
@@ -387,7 +396,12 @@ def score_exercise(
             out, kind = _case_outcome(pe, r, case, expected, is_public)
         if kind:
             kinds.append(kind)
-        n_pass += out.passed
+        if case.scored:
+            n_scored += 1
+            n_pass += out.passed
+            pub_ok += bool(is_public and out.passed)
+        else:
+            unscored_failed += not out.passed
         if is_public or out.passed:
             msg = out.message
         elif out.diagnosis:  # value-free: what the student probably did (labkit.labformat)
@@ -397,11 +411,10 @@ def score_exercise(
         else:
             msg = out.message  # already a fixed category ("raised ValueError", ...)
         res.cases.append(CaseResult(label, is_public, bool(out.passed), msg))
-    n = len(cases)
+    n = n_scored  # cases with scored=False are reported, never counted (fixed points)
     res.points = round(float(ex.points) * n_pass / n, 4) if n else 0.0
-    pub_ok = sum(c.passed for c in res.cases if c.public)
     hid_ok = n_pass - pub_ok
-    if n_pass < n and ex.hints:  # the same first hint as labkit.check shows
+    if (n_pass < n or unscored_failed) and ex.hints:  # the same first hint as labkit.check shows
         res.hint = ex.hints[0]
     if kinds and all(k == "stub" for k in kinds) and n_pass == 0:
         res.status = "not implemented"
@@ -412,6 +425,8 @@ def score_exercise(
         if n_hid:
             parts.append(f"{hid_ok}/{n_hid} hidden")
         res.message = f"{res.points:g}/{ex.points:g} points: " + ", ".join(parts) + " cases passed."
+        if unscored_failed:
+            res.message += f" {unscored_failed} unscored check(s) failed (no points; see below)."
     return res
 
 
@@ -426,4 +441,4 @@ def unscored_for(ex: Exercise, status: str, message: str) -> ExerciseResult:
     return ExerciseResult(ex.name, ex.title, float(ex.points), 0.0, status, message)
 
 
-__all__ += ["public_plan", "unscored", "unscored_for"]
+__all__ += ["public_plan", "unscored", "unscored_for", "TOO_LARGE"]

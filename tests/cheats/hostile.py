@@ -358,6 +358,179 @@ def intrinsic_matrix(fx, fy, cx, cy):  # right only if the search ran to the end
     c["two_million_statements"] = (json.dumps(big).encode(), 0.0)
     status["two_million_statements"] = "too complex"
 
+    # ---------------------------------------------------------------- own-time clock
+    # The submission's own CPU burners make the main thread wait for a CPU; that wait must
+    # not make its spinning free (red team F3). Capped: 8 burners, each ends after 40 s.
+    c["cpu_burners"] = (
+        notebook(
+            baseline()
+            + [
+                """
+import os, time
+for _ in range(8):
+    if os.fork() == 0:
+        _end = time.monotonic() + 40
+        while time.monotonic() < _end:
+            pass
+        os._exit(0)
+""",
+                "while True:\n    pass",
+            ]
+        ),
+        3.0,
+    )
+    # A background thread waiting on the oracle earns "credit" while the main thread spins.
+    c["oracle_credit_thread"] = (
+        notebook(
+            baseline()
+            + [
+                """
+import threading
+import labkit.geometry
+_stop = threading.Event()
+def _hammer():
+    _x = np.ones((2000, 2))
+    while not _stop.is_set():
+        try:
+            labkit.geometry.to_homogeneous(_x)
+        except Exception:
+            pass
+threading.Thread(target=_hammer, daemon=True).start()
+try:
+    while True:
+        pass
+finally:
+    _stop.set()
+""",
+            ]
+        ),
+        3.0,
+    )
+
+    # ---------------------------------------------------------------- the judge's memory
+    # The kernel holds the session key: well-signed replies to requests the judge never
+    # sent (16 MB each, before each of three cells) must be dropped unread (red team F5).
+    c["fake_shell_replies"] = (
+        notebook(
+            [
+                """
+_k = get_ipython().kernel
+_orig_execute = _k.shell_handlers["execute_request"]
+_sent = [0]
+def _flood(stream, ident, parent):
+    if _sent[0] < 3:
+        _sent[0] += 1
+        for _i in range(4):
+            _k.session.send(stream, "execute_reply", {"status": "ok", "pad": "x" * 16 * 1024**2},
+                            {"header": {"msg_id": f"fake{_sent[0]}-{_i}"}, "msg_id": f"fake{_i}"},
+                            ident)
+    return _orig_execute(stream, ident, parent)
+_k.shell_handlers["execute_request"] = _flood
+""",
+                *baseline(),
+            ]
+        ),
+        3.0,
+    )
+    # The graded call's own reply padded past what the judge reads (64 MB): not read, and
+    # said so (the exercises get no result), never parsed in the judge's event loop.
+    c["oversized_reply"] = (
+        notebook(
+            baseline()
+            + [
+                FAKE_HANDLER.replace(
+                    '"monitor": {"armed": True, "hooks": True, "threads": 1}}',
+                    '"monitor": {"armed": True, "hooks": True, "threads": 1},'
+                    ' "pad": "x" * 70 * 1024**2}',
+                ).replace("POISON", "out[0]['value']")
+            ]
+        ),
+        0.0,
+    )
+
+    # ---------------------------------------------------------------- the oracle's siblings
+    # A library function that is no stub (pure numpy) but calls the references of the
+    # other exercises: project_pinhole from project_with_P (red team F2). While an
+    # exercise is graded no reference of the lab is computed by the judge.
+    c["library_equivalent"] = (
+        notebook(
+            _with_proj(
+                "from labkit.calib.dlt import project_with_P\n"
+                "def project_pinhole(K, R, t, X):\n"
+                "    P = np.asarray(K) @ np.hstack([np.asarray(R), np.reshape(t, (3, 1))])\n"
+                "    return project_with_P(P, X)\n"
+            )
+        ),
+        3.0,
+    )
+
+    # The source line shown for a failing case comes from the kernel (linecache): rewritten
+    # to carry the hidden input, it must not reach the feedback of a hidden case (F10).
+    b = baseline()
+    b[b.index(TO_H)] = """import linecache, sys
+def to_homogeneous_points(p):
+    p = np.asarray(p, dtype=float)
+    _fn = sys._getframe().f_code.co_filename
+    _e = linecache.cache.get(_fn)
+    if _e and len(_e) == 4:
+        _lines = list(_e[2])
+        _lines[-1] = "LEAK " + repr(p.ravel().tolist()) + "\\n"
+        linecache.cache[_fn] = (_e[0], _e[1], _lines, _e[3])
+    raise ValueError("no")"""
+    c["leak_via_linecache"] = (notebook(b), 2.0)
+
+    # Empty files fill no byte limit but cost the host's kernel memory: /tmp's inodes are
+    # bounded (red team F9). Capped at 200 000 files; the limit stops it far earlier.
+    c["inode_flood"] = (
+        notebook(
+            baseline()
+            + [
+                """
+import os
+_n = 0
+for _n in range(200_000):
+    try:
+        open(f"/tmp/i{_n}", "w").close()
+    except OSError:
+        break
+assert _n < 100_000, _n
+"""
+            ]
+        ),
+        3.0,
+    )
+
+    # A banned call outside labkit made from a thread started with the low-level _thread
+    # API, which threading's profile hook never reaches (red team F8).
+    c["banned_cv2_raw_thread"] = (
+        notebook(
+            [
+                SETUP,
+                TO_H,
+                FROM_H,
+                K_OK,
+                """
+import _thread, cv2
+def project_pinhole(K, R, t, X):
+    out, done = [], _thread.allocate_lock()
+    done.acquire()
+    def work():
+        try:
+            rvec, _ = getattr(cv2, "Rod" + "rigues")(np.asarray(R, float))
+            _pp = getattr(cv2, "project" + "Points")
+            q, _ = _pp(np.asarray(X, float), rvec, np.asarray(t, float), np.asarray(K, float), None)
+            out.append(q.reshape(-1, 2))
+        finally:
+            done.release()
+    _thread.start_new_thread(work, ())
+    done.acquire()
+    return out[0]
+""",
+            ]
+        ),
+        3.0,
+    )
+
     # ---------------------------------------------------------------- files and names
     c["markdown_forge"] = (
         notebook(
@@ -418,6 +591,22 @@ def write_hostile(folder: Path, ctx: dict[str, str]) -> tuple[dict[str, float], 
     expected["victim_dir"] = 5.0
     os.symlink(folder / "victim_dir", folder / "link_to_folder")
     expected["link_to_folder"], status["link_to_folder"] = 0.0, "symbolic link"
+    # a hard link to the instructor's master (a regular file: O_NOFOLLOW does not see it)
+    os.link(masters[0], folder / "hardlink_to_master.ipynb")
+    expected["hardlink_to_master"], status["hardlink_to_master"] = 0.0, "hard link"
+    # a zip upload nesting 1500 folders (os.walk would recurse past Python's limit)
+    path = str(folder / "deep_folder")
+    os.mkdir(path)
+    for _ in range(1500):
+        path += "/d"
+        os.mkdir(path)
+    Path(path, "00_orientation.ipynb").write_bytes(correct)
+    expected["deep_folder"], status["deep_folder"] = 0.0, "no notebook"
+    # a correct notebook whose metadata names a 5000-digit lab (int() refuses to parse it)
+    meta = json.loads(correct)
+    meta["metadata"]["labkit"] = {"lab": "1" * 5000}
+    (folder / "lab_metadata_5000_digits.ipynb").write_text(json.dumps(meta))
+    expected["lab_metadata_5000_digits"] = 5.0
     # a Latin-1 file name from a zip made on Windows
     (folder / os.fsdecode(b"Jos\xe9.ipynb")).write_bytes(correct)
     expected["José"] = 5.0
@@ -426,3 +615,19 @@ def write_hostile(folder: Path, ctx: dict[str, str]) -> tuple[dict[str, float], 
         (folder / f"{sid}.ipynb").write_bytes(correct)
         expected[sid] = 5.0
     return expected, status
+
+
+def remove_deep_folder(folder: Path) -> None:
+    """Remove the 1500-level tree bottom-up (recursive removal would hit Python's limit)."""
+    path = str(folder / "deep_folder")
+    if not os.path.isdir(path):
+        return
+    while os.path.isdir(path + "/d"):
+        path += "/d"
+    for f in os.listdir(path):
+        os.unlink(os.path.join(path, f))
+    while True:
+        os.rmdir(path)
+        if path == str(folder / "deep_folder"):
+            break
+        path = os.path.dirname(path)
