@@ -33,7 +33,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "labkit.capture.cli",
         "capture frames from a camera with coaching, or a galvo scan",
     ),
-    "calibrate": ("labkit.calib.cli", "calibrate a camera from a folder of board images"),
+    "calibrate": ("labkit.calibtool.cli", "calibrate a camera from a folder of board images"),
 }
 
 #: Who each subcommand is for, in the order ``labkit --help`` lists them; a subcommand

@@ -88,6 +88,8 @@ def _model_sites(paths: dict[str, Path]) -> tuple[list[str], list[str]]:
     bc: list[str] = []
     proj: list[str] = []
     for p in paths.values():
+        if p.name == "mistakes.py":  # catalogued wrong answers, self-contained by design
+            continue
         text = p.read_text(encoding="utf-8")
         where = _enclosing(ast.parse(text))
         for i, line in enumerate(text.splitlines(), 1):

@@ -263,7 +263,7 @@ def test_capture_session_hands_off_to_calibrate(tmp_path, capsys):
 
 
 def test_model_choices_are_every_model():
-    from labkit.calib.cli import MODELS
+    from labkit.calibtool.cli import MODELS
     from labkit.calibtool.model_choice import model_names
 
     assert MODELS == (*model_names(), "auto")

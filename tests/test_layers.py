@@ -120,7 +120,7 @@ def _layer(mod: str) -> str:
             return "app"
     parts = mod.split(".")
     if len(parts) >= 3 and (parts[-1] == "cli" or parts[-1].startswith("cli_")):
-        return "app"  # a package's command-line front end (labkit.calib.cli, ...)
+        return "app"  # a package's command-line front end (labkit.calibtool.cli, ...)
     return ".".join(parts[:2]) if len(parts) > 1 else mod
 
 

@@ -2,7 +2,7 @@
 
 This package sits on top of the library (it uses :mod:`labkit.calib`,
 :mod:`labkit.diagnostics`, :mod:`labkit.plots` and the capture coach's rules) and below the
-command line (:mod:`labkit.calib.cli`):
+command line (:mod:`labkit.calibtool.cli`):
 
 - :mod:`~labkit.calibtool.files` - OpenCV FileStorage YAML/XML/JSON and ROS ``camera_info``
   files: :class:`~labkit.calibtool.files.CalibrationRecord`, ``write_calibration``,

@@ -94,7 +94,7 @@ def _import_value_modules() -> None:
         "labkit.plots",
         "labkit.grading",
         "labkit.cli",
-        "labkit.calib.cli",
+        "labkit.calibtool.cli",
         "labkit.doctor",
         "labkit.newlab",
         "labkit.labs_launcher",
