@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -330,10 +331,12 @@ class Exercise:
         for m in self.mistakes:
             if not m.explain:
                 continue
-            try:
-                outputs[m.name] = m.implementation(
-                    *copy.deepcopy(case.args), **copy.deepcopy(dict(case.kwargs))
-                )
+            try:  # quietly: a catalogued mistake's warnings are not the student's
+                with warnings.catch_warnings(), np.errstate(all="ignore"):
+                    warnings.simplefilter("ignore")
+                    outputs[m.name] = m.implementation(
+                        *copy.deepcopy(case.args), **copy.deepcopy(dict(case.kwargs))
+                    )
             except Exception:  # noqa: BLE001 - a mistake may crash on some case
                 continue
         return outputs
