@@ -48,6 +48,7 @@ BANNER = (
 def solution_lines(master) -> set[str]:
     """Lines of the master's solution regions that would give a solution away."""
     lines: set[str] = set()
+    outside: set[str] = set()  # lines the student's notebook has anyway give nothing away
     for cell in master.cells:
         inside = False
         for line in cell.source.splitlines():
@@ -58,7 +59,9 @@ def solution_lines(master) -> set[str]:
                 inside = False
             elif inside and len(s) >= 12 and not s.startswith("#"):
                 lines.add(s)
-    return lines
+            elif not inside:
+                outside.add(s)
+    return lines - outside
 
 
 def execute(master, workdir: Path, timeout: int):
