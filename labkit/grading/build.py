@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Stub", "GradingBuild", "make_build", "reference_stubs", "stub_targets"]
+__all__ = ["Stub", "GradingBuild", "make_build", "stub_targets"]
 
 #: Members of a banned class that stay (making, comparing and showing its objects).
 KEPT_DUNDERS = frozenset(
@@ -149,17 +149,6 @@ def stub_targets(lab: Any) -> tuple[dict[tuple[str, str], set[str]], list[str]]:
                 continue
             targets.setdefault(where, set()).add(ex.name)
     return targets, sorted(set(kept))
-
-
-def reference_stubs(lab: Any) -> list[str]:
-    """Qualified names (as the stubs are named) of the lab's reference solutions in labkit."""
-    out = []
-    for ex in lab.exercises:
-        found = _resolve(ex.reference_name)
-        where = _definition(*found) if found is not None else None
-        if where is not None and where[0].startswith("labkit"):
-            out.append(f"{where[0]}.{where[1]}")
-    return sorted(set(out))
 
 
 # --------------------------------------------------------------------------- source
